@@ -1,0 +1,59 @@
+"""msgpack encoding and validating decoding of messages, with errors that name the key and the field."""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import msgspec
+
+from .base import Message
+
+M = TypeVar("M", bound=Message)
+
+ENCODING_PREFIX = "application/msgpack;deixis."
+
+_encoder = msgspec.msgpack.Encoder()
+_decoders: dict[type, msgspec.msgpack.Decoder] = {}
+
+
+class DecodeError(ValueError):
+    """A payload that does not fit its message type: which key, which field, what was wrong."""
+
+    def __init__(self, key: str, type_name: str, field: str, problem: str) -> None:
+        self.key, self.type_name, self.field, self.problem = key, type_name, field, problem
+        super().__init__(f"{key}: bad {type_name} payload: {field}: {problem}")
+
+
+def encoding_of(cls: type[Message]) -> str:
+    """The Zenoh encoding string of a message type, e.g. `application/msgpack;deixis.CameraFrame/v1`."""
+    return f"{ENCODING_PREFIX}{cls.__name__}/v{cls.VERSION}"
+
+
+def encode(msg: Message) -> bytes:
+    return _encoder.encode(msg)
+
+
+def decode(payload: bytes | bytearray | memoryview, cls: type[M], key: str = "?") -> M:
+    """Decode and validate; raise DecodeError naming key, field and problem."""
+    dec = _decoders.get(cls)
+    if dec is None:
+        dec = _decoders[cls] = msgspec.msgpack.Decoder(cls)
+    try:
+        return dec.decode(payload)
+    except msgspec.ValidationError as e:
+        text = str(e)
+        if " - at `" in text:
+            problem, _, where = text.rpartition(" - at `")
+            return _raise(key, cls, where.rstrip("`"), problem)
+        return _raise(key, cls, _field_of(text), text)
+    except msgspec.DecodeError as e:
+        return _raise(key, cls, "$", f"not msgpack: {e}")
+
+
+def _field_of(text: str) -> str:
+    head = text.split(" ", 1)[0]
+    return head.rstrip(":") if head and (head[0].isalpha() or head.startswith("$")) else "$"
+
+
+def _raise(key: str, cls: type, field: str, problem: str) -> Any:
+    raise DecodeError(key, cls.__name__, field, problem) from None

@@ -1,0 +1,199 @@
+"""Every message of the pipeline, with its fields, units and version. The one place they are defined.
+
+Conventions (also in proto/README.md): angles in radians on the image plane with y up, so the lower
+half-plane, where the table and the ball are, is ]-pi, 0[; pixels are (x right, y down) as images store them;
+times are seconds of sim time (`_s`) or model steps of 1 ms (`_step`). Every message carries the `Stamp` of the
+camera frame it derives from.
+"""
+
+from __future__ import annotations
+
+import math
+
+import msgspec
+
+from .base import Message, Stamp, finite, finite_all, in_range, length
+
+EDGE_FEATURES = 196
+FLOW_FEATURES = 392
+GESTURE_PHASES = ("none", "rest", "transport", "hold", "retract")
+ENCODINGS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
+
+
+class CameraFrame(Message):
+    """One camera image, row-major, top row first, `encoding` one of rgb8 / bgr8 / mono8."""
+
+    stamp: Stamp
+    width: int
+    height: int
+    encoding: str
+    data: bytes
+    camera: str = "left"
+
+    def check(self) -> None:
+        if self.encoding not in ENCODINGS:
+            raise ValueError(f"encoding must be one of {sorted(ENCODINGS)}, got {self.encoding!r}")
+        if not (0 < self.width <= 8192 and 0 < self.height <= 8192):
+            raise ValueError(f"width x height must be within 1..8192, got {self.width}x{self.height}")
+        want = self.width * self.height * ENCODINGS[self.encoding]
+        if len(self.data) != want:
+            raise ValueError(
+                f"data must hold width*height*channels = {want} bytes for {self.encoding}, got {len(self.data)}"
+            )
+
+
+class EyeState(Message):
+    """The eyes' joint angles and the image-plane angle they last fixated (None before any saccade)."""
+
+    stamp: Stamp
+    pan_rad: float
+    tilt_rad: float
+    gaze_dir: tuple[float, float, float]
+    fixation_angle_rad: float | None = None
+    settled: bool = True
+
+    def check(self) -> None:
+        finite("pan_rad", self.pan_rad)
+        finite("tilt_rad", self.tilt_rad)
+        finite_all("gaze_dir", self.gaze_dir)
+        finite("fixation_angle_rad", self.fixation_angle_rad)
+
+
+class SceneTruth(Message):
+    """Ground truth of the simulated scene, for evaluation only (no model stage may read it)."""
+
+    stamp: Stamp
+    scenario: str
+    ball_angle_rad: float
+    ball_px: tuple[float, float]
+    pointed_angle_rad: float | None
+    phase: str
+    fingertip_px: tuple[float, float] | None = None
+    gaze_to_ball_deg: float | None = None
+
+    def check(self) -> None:
+        finite("ball_angle_rad", self.ball_angle_rad)
+        finite_all("ball_px", self.ball_px)
+        finite("pointed_angle_rad", self.pointed_angle_rad)
+        if self.phase not in GESTURE_PHASES:
+            raise ValueError(f"phase must be one of {GESTURE_PHASES}, got {self.phase!r}")
+        if self.fingertip_px is not None:
+            finite_all("fingertip_px", self.fingertip_px)
+        finite("gaze_to_ball_deg", self.gaze_to_ball_deg)
+
+
+class DetectedObject(msgspec.Struct, frozen=True):
+    """One colour blob: its angle around the image centre, its centroid and area."""
+
+    name: str
+    angle_rad: float
+    px: tuple[float, float]
+    area_px: float
+    above_midline: bool = False
+
+
+class Objects(Message):
+    """Objects seen in one frame; an empty list is the explicit "nothing seen"."""
+
+    stamp: Stamp
+    objects: list[DetectedObject] = msgspec.field(default_factory=list)
+
+    def check(self) -> None:
+        for i, o in enumerate(self.objects):
+            in_range(f"objects[{i}].angle_rad", o.angle_rad, -math.pi, math.pi)
+            finite_all(f"objects[{i}].px", o.px)
+            finite(f"objects[{i}].area_px", o.area_px)
+            if o.area_px < 0:
+                raise ValueError(f"objects[{i}].area_px must be >= 0")
+
+
+class EdgeFeatures(Message):
+    """The fovea's 7x7 receptive fields x 4 orientations (0, 45, 90, 135 deg), RF-major, each in [0, 1]."""
+
+    stamp: Stamp
+    values: list[float]
+
+    def check(self) -> None:
+        length("values", self.values, EDGE_FEATURES)
+        finite_all("values", self.values)
+
+
+class FlowFeatures(Message):
+    """The fovea's 7x7 receptive fields x 8 directions of displacement, RF-major.
+
+    `valid` is False on the first frame and after a gap: then `values` is empty, an explicit "no flow yet",
+    never zeros that would pretend to be stillness.
+    """
+
+    stamp: Stamp
+    valid: bool
+    values: list[float] = msgspec.field(default_factory=list)
+
+    def check(self) -> None:
+        length("values", self.values, FLOW_FEATURES if self.valid else 0)
+        finite_all("values", self.values)
+
+
+class PointingEstimate(Message):
+    """The two networks' pointed angles in ]-pi, 0[ and their strengths; `gesture` False means nobody points."""
+
+    stamp: Stamp
+    gesture: bool
+    edge_angle_rad: float | None = None
+    edge_strength: float = 0.0
+    flow_angle_rad: float | None = None
+    flow_strength: float = 0.0
+
+    def check(self) -> None:
+        for name in ("edge_angle_rad", "flow_angle_rad"):
+            value = getattr(self, name)
+            if value is not None:
+                in_range(name, value, -math.pi, math.pi)
+        finite("edge_strength", self.edge_strength)
+        finite("flow_strength", self.flow_strength)
+
+
+class FieldActivation(Message):
+    """A snapshot of the field model at model step `step`: each field's activation over `x_rad` samples.
+
+    `fields` maps a field name to its activation (len == samples), `nodes` a node name to its activation.
+    """
+
+    stamp: Stamp
+    step: int
+    x_min_rad: float
+    x_max_rad: float
+    samples: int
+    fields: dict[str, list[float]]
+    nodes: dict[str, float] = msgspec.field(default_factory=dict)
+
+    def check(self) -> None:
+        if self.samples < 2:
+            raise ValueError("samples must be >= 2")
+        for name, values in self.fields.items():
+            length(f"fields[{name!r}]", values, self.samples)
+            finite_all(f"fields[{name!r}]", values)
+        for name, value in self.nodes.items():
+            finite(f"nodes[{name!r}]", value)
+
+
+class SaccadeCommand(Message):
+    """Where to look: an angle in ]-pi, 0[ on the image semicircle, decided at model step `onset_step`."""
+
+    stamp: Stamp
+    angle_rad: float
+    onset_step: int
+    trial: int = 0
+
+    def check(self) -> None:
+        finite("angle_rad", self.angle_rad)
+        if self.onset_step < 0:
+            raise ValueError("onset_step must be >= 0")
+
+
+class StepAck(Message):
+    """Lock-step: a stage says it has finished with frame `stamp` (the fields service: up to `model_step`)."""
+
+    stamp: Stamp
+    service: str
+    model_step: int = 0
