@@ -36,7 +36,9 @@ class Message(msgspec.Struct, kw_only=True):
         if self.v == 0:
             self.v = self.VERSION
         elif self.v != self.VERSION:
-            raise ValueError(f"v: schema version {self.v} is not supported (this build speaks v{self.VERSION})")
+            raise ValueError(
+                f"v: schema version {self.v} is not supported (this build speaks v{self.VERSION})"
+            )
         self.check()
 
     def check(self) -> None:

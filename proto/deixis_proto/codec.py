@@ -51,8 +51,10 @@ def decode(payload: bytes | bytearray | memoryview, cls: type[M], key: str = "?"
 
 
 def _field_of(text: str) -> str:
-    head = text.split(" ", 1)[0]
-    return head.rstrip(":") if head and (head[0].isalpha() or head.startswith("$")) else "$"
+    head = text.split(" ", 1)[0].rstrip(":")
+    if not head or head in ("Expected", "Object", "Invalid") or not (head[0].isalpha() or head[0] == "$"):
+        return "$"
+    return head
 
 
 def _raise(key: str, cls: type, field: str, problem: str) -> Any:

@@ -44,8 +44,12 @@ GAZE = Topic("robot_sim/gaze", EyeState, "robot_sim", True, "eye state, once per
 TRUTH = Topic("robot_sim/truth", SceneTruth, "robot_sim", False, "scene ground truth, once per frame")
 OBJECTS = Topic("perception/objects", Objects, "perception", False, "objects found by colour, once per frame")
 EDGES = Topic("features/edges", EdgeFeatures, "features", False, "196 edge features, once per frame")
-FLOW = Topic("features/flow", FlowFeatures, "features", False, "392 flow features or 'no flow', once per frame")
-POINTING = Topic("gesture_nets/pointing", PointingEstimate, "gesture_nets", False, "two pointed angles per frame")
+FLOW = Topic(
+    "features/flow", FlowFeatures, "features", False, "392 flow features or 'no flow', once per frame"
+)
+POINTING = Topic(
+    "gesture_nets/pointing", PointingEstimate, "gesture_nets", False, "two pointed angles per frame"
+)
 ACTIVATION = Topic("fields/activation", FieldActivation, "fields", True, "decimated field activations")
 SACCADE = Topic("fields/saccade", SaccadeCommand, "fields", False, "saccade command to robot_sim")
 ACK = Topic("fields/ack", StepAck, "fields", False, "lock-step: model time reached for a frame")

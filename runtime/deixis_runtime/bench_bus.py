@@ -1,0 +1,181 @@
+"""`deixis bench bus`: what the runtime costs over raw Zenoh, for a 320x240 rgb8 frame and a small message.
+
+Three processes' worth of topology in two: a router (in this process; it routes on Zenoh's own threads), a
+pinger here and an echo in a child process, both clients of the router. Latency is half the round trip
+ping -> echo -> pong; throughput is what a decoding subscriber here receives per second while the child
+publishes as fast as it can. The raw path packs a msgpack dict and the echo re-puts the bytes; the runtime path
+is what a service does: a typed, validated decode and a typed put.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import threading
+import time
+from typing import Any
+
+import msgpack
+import numpy as np
+from deixis_proto import CameraFrame, Stamp, StepAck, Topic
+
+from .bus import Bus
+from .config import BusConfig
+from .router import Router
+from .testing import free_port
+
+W, H = 320, 240
+KINDS = ("frame", "small")
+TOPICS = {
+    (kind, d): Topic(f"bench/{kind}/{d}", CameraFrame if kind == "frame" else StepAck, "bench")
+    for kind in KINDS
+    for d in ("ping", "pong")
+}
+
+
+def _typed(kind: str, seq: int) -> Any:
+    stamp = Stamp(seq, seq / 30)
+    if kind == "frame":
+        return CameraFrame(stamp=stamp, width=W, height=H, encoding="rgb8", data=_FRAME)
+    return StepAck(stamp=stamp, service="bench", model_step=seq)
+
+
+def _raw(kind: str, seq: int) -> bytes:
+    if kind == "frame":
+        return msgpack.packb({"seq": seq, "t": seq / 30, "shape": [H, W, 3], "dtype": "u1", "data": _FRAME})
+    return msgpack.packb({"seq": seq, "t": seq / 30, "service": "bench", "model_step": seq})
+
+
+def _raw_decode(kind: str, payload: bytes) -> int:
+    d = msgpack.unpackb(payload)
+    if kind == "frame":
+        np.frombuffer(d["data"], np.uint8).reshape(d["shape"])
+    return d["seq"]
+
+
+_FRAME = np.random.default_rng(0).integers(0, 255, (H, W, 3), np.uint8).tobytes()
+
+
+def _echo(endpoint: str, conn) -> None:
+    bus = Bus.open(BusConfig(connect=(endpoint,)), "bench-echo")
+    try:
+        pubs = {k: bus.publisher(TOPICS[(k, "pong")]) for k in KINDS}
+        raw_pubs = {k: bus.session.declare_publisher(f"deixis/bench/raw/{k}/pong") for k in KINDS}
+        for k in KINDS:
+            bus.subscribe(TOPICS[(k, "ping")], pubs[k].put)
+            bus.session.declare_subscriber(
+                f"deixis/bench/raw/{k}/ping", lambda s, k=k: raw_pubs[k].put(s.payload.to_bytes())
+            )
+        conn.send("ready")
+        while True:
+            cmd = conn.recv()
+            if cmd[0] == "quit":
+                break
+            _, path, kind, n = cmd
+            if path == "raw":
+                for i in range(n):
+                    raw_pubs[kind].put(_raw(kind, i))
+            else:
+                for i in range(n):
+                    pubs[kind].put(_typed(kind, i))
+            conn.send("sent")
+    finally:
+        bus.close()
+
+
+def _latency(bus: Bus, path: str, kind: str, n: int, warmup: int) -> list[float]:
+    got = threading.Event()
+    if path == "raw":
+        pub = bus.session.declare_publisher(f"deixis/bench/raw/{kind}/ping")
+        sub = bus.session.declare_subscriber(
+            f"deixis/bench/raw/{kind}/pong", lambda s: (_raw_decode(kind, s.payload.to_bytes()), got.set())
+        )
+        send = lambda i: pub.put(_raw(kind, i))  # noqa: E731
+    else:
+        typed = bus.publisher(TOPICS[(kind, "ping")])
+        bus.subscribe(TOPICS[(kind, "pong")], lambda _m: got.set())
+        send = lambda i: typed.put(_typed(kind, i))  # noqa: E731
+        sub = None
+    time.sleep(0.3)  # let the declarations reach the router before the first ping
+    out = []
+    for i in range(n + warmup):
+        got.clear()
+        t0 = time.perf_counter()
+        send(i)
+        if not got.wait(2.0):
+            continue
+        if i >= warmup:
+            out.append((time.perf_counter() - t0) / 2)
+    if sub is not None:
+        sub.undeclare()
+    return out
+
+
+def _throughput(bus: Bus, conn, path: str, kind: str, n: int) -> dict[str, float]:
+    stamps: list[float] = []
+    if path == "raw":
+        sub = bus.session.declare_subscriber(
+            f"deixis/bench/raw/{kind}/pong",
+            lambda s: (_raw_decode(kind, s.payload.to_bytes()), stamps.append(time.perf_counter())),
+        )
+    else:
+        sub = None
+        bus.subscribe(TOPICS[(kind, "pong")], lambda _m: stamps.append(time.perf_counter()))
+    time.sleep(0.3)
+    stamps.clear()
+    conn.send(("burst", path, kind, n))
+    conn.recv()
+    deadline = time.monotonic() + 10
+    while len(stamps) < n and time.monotonic() < deadline:
+        time.sleep(0.01)
+    if sub is not None:
+        sub.undeclare()
+    span = stamps[-1] - stamps[0] if len(stamps) > 1 else float("nan")
+    return {"msgs_per_s": (len(stamps) - 1) / span if span > 0 else 0.0, "received": len(stamps), "sent": n}
+
+
+def bench(argv: list[str]) -> dict[str, Any]:
+    ap = argparse.ArgumentParser(prog="deixis bench bus")
+    ap.add_argument("--round-trips", type=int, default=500)
+    ap.add_argument("--burst-small", type=int, default=20000)
+    ap.add_argument("--burst-frames", type=int, default=1000)
+    a = ap.parse_args(argv)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = Router((endpoint,))
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=_echo, args=(endpoint, child), daemon=True)
+    proc.start()
+    result: dict[str, Any] = {"frame_bytes": len(_raw("frame", 0)), "small_bytes": len(_raw("small", 0))}
+    try:
+        parent.recv()
+        for kind in KINDS:
+            entry: dict[str, Any] = {}
+            for path in ("raw", "runtime"):
+                bus = Bus.open(BusConfig(connect=(endpoint,)), f"bench-{path}")
+                try:
+                    lat = np.array(_latency(bus, path, kind, a.round_trips, 50)) * 1e6
+                    burst = a.burst_frames if kind == "frame" else a.burst_small
+                    thr = _throughput(bus, parent, path, kind, burst)
+                finally:
+                    bus.close()
+                entry[path] = {
+                    "latency_p50_us": float(np.percentile(lat, 50)),
+                    "latency_p99_us": float(np.percentile(lat, 99)),
+                    "round_trips": int(lat.size),
+                    "throughput_msgs_per_s": thr["msgs_per_s"],
+                    "throughput_received": thr["received"],
+                    "throughput_sent": thr["sent"],
+                }
+            entry["ratio_latency_p50"] = entry["runtime"]["latency_p50_us"] / entry["raw"]["latency_p50_us"]
+            entry["ratio_latency_p99"] = entry["runtime"]["latency_p99_us"] / entry["raw"]["latency_p99_us"]
+            entry["ratio_throughput"] = entry["raw"]["throughput_msgs_per_s"] / max(
+                entry["runtime"]["throughput_msgs_per_s"], 1e-9
+            )
+            result[kind] = entry
+        result["goal"] = "runtime / raw <= 1.3 (latency p50; raw / runtime for throughput)"
+    finally:
+        parent.send(("quit",))
+        proc.join(5)
+        router.close()
+    return result

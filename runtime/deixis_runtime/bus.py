@@ -1,0 +1,227 @@
+"""Typed publish / subscribe over one Zenoh session, through proto/'s codec, with counters.
+
+Why a wrapper: every service must reject a malformed payload the same way (a counter and a rate-limited log
+line, never a crash), frames must reach a slow consumer newest-only, and nobody should write key strings by
+hand. A `Bus` is the only object a service shell talks to.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any, Generic, TypeVar
+
+import msgpack
+import zenoh
+from deixis_proto import DEFAULT_PREFIX, DecodeError, Message, Topic, decode, encode, encoding_of
+
+from .config import BusConfig
+from .session import open_session
+
+M = TypeVar("M", bound=Message)
+log = logging.getLogger("deixis.bus")
+
+
+class Counters:
+    """Messages in, out, rejected and skipped (newest-only), and callback errors, per key; thread-safe."""
+
+    KINDS = ("in", "out", "rejected", "skipped", "errors")
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._c: dict[str, dict[str, int]] = defaultdict(lambda: dict.fromkeys(self.KINDS, 0))
+
+    def add(self, key: str, kind: str, n: int = 1) -> None:
+        with self._lock:
+            self._c[key][kind] += n
+
+    def get(self, key: str, kind: str) -> int:
+        with self._lock:
+            return self._c[key][kind] if key in self._c else 0
+
+    def total(self, kind: str) -> int:
+        with self._lock:
+            return sum(c[kind] for c in self._c.values())
+
+    def snapshot(self) -> dict[str, dict[str, int]]:
+        with self._lock:
+            return {k: dict(v) for k, v in self._c.items()}
+
+
+class RateLimitedLog:
+    """At most one line per key per `period_s`, with the count of what was suppressed in between."""
+
+    def __init__(self, logger: logging.Logger, period_s: float = 5.0) -> None:
+        self.logger, self.period_s = logger, period_s
+        self._last: dict[str, float] = {}
+        self._suppressed: dict[str, int] = defaultdict(int)
+        self._lock = threading.Lock()
+
+    def warning(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        with self._lock:
+            if now - self._last.get(key, -1e9) < self.period_s:
+                self._suppressed[key] += 1
+                return
+            self._last[key] = now
+            n, self._suppressed[key] = self._suppressed[key], 0
+        self.logger.warning("%s%s", text, f" ({n} more suppressed)" if n else "")
+
+
+class Publisher(Generic[M]):
+    """A declared publisher of one topic; `put` checks the type, encodes and counts."""
+
+    def __init__(self, bus: Bus, topic: Topic) -> None:
+        self.topic, self.key, self._bus = topic, topic.key(bus.prefix), bus
+        cc = zenoh.CongestionControl.DROP if topic.latest_only else zenoh.CongestionControl.BLOCK
+        self._pub = bus.session.declare_publisher(
+            self.key, encoding=zenoh.Encoding(encoding_of(topic.type)), congestion_control=cc
+        )
+
+    def put(self, msg: M) -> None:
+        if not isinstance(msg, self.topic.type):
+            raise TypeError(f"{self.key} carries {self.topic.type.__name__}, not {type(msg).__name__}")
+        self._pub.put(encode(msg))
+        self._bus.counters.add(self.key, "out")
+
+    @property
+    def matched(self) -> bool:
+        """Whether any subscriber listens (skip costly work when nobody does)."""
+        return bool(self._pub.matching_status.matching)
+
+
+class Mailbox(Generic[M]):
+    """Newest-only delivery: holds the latest raw sample; older ones are skipped, never queued.
+
+    Decoding happens in `get`, so a consumer pays only for the frames it uses.
+    """
+
+    def __init__(self, bus: Bus, topic: Topic) -> None:
+        self._bus, self.topic, self.key = bus, topic, topic.key(bus.prefix)
+        self._cond = threading.Condition()
+        self._payload: bytes | None = None
+        self._sub = bus.session.declare_subscriber(self.key, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        payload = sample.payload.to_bytes()
+        self._bus.counters.add(self.key, "in")
+        with self._cond:
+            if self._payload is not None:
+                self._bus.counters.add(self.key, "skipped")
+            self._payload = payload
+            self._cond.notify_all()
+
+    def get(self, timeout_s: float | None = None) -> M | None:
+        """The newest message since the last get, waiting up to `timeout_s`; None if none or if rejected."""
+        with self._cond:
+            if self._payload is None and not self._cond.wait_for(
+                lambda: self._payload is not None, timeout_s
+            ):
+                return None
+            payload, self._payload = self._payload, None
+        return self._bus._decode(self.key, self.topic.type, payload)
+
+    def close(self) -> None:
+        self._sub.undeclare()
+
+
+class Bus:
+    """One Zenoh session, a key prefix, counters, and the typed verbs every service uses."""
+
+    def __init__(self, session: zenoh.Session, prefix: str = DEFAULT_PREFIX, name: str = "deixis") -> None:
+        self.session, self.prefix, self.name = session, prefix, name
+        self.counters = Counters()
+        self.rejections = RateLimitedLog(logging.getLogger(f"deixis.{name}"))
+        self._declared: list[Any] = []
+        self._closed = False
+
+    @classmethod
+    def open(cls, cfg: BusConfig, name: str = "deixis") -> Bus:
+        return cls(open_session(cfg), cfg.prefix, name)
+
+    def key(self, topic: Topic) -> str:
+        return topic.key(self.prefix)
+
+    def publisher(self, topic: Topic) -> Publisher:
+        return Publisher(self, topic)
+
+    def _decode(self, key: str, cls: type[M], payload: bytes) -> M | None:
+        try:
+            return decode(payload, cls, key)
+        except DecodeError as e:
+            self.counters.add(key, "rejected")
+            self.rejections.warning(key, f"rejected: {e}")
+            return None
+
+    def subscribe(self, topic: Topic, callback: Callable[[M], None]) -> None:
+        """Every message of `topic`, decoded and validated, to `callback` on a Zenoh thread."""
+        key = topic.key(self.prefix)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            self.counters.add(key, "in")
+            msg = self._decode(key, topic.type, sample.payload.to_bytes())
+            if msg is None:
+                return
+            try:
+                callback(msg)
+            except Exception:
+                self.counters.add(key, "errors")
+                log.exception("%s: handler of %s failed; the service goes on", self.name, key)
+
+        self._declared.append(self.session.declare_subscriber(key, on_sample))
+
+    def mailbox(self, topic: Topic) -> Mailbox:
+        box = Mailbox(self, topic)
+        self._declared.append(box._sub)
+        return box
+
+    def queryable(self, key: str, handler: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
+        """Request-reply with msgpack maps; a handler error goes back to the caller as an error reply."""
+
+        def on_query(query: zenoh.Query) -> None:
+            try:
+                request = msgpack.unpackb(query.payload.to_bytes()) if query.payload is not None else {}
+                if not isinstance(request, dict):
+                    raise ValueError("request must be a msgpack map")
+                query.reply(query.key_expr, msgpack.packb(handler(request)))
+            except Exception as e:
+                self.counters.add(key, "rejected")
+                self.rejections.warning(key, f"query rejected: {e}")
+                query.reply_err(msgpack.packb({"error": str(e)}))
+
+        self._declared.append(self.session.declare_queryable(key, on_query))
+
+    def query(self, key: str, request: dict[str, Any] | None = None, timeout_s: float = 2.0) -> list[dict]:
+        """Ask every queryable on `key`; replies as dicts, errors as {'error': ...}."""
+        out = []
+        payload = msgpack.packb(request or {})
+        for reply in self.session.get(key, payload=payload, timeout=timeout_s):
+            if reply.ok is not None:
+                out.append(msgpack.unpackb(reply.ok.payload.to_bytes()))
+            else:
+                try:
+                    out.append(msgpack.unpackb(reply.err.payload.to_bytes()))
+                except Exception:
+                    out.append({"error": reply.err.payload.to_string()})
+        return out
+
+    def close(self) -> None:
+        """Undeclare everything and close the session (always, or the process hangs at exit)."""
+        if self._closed:
+            return
+        self._closed = True
+        for d in reversed(self._declared):
+            try:
+                d.undeclare()
+            except Exception:
+                pass
+        self.session.close()
+
+    def __enter__(self) -> Bus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

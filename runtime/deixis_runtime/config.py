@@ -1,0 +1,269 @@
+"""Service configuration: one frozen dataclass per service, filled from defaults, a TOML file, env and CLI.
+
+Precedence, lowest first: the dataclass defaults, `--config FILE` (top-level keys, or a table named after the
+service, plus a `[bus]` table, so one deixis.toml can serve every service), environment variables
+(`DEIXIS_<SERVICE>_<FIELD>`; bus fields also `DEIXIS_BUS_<FIELD>`, shared by all), then CLI flags
+(`--rate-hz 30`, `--bus.connect tcp/host:7447`). A bad value fails with one line naming where it came from, the
+key and the problem.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TypeVar
+
+C = TypeVar("C")
+
+MODES = ("peer", "client", "router")
+
+
+class ConfigError(ValueError):
+    """A configuration value that cannot be used; str() is the one line to show the user."""
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """How a process joins the Zenoh bus. The default is the local topology: a client of a loopback router."""
+
+    mode: str = field(default="client", metadata={"help": "zenoh mode: peer, client or router"})
+    connect: tuple[str, ...] = field(
+        default=("tcp/127.0.0.1:7447",), metadata={"help": "endpoints to connect to (comma-separated)"}
+    )
+    listen: tuple[str, ...] = field(default=(), metadata={"help": "endpoints to listen on (comma-separated)"})
+    prefix: str = field(default="deixis", metadata={"help": "key-expression prefix of every topic"})
+    multicast: bool = field(default=False, metadata={"help": "UDP multicast scouting (off: loopback only)"})
+    connect_timeout_s: float = field(
+        default=10.0, metadata={"help": "how long a client retries an unreachable router; 0 fails at once"}
+    )
+    lease_ms: int = field(
+        default=2000, metadata={"help": "link lease: a hung peer is declared gone after it"}
+    )
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}")
+        if self.mode == "client" and not self.connect:
+            raise ValueError("connect: a client needs at least one connect endpoint")
+        for ep in (*self.connect, *self.listen):
+            if "/" not in ep:
+                raise ValueError(
+                    f"connect/listen: endpoint {ep!r} is not of the form proto/address, e.g. tcp/127.0.0.1:7447"
+                )
+        if not self.prefix or self.prefix.startswith("/") or self.prefix.endswith("/") or "*" in self.prefix:
+            raise ValueError(f"prefix {self.prefix!r} must be a plain key like 'deixis'")
+        if self.connect_timeout_s < 0:
+            raise ValueError("connect_timeout_s must be >= 0")
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    """What every service has: the bus and the log level. A service's config subclasses this."""
+
+    bus: BusConfig = field(default_factory=BusConfig, metadata={"help": "bus settings"})
+    log_level: str = field(default="INFO", metadata={"help": "DEBUG, INFO, WARNING or ERROR"})
+
+    def __post_init__(self) -> None:
+        if self.log_level.upper() not in ("DEBUG", "INFO", "WARNING", "ERROR"):
+            raise ValueError(f"log_level must be DEBUG, INFO, WARNING or ERROR, got {self.log_level!r}")
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _is_dataclass_type(tp: Any) -> bool:
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def flat_fields(cls: type, prefix: str = "") -> list[tuple[str, Any, dataclasses.Field]]:
+    """(dotted name, type, field) for every leaf field, nested dataclasses flattened as `bus.mode`."""
+    out = []
+    hints = _hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        if _is_dataclass_type(tp):
+            out.extend(flat_fields(tp, f"{prefix}{f.name}."))
+        else:
+            out.append((prefix + f.name, tp, f))
+    return out
+
+
+def coerce(value: Any, tp: Any, where: str) -> Any:
+    """Turn a TOML value or a string from env / CLI into `tp`, or raise ConfigError naming `where`."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.lower() in ("", "none", "null")):
+            if type(None) in args:
+                return None
+        return coerce(value, inner[0], where)
+    if origin is tuple:
+        items = value if isinstance(value, list | tuple) else [s for s in str(value).split(",") if s.strip()]
+        item_tp = args[0] if args else str
+        return tuple(coerce(v.strip() if isinstance(v, str) else v, item_tp, where) for v in items)
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(f"{where}: must be one of {args}, got {value!r}")
+        return value
+    try:
+        if tp is bool:
+            if isinstance(value, bool):
+                return value
+            text = str(value).strip().lower()
+            if text in ("1", "true", "yes", "on"):
+                return True
+            if text in ("0", "false", "no", "off"):
+                return False
+            raise ValueError(f"not a boolean: {value!r}")
+        if tp is int:
+            if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
+                raise ValueError(f"not an integer: {value!r}")
+            return int(value)
+        if tp is float:
+            if isinstance(value, bool):
+                raise ValueError(f"not a number: {value!r}")
+            return float(value)
+        if tp is str:
+            if not isinstance(value, str | int | float):
+                raise ValueError(f"not a string: {value!r}")
+            return str(value)
+    except ValueError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    return value
+
+
+def _read_file(path: str, section: str | None) -> dict[str, Any]:
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path}: not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"config file {path}: not valid TOML: {e}") from None
+    if section and isinstance(data.get(section), dict):
+        merged = {k: v for k, v in data[section].items()}
+        if "bus" in data and "bus" not in merged:
+            merged["bus"] = data["bus"]
+        return merged
+    return data
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def build(cls: type[C], values: dict[str, Any], sources: dict[str, str] | None = None) -> C:
+    """Build `cls` from dotted values; a __post_init__ ValueError becomes a ConfigError naming the key."""
+    sources = sources or {}
+    hints = _hints(cls)
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        if _is_dataclass_type(tp):
+            sub = {k[len(f.name) + 1 :]: v for k, v in values.items() if k.startswith(f.name + ".")}
+            subsrc = {k[len(f.name) + 1 :]: s for k, s in sources.items() if k.startswith(f.name + ".")}
+            kwargs[f.name] = (
+                build(tp, sub, subsrc)
+                if sub
+                else (f.default_factory() if f.default_factory is not dataclasses.MISSING else tp())
+            )
+        elif f.name in values:
+            kwargs[f.name] = values[f.name]
+    try:
+        return cls(**kwargs)
+    except ValueError as e:
+        text = str(e)
+        key = next((k for k in sorted(kwargs, key=len, reverse=True) if text.startswith(k)), None)
+        where = sources.get(key, "config") if key else "config"
+        raise ConfigError(f"{where}: {text}") from None
+
+
+def parser_for(cls: type, prog: str, description: str = "") -> argparse.ArgumentParser:
+    """An argparse parser with one flag per (flattened) field, its help and its default."""
+    p = argparse.ArgumentParser(prog=prog, description=description, argument_default=argparse.SUPPRESS)
+    p.add_argument(
+        "--config", metavar="FILE", help="TOML file with these settings (a table per service allowed)"
+    )
+    defaults = cls()
+    for name, tp, f in flat_fields(cls):
+        if _is_dataclass_type(tp):
+            continue
+        default: Any = defaults
+        for part in name.split("."):
+            default = getattr(default, part)
+        if isinstance(default, tuple):
+            default = ",".join(map(str, default))
+        helptext = f.metadata.get("help", "")
+        flag = "--" + name.replace("_", "-")
+        p.add_argument(flag, dest=name, metavar=_metavar(tp), help=f"{helptext} (default: {default})")
+    return p
+
+
+def _metavar(tp: Any) -> str:
+    names = {int: "INT", float: "FLOAT", bool: "BOOL", str: "STR"}
+    if typing.get_origin(tp) is tuple:
+        return "A,B,..."
+    for t, n in names.items():
+        if tp is t or t in typing.get_args(tp):
+            return n
+    return "VALUE"
+
+
+def load_config(cls: type[C], argv: list[str] | None, service: str, env: dict[str, str] | None = None) -> C:
+    """Defaults < file < env < CLI. Raises ConfigError (one line) on anything that does not fit."""
+    env = dict(os.environ if env is None else env)
+    args = vars(parser_for(cls, f"deixis service {service}").parse_args(argv or []))
+    values: dict[str, Any] = {}
+    sources: dict[str, str] = {}
+    known = {name: tp for name, tp, _ in flat_fields(cls)}
+    config_file = args.pop("config", None) or env.get(f"DEIXIS_{service.upper()}_CONFIG")
+    if config_file:
+        for k, v in _flatten(_read_file(config_file, service)).items():
+            if k not in known:
+                raise ConfigError(
+                    f"config file {config_file}: unknown key {k!r} (known: {', '.join(sorted(known))})"
+                )
+            values[k] = coerce(v, known[k], f"config file {config_file}: {k}")
+            sources[k] = f"config file {config_file}"
+    for name, tp in known.items():
+        envs = [f"DEIXIS_{service.upper()}_{name.replace('.', '_').upper()}"]
+        if name.startswith("bus."):
+            envs.insert(0, f"DEIXIS_BUS_{name[4:].upper()}")
+        for var in envs:
+            if var in env:
+                values[name] = coerce(env[var], tp, f"env {var}")
+                sources[name] = f"env {var}"
+    for name, raw in args.items():
+        values[name] = coerce(raw, known[name], f"--{name.replace('_', '-')}")
+        sources[name] = f"--{name.replace('_', '-')}"
+    return build(cls, values, sources)
+
+
+def replace(cfg: C, **overrides: Any) -> C:
+    """A copy of `cfg` with dotted overrides, e.g. replace(cfg, rate_hz=10) or replace(cfg, **{'bus.mode': 'peer'})."""
+    values: dict[str, Any] = {}
+    for name, _, _ in flat_fields(type(cfg)):
+        obj: Any = cfg
+        for part in name.split("."):
+            obj = getattr(obj, part)
+        values[name] = obj
+    known = {name: tp for name, tp, _ in flat_fields(type(cfg))}
+    for k, v in overrides.items():
+        if k not in known:
+            raise ConfigError(f"unknown setting {k!r} of {type(cfg).__name__}")
+        values[k] = coerce(v, known[k], k) if isinstance(v, str) else v
+    return build(type(cfg), values)

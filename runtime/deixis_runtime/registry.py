@@ -1,0 +1,35 @@
+"""Services, benches and sub-commands plug in through entry points, one pyproject line each."""
+
+from __future__ import annotations
+
+from importlib.metadata import entry_points
+from typing import Any
+
+SERVICES = "deixis.services"
+OPTIONAL_SERVICES = "deixis.optional_services"
+BENCHES = "deixis.benches"
+COMMANDS = "deixis.commands"
+
+
+def names(group: str) -> list[str]:
+    return sorted(ep.name for ep in entry_points(group=group))
+
+
+def load(group: str, name: str) -> Any:
+    """The object an entry point names; a clear error for an unknown name."""
+    for ep in entry_points(group=group):
+        if ep.name == name:
+            return ep.load()
+    raise KeyError(
+        f"no {group.split('.')[-1][:-1]} named {name!r}; known: {', '.join(names(group)) or '(none)'}"
+    )
+
+
+def service_names(include_optional: bool = False) -> list[str]:
+    found = names(SERVICES)
+    return found + (names(OPTIONAL_SERVICES) if include_optional else [])
+
+
+def load_service(name: str) -> Any:
+    group = OPTIONAL_SERVICES if name in names(OPTIONAL_SERVICES) else SERVICES
+    return load(group, name)

@@ -1,0 +1,140 @@
+"""The service base: what every deixis service shares, so none repeats bus boilerplate.
+
+A subclass declares `name`, `config_cls`, and implements `setup()` (declare publishers and subscribers) and, if
+it has a loop, `run()` (return once `self.stopping` is set). The base gives it a liveliness token
+`<prefix>/alive/<name>`, an info queryable `<prefix>/info/<name>` (host, pid, since, counters) for
+`deixis status`, a thread for in-process use (`start` / `stop`), and a foreground `main` whose SIGTERM / SIGINT
+only set the stop event, so the session is always closed in `finally` (the Zenoh exit hang never bites).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import socket
+import sys
+import threading
+import time
+from typing import Any, ClassVar
+
+from .bus import Bus
+from .config import ConfigError, ServiceConfig, load_config
+from .logsetup import setup_logging
+from .session import BusUnreachable
+
+
+class Service:
+    """Base of every service: lifecycle, liveliness, info, signals."""
+
+    name: ClassVar[str] = "service"
+    config_cls: ClassVar[type[ServiceConfig]] = ServiceConfig
+
+    def __init__(self, config: ServiceConfig, bus: Bus) -> None:
+        self.config = config
+        self.bus = bus
+        self.stopping = threading.Event()
+        self.log = logging.getLogger(f"deixis.{self.name}")
+        self.started_at = time.time()
+        self._thread: threading.Thread | None = None
+        self._token: Any = None
+        self.failed: BaseException | None = None
+
+    # --- to override -------------------------------------------------------------------------------------
+    def setup(self) -> None:
+        """Declare publishers, subscribers and queryables. The bus is open."""
+
+    def run(self) -> None:
+        """The main loop; the default waits for stop (services driven by callbacks need no loop)."""
+        self.stopping.wait()
+
+    def teardown(self) -> None:
+        """Release what setup took (the bus closes its own declarations)."""
+
+    def info(self) -> dict[str, Any]:
+        """What `deixis status` shows; extend with service-specific figures."""
+        return {
+            "name": self.name,
+            "host": socket.gethostname(),
+            "pid": os.getpid(),
+            "since": self.started_at,
+            "counters": self.bus.counters.snapshot(),
+        }
+
+    # --- lifecycle ----------------------------------------------------------------------------------------
+    def _begin(self) -> None:
+        self.setup()
+        prefix = self.bus.prefix
+        self.bus.queryable(f"{prefix}/info/{self.name}", lambda _req: self.info())
+        self._token = self.bus.session.liveliness().declare_token(f"{prefix}/alive/{self.name}")
+        self.log.info("%s up (pid %d, prefix %s)", self.name, os.getpid(), prefix)
+
+    def _end(self) -> None:
+        try:
+            self.teardown()
+        finally:
+            if self._token is not None:
+                try:
+                    self._token.undeclare()
+                except Exception:
+                    pass
+                self._token = None
+        self.log.info("%s stopped", self.name)
+
+    def _run_guarded(self) -> None:
+        try:
+            self.run()
+        except BaseException as e:  # a crashed loop is reported, not silently lost
+            self.failed = e
+            self.log.exception("%s: run() failed", self.name)
+            self.stopping.set()
+
+    def start(self) -> Service:
+        """Set up and run in a background thread (tests, in-process pipelines)."""
+        self._begin()
+        self._thread = threading.Thread(target=self._run_guarded, name=f"deixis-{self.name}", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        self.stopping.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+            if self._thread.is_alive():
+                self.log.warning("%s: run() did not return within %.1f s", self.name, timeout_s)
+            self._thread = None
+        self._end()
+
+    def __enter__(self) -> Service:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    @classmethod
+    def main(cls, argv: list[str] | None = None) -> int:
+        """Run in the foreground until SIGTERM / SIGINT; 0 on a clean stop, 1 if run() failed, 2 bad config."""
+        try:
+            cfg = load_config(cls.config_cls, argv, cls.name)
+        except ConfigError as e:
+            sys.stderr.write(f"deixis {cls.name}: bad config: {e}\n")
+            return 2
+        setup_logging(cfg.log_level, cls.name)
+        try:
+            bus = Bus.open(cfg.bus, cls.name)
+        except BusUnreachable as e:
+            logging.getLogger(f"deixis.{cls.name}").error("%s", e)
+            return 3
+        svc = None
+        try:
+            svc = cls(cfg, bus)
+            stop = svc.stopping
+            for sig in (signal.SIGTERM, signal.SIGINT):
+                signal.signal(sig, lambda *_: stop.set())
+            svc._begin()
+            svc._run_guarded()
+            return 1 if svc.failed else 0
+        finally:
+            if svc is not None:
+                svc._end()
+            bus.close()

@@ -1,0 +1,46 @@
+"""`deixis status`: the live services, from their liveliness tokens, with what each says of itself."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Any
+
+from .bus import Bus
+from .config import BusConfig
+
+
+def live_services(bus: Bus, timeout_s: float = 1.0) -> list[dict[str, Any]]:
+    """One row per liveliness token under `<prefix>/alive/`, joined with the service's info queryable."""
+    prefix = f"{bus.prefix}/alive/"
+    names = []
+    for reply in bus.session.liveliness().get(f"{prefix}**", timeout=timeout_s):
+        if reply.ok is not None:
+            names.append(str(reply.ok.key_expr)[len(prefix) :])
+    rows = []
+    for name in sorted(set(names)):
+        info = bus.query(f"{bus.prefix}/info/{name}", timeout_s=timeout_s)
+        row = {"name": name, "host": "?", "pid": None, "since": None}
+        if info and "error" not in info[0]:
+            row.update(info[0])
+        rows.append(row)
+    return rows
+
+
+def format_rows(rows: list[dict[str, Any]]) -> str:
+    if not rows:
+        return "no live services"
+    lines = [f"{'service':<14} {'host':<16} {'pid':>7}  {'since':<19}  in/out/rejected"]
+    for r in rows:
+        since = dt.datetime.fromtimestamp(r["since"]).strftime("%Y-%m-%d %H:%M:%S") if r.get("since") else "?"
+        c = r.get("counters") or {}
+        tot = [sum(v.get(k, 0) for v in c.values()) for k in ("in", "out", "rejected")]
+        lines.append(
+            f"{r['name']:<14} {r.get('host', '?'):<16} {r.get('pid') or '?':>7}  {since:<19}  "
+            f"{tot[0]}/{tot[1]}/{tot[2]}"
+        )
+    return "\n".join(lines)
+
+
+def status(cfg: BusConfig) -> list[dict[str, Any]]:
+    with Bus.open(cfg, "status") as bus:
+        return live_services(bus)

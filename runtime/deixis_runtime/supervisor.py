@@ -1,0 +1,168 @@
+"""`deixis up`: the router and every registered service, each in its own OS process, supervised.
+
+Each child's output is prefixed with its name; a child that exits on its own is restarted with exponential
+backoff (reset once it has stayed up for a while); SIGINT / SIGTERM stop everything within `stop_timeout_s`
+(SIGTERM, then SIGKILL for what is left).
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+log = logging.getLogger("deixis.up")
+
+
+@dataclass
+class Child:
+    """One supervised process: how to start it and its restart bookkeeping."""
+
+    name: str
+    argv: list[str]
+    proc: subprocess.Popen | None = None
+    restarts: int = 0
+    started_at: float = 0.0
+    next_start: float = 0.0
+    backoff_s: float = 0.5
+    pumps: list[threading.Thread] = field(default_factory=list)
+
+
+def _pump(stream, name: str, out) -> None:
+    width = 13
+    for raw in iter(stream.readline, b""):
+        line = raw.decode(errors="replace").rstrip("\n")
+        out.write(f"{name:<{width}}| {line}\n")
+        out.flush()
+    stream.close()
+
+
+def _port_open(endpoint: str, timeout_s: float) -> bool:
+    host, _, port = endpoint.split("/", 1)[1].rpartition(":")
+    host = host.strip("[]") or "127.0.0.1"
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            with socket.create_connection((host, int(port)), timeout=0.2):
+                return True
+        except OSError:
+            time.sleep(0.05)
+    return False
+
+
+class Supervisor:
+    """Starts children, restarts crashed ones with backoff, stops them all on request."""
+
+    def __init__(
+        self,
+        children: list[Child],
+        stop_timeout_s: float = 4.0,
+        max_backoff_s: float = 10.0,
+        healthy_after_s: float = 30.0,
+        out=None,
+    ) -> None:
+        self.children = children
+        self.stop_timeout_s, self.max_backoff_s, self.healthy_after_s = (
+            stop_timeout_s,
+            max_backoff_s,
+            healthy_after_s,
+        )
+        self.stopping = threading.Event()
+        self.out = out or sys.stdout
+
+    def _spawn(self, c: Child) -> None:
+        c.proc = subprocess.Popen(
+            c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+        )
+        c.started_at = time.monotonic()
+        c.pumps = [threading.Thread(target=_pump, args=(c.proc.stdout, c.name, self.out), daemon=True)]
+        for t in c.pumps:
+            t.start()
+        log.info("started %s (pid %d)", c.name, c.proc.pid)
+
+    def start(self, c: Child) -> None:
+        self._spawn(c)
+
+    def poll_once(self) -> None:
+        now = time.monotonic()
+        for c in self.children:
+            if c.proc is None:
+                if now >= c.next_start:
+                    self._spawn(c)
+                continue
+            rc = c.proc.poll()
+            if rc is None:
+                if now - c.started_at > self.healthy_after_s:
+                    c.backoff_s = 0.5
+                continue
+            c.proc = None
+            c.restarts += 1
+            c.next_start = now + c.backoff_s
+            log.warning("%s exited with %s; restart %d in %.1f s", c.name, rc, c.restarts, c.backoff_s)
+            c.backoff_s = min(c.backoff_s * 2, self.max_backoff_s)
+
+    def run(self) -> int:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: self.stopping.set())
+        try:
+            for c in self.children:
+                if c.proc is None:
+                    self._spawn(c)
+            while not self.stopping.wait(0.2):
+                self.poll_once()
+            return 0
+        finally:
+            self.stop_all()
+
+    def stop_all(self) -> None:
+        procs = [c.proc for c in self.children if c.proc is not None and c.proc.poll() is None]
+        for p in reversed(procs):
+            p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + self.stop_timeout_s
+        for p in procs:
+            try:
+                p.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                log.warning("pid %d ignored SIGTERM; killing it", p.pid)
+                p.kill()
+                p.wait()
+        for c in self.children:
+            for t in c.pumps:
+                t.join(1.0)
+        log.info("all stopped")
+
+
+def python_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "deixis_runtime.cli", *args]
+
+
+def up(
+    services: list[str],
+    listen: str,
+    with_router: bool,
+    extra: dict[str, list[str]] | None = None,
+    config: str | None = None,
+) -> int:
+    """Start the router (unless an external one is used) and `services`, and supervise them until stopped."""
+    extra = extra or {}
+    children: list[Child] = []
+    sup = Supervisor(children)
+    if with_router:
+        router = Child("router", python_cmd("router", "--listen", listen))
+        children.append(router)
+        sup.start(router)
+        if not _port_open(listen, 10.0):
+            log.error("the router did not open %s within 10 s", listen)
+            sup.stop_all()
+            return 3
+    for name in services:
+        argv = python_cmd("service", name, "--bus.connect", listen)
+        if config:
+            argv += ["--config", config]
+        children.append(Child(name, argv + extra.get(name, [])))
+    return sup.run()

@@ -1,0 +1,108 @@
+"""Test helpers: a real router on a free loopback port, client buses, services run in threads, polling.
+
+Real parts only: `loopback()` opens a real Zenoh router; services under test run their real shells.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import socket
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any, TypeVar
+
+from deixis_proto import Message, Topic
+
+from .bus import Bus
+from .config import BusConfig, replace
+from .router import Router
+from .service import Service
+
+S = TypeVar("S", bound=Service)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(
+    pred: Callable[[], Any], timeout_s: float = 5.0, interval_s: float = 0.01, what: str = ""
+) -> Any:
+    """Poll `pred` until it returns something truthy; raise TimeoutError after `timeout_s`."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = pred()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what or pred}")
+        time.sleep(interval_s)
+
+
+class Net:
+    """A loopback router and the client buses opened on it; closes them all."""
+
+    def __init__(self, prefix: str = "deixis") -> None:
+        self.port = free_port()
+        self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        self.prefix = prefix
+        self.router = Router((self.endpoint,))
+        self.buses: list[Bus] = []
+
+    @property
+    def bus_config(self) -> BusConfig:
+        return BusConfig(mode="client", connect=(self.endpoint,), prefix=self.prefix, connect_timeout_s=5)
+
+    def bus(self, name: str = "test") -> Bus:
+        b = Bus.open(self.bus_config, name)
+        self.buses.append(b)
+        return b
+
+    def close(self) -> None:
+        for b in reversed(self.buses):
+            b.close()
+        self.router.close()
+
+
+@contextlib.contextmanager
+def loopback(prefix: str = "deixis") -> Iterator[Net]:
+    net = Net(prefix)
+    try:
+        yield net
+    finally:
+        net.close()
+
+
+@contextlib.contextmanager
+def running(cls: type[S], bus: Bus, config: Any = None, **overrides: Any) -> Iterator[S]:
+    """Run a service's real shell in a thread on `bus`, with config overrides; stop it on exit."""
+    cfg = config if config is not None else cls.config_cls()
+    if overrides:
+        cfg = replace(cfg, **overrides)
+    svc = cls(cfg, bus)
+    svc.start()
+    try:
+        yield svc
+    finally:
+        svc.stop()
+
+
+class Recorder:
+    """Collects every decoded message of a topic, for assertions."""
+
+    def __init__(self, bus: Bus, topic: Topic) -> None:
+        self.messages: list[Message] = []
+        self._lock = threading.Lock()
+        bus.subscribe(topic, self._on)
+
+    def _on(self, msg: Message) -> None:
+        with self._lock:
+            self.messages.append(msg)
+
+    def wait(self, n: int = 1, timeout_s: float = 5.0) -> list[Message]:
+        wait_for(lambda: len(self.messages) >= n, timeout_s, what=f"{n} messages")
+        with self._lock:
+            return list(self.messages)
