@@ -1,0 +1,142 @@
+"""Held-out evaluation: folds of unseen actors, an unseen band of angles, an unseen lighting/background family.
+
+Why this design: neighbouring frames are near duplicates, so every split is by actor and gesture, never by
+frame. Each fold trains on the actors outside it, with the angle band and the held-out family removed from
+training altogether, then is scored on (a) its unseen actors, (b) the band's gestures and (c) the family's
+gestures, beside a fingertip-position-only baseline and a shuffled-label control trained the same way.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from .baseline import FingertipBaseline, shuffled_control
+from .frames import Frames
+from .metrics import strength_ratio, summary
+from .pointer import Pointer, Thresholds, calibrate
+from .training import TrainConfig, predict, train
+from .tuning import decode
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """Which gestures are held out. Angles in degrees on the image plane (y up, so pointing down is < 0)."""
+
+    folds: int = field(default=3, metadata={"help": "folds of held-out actors"})
+    band_deg: tuple[float, float] = field(default=(-110.0, -90.0), metadata={"help": "held-out angle band"})
+    family: int = field(default=-1, metadata={"help": "held-out lighting/background family (-1: the last)"})
+    motion_px: float = field(default=2.0, metadata={"help": "'real motion': fingertip moved >= this per frame"})
+    seed: int = 0
+
+
+def gesture_angles(frames: Frames) -> dict[int, float]:
+    """Each gesture's pointed angle: the median truth angle over its hold frames (else its pointing frames)."""
+    out = {}
+    for g in np.unique(frames.gesture):
+        rows = (frames.gesture == g) & frames.is_phase("hold") & np.isfinite(frames.angle_rad)
+        if not rows.any():
+            rows = (frames.gesture == g) & frames.pointing
+        if rows.any():
+            out[int(g)] = float(np.median(frames.angle_rad[rows]))
+    return out
+
+
+def held_out_masks(frames: Frames, cfg: SplitConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(band rows, family rows): whole gestures in the held-out angle band, whole held-out family."""
+    angles = gesture_angles(frames)
+    lo, hi = (math.radians(a) for a in cfg.band_deg)
+    in_band = [g for g, a in angles.items() if lo <= a < hi]
+    band = np.isin(frames.gesture, in_band)
+    families = np.unique(frames.family[frames.family >= 0])
+    held_family = families[cfg.family] if len(families) > 1 else -999
+    return band, frames.family == held_family
+
+
+def actor_folds(frames: Frames, cfg: SplitConfig) -> list[np.ndarray]:
+    """`cfg.folds` disjoint groups of actor ids (actors with pointing gestures only), seeded."""
+    actors = np.unique(frames.actor[frames.pointing])
+    if len(actors) < cfg.folds + 1:
+        raise ValueError(f"{len(actors)} actors cannot make {cfg.folds} held-out folds and a training set")
+    rng = np.random.default_rng(cfg.seed)
+    return [np.sort(a) for a in np.array_split(rng.permutation(actors), cfg.folds)]
+
+
+def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, cfg: SplitConfig,
+          control: Pointer | None = None) -> dict[str, Any]:
+    """Every figure of one held-out set: edge, flow, baseline and control, per phase."""
+    e_ang, _e_str = pointer.edge_readout(frames.edges)
+    f_ang, f_str = pointer.flow_readout(frames.flow)
+    f_ang = np.where(frames.flow_valid, f_ang, np.nan)
+    hold = frames.is_phase("hold") & frames.pointing
+    transport = frames.is_phase("transport") & frames.pointing
+    late = transport & (frames.t_frac >= 1 / 3)
+    moving = transport & frames.flow_valid & (np.nan_to_num(frames.motion_px) >= cfg.motion_px)
+    rest = frames.is_phase("rest", "none") & frames.flow_valid
+    g = frames.gesture
+    out: dict[str, Any] = {
+        "edge": {"hold": summary(e_ang[hold], frames.angle_rad[hold], g[hold]),
+                 "transport": summary(e_ang[transport], frames.angle_rad[transport], g[transport]),
+                 "transport_late": summary(e_ang[late], frames.angle_rad[late], g[late])},
+        "flow": {"transport": summary(f_ang[transport], frames.angle_rad[transport], g[transport]),
+                 "moving": summary(f_ang[moving], frames.angle_rad[moving], g[moving]),
+                 "hold": summary(f_ang[hold], frames.angle_rad[hold], g[hold]),
+                 "rest_over_moving_strength": strength_ratio(f_str[rest], f_str[moving])},
+    }
+    if baseline is not None:
+        b = baseline.predict_rad(frames.fingertip_px)
+        out["fingertip"] = {"hold": summary(b[hold], frames.angle_rad[hold], g[hold]),
+                            "transport": summary(b[transport], frames.angle_rad[transport], g[transport]),
+                            "moving": summary(b[moving], frames.angle_rad[moving], g[moving])}
+    if control is not None:
+        c_ang, _ = control.edge_readout(frames.edges)
+        cf_ang, _ = control.flow_readout(frames.flow)
+        out["shuffled"] = {"edge_hold": summary(c_ang[hold], frames.angle_rad[hold]),
+                           "flow_moving": summary(cf_ang[moving], frames.angle_rad[moving])}
+    return out
+
+
+def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False) -> Pointer:
+    """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames."""
+    edge = train(frames, "edge", cfg, progress=progress).net
+    flow = train(frames, "flow", cfg, progress=progress).net
+    quiet = frames.is_phase("none", "rest")
+    e_str = decode(predict(edge, frames.edges[quiet]))[1]
+    f_str = decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1]
+    thresholds = Thresholds(edge_min_strength=calibrate(e_str), flow_min_strength=calibrate(f_str))
+    return Pointer(edge, flow, thresholds)
+
+
+def cross_validate(frames: Frames, split: SplitConfig, cfg: TrainConfig, controls: bool = True,
+                   progress: bool = False) -> dict[str, Any]:
+    """Train and score one model per actor fold; returns per-fold figures for each held-out set."""
+    band, family = held_out_masks(frames, split)
+    results = []
+    folds = actor_folds(frames, split)
+    for k, actors in enumerate(tqdm(folds, desc="folds", disable=not progress)):
+        test_actor = np.isin(frames.actor, actors)
+        train_rows = ~test_actor & ~band & ~family
+        tr = frames.select(train_rows)
+        pointer = fit_pointer(tr, cfg)
+        baseline = FingertipBaseline().fit(tr)
+        control = None
+        if controls:
+            control = Pointer(shuffled_control(tr, "edge", cfg, split.seed + k).net,
+                              shuffled_control(tr, "flow", cfg, split.seed + k).net, Thresholds())
+        sets = {"actors": test_actor & ~band & ~family, "angle_band": band & ~test_actor,
+                "family": family & ~test_actor & ~band}
+        fold = {"fold": k, "held_out_actors": [int(a) for a in actors], "train_frames": int(train_rows.sum())}
+        for name, rows in sets.items():
+            if rows.any():
+                fold[name] = score(pointer, frames.select(rows), baseline, split, control)
+        results.append(fold)
+        log.info("fold %d done", k)
+    return {"folds": results, "split": {"folds": split.folds, "band_deg": list(split.band_deg),
+                                        "family": split.family, "motion_px": split.motion_px}}

@@ -1,0 +1,158 @@
+"""Training both networks: the paper's schedule as an option, early stopping on validation as the default.
+
+Why two schedules: the paper trained 10000 epochs at learning rate 0.05 (PyBrain's BackpropTrainer: online
+per-sample updates, shuffled each epoch, no momentum, error 1/2 sum (t - y)^2) on ~2500 frames from only 104
+videos, a regime that overfits. The default instead holds out whole gestures as a validation set, trains with
+Adam on mini-batches and keeps the weights of the best validation epoch.
+
+Which frames teach what (see `targets`): both nets learn the rectified cosine code of the truth angle on
+pointing frames; frames where nobody points (no hand, rest) teach silence (all-zero outputs), so strength can
+tell "no gesture". The flow net's target is also scaled by how much the hand moved, so a still hand (rest, hold)
+teaches its bias to stay near zero instead of "pointing" at rest.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from .frames import Frames
+from .networks import PointingNet, build
+from .tuning import encode
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How to train one network. `schedule` is "early-stop" (default) or "paper" (online SGD, fixed epochs)."""
+
+    schedule: str = field(default="early-stop", metadata={"help": "early-stop | paper"})
+    lr: float = field(default=3e-3, metadata={"help": "learning rate (the paper: 0.05 with online SGD)"})
+    epochs: int = field(default=400, metadata={"help": "max epochs (paper: 10000)"})
+    batch_size: int = field(default=32, metadata={"help": "mini-batch size (paper schedule: 1)"})
+    patience: int = field(default=30, metadata={"help": "epochs without validation gain before stopping"})
+    val_fraction: float = field(default=0.2, metadata={"help": "share of training gestures held for validation"})
+    weight_decay: float = field(default=1e-5, metadata={"help": "L2 penalty of the default schedule"})
+    full_motion_px: float = field(default=4.0, metadata={"help": "flow target reaches full length at this speed"})
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.schedule not in ("early-stop", "paper"):
+            raise ValueError(f"schedule must be 'early-stop' or 'paper', got {self.schedule!r}")
+        if self.lr <= 0 or self.epochs < 1 or self.batch_size < 1 or not 0 < self.val_fraction < 1:
+            raise ValueError("lr > 0, epochs >= 1, batch_size >= 1 and 0 < val_fraction < 1 are required")
+
+    @staticmethod
+    def paper(epochs: int = 10000, seed: int = 0) -> TrainConfig:
+        return TrainConfig(schedule="paper", lr=0.05, epochs=epochs, batch_size=1, weight_decay=0.0, seed=seed)
+
+
+def targets(frames: Frames, kind: str, full_motion_px: float = 4.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(inputs, targets (N,8), used-row mask) for the `kind` net. Retract frames are never used.
+
+    Edge: pointing frames -> code(angle); no-hand and rest frames -> zeros. Flow: only frames with valid flow;
+    transport frames -> code(angle) * min(1, motion/full_motion_px); rest, hold and no-hand frames -> zeros.
+    """
+    pointing = frames.pointing
+    quiet = frames.is_phase("none", "rest")
+    code = np.zeros((len(frames), 8), dtype=np.float32)
+    code[pointing] = encode(frames.angle_rad[pointing])
+    if kind == "edge":
+        used = pointing | quiet
+        return frames.edges[used], code[used], used
+    if kind == "flow":
+        transport = frames.is_phase("transport") & pointing
+        gain = np.clip(np.nan_to_num(frames.motion_px) / full_motion_px, 0.0, 1.0).astype(np.float32)
+        code = code * np.where(transport, gain, 0.0)[:, None]
+        used = frames.flow_valid & (pointing | quiet)
+        return frames.flow[used], code[used], used
+    raise ValueError(f"kind must be 'edge' or 'flow', got {kind!r}")
+
+
+def split_gestures(gesture_ids: np.ndarray, fraction: float, seed: int) -> np.ndarray:
+    """A validation mask holding out `fraction` of the distinct gestures (never single frames)."""
+    unique = np.unique(gesture_ids)
+    rng = np.random.default_rng(seed)
+    n_val = max(1, round(fraction * len(unique))) if len(unique) > 1 else 0
+    held = rng.choice(unique, size=n_val, replace=False)
+    return np.isin(gesture_ids, held)
+
+
+def _loss(net: PointingNet, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """PyBrain's error: 1/2 sum over outputs of (t - y)^2, averaged over the samples of the batch."""
+    return 0.5 * ((net(x) - t) ** 2).sum(dim=1).mean()
+
+
+@dataclass
+class TrainResult:
+    net: PointingNet
+    history: list[dict[str, float]]
+    best_epoch: int
+    seconds: float
+    config: dict[str, Any]
+
+
+def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: bool = False) -> TrainResult:
+    """Train a fresh `kind` net on `frames`; validation gestures are drawn from `frames` itself."""
+    cfg = cfg or TrainConfig()
+    torch.manual_seed(cfg.seed)
+    x_all, t_all, used = targets(frames, kind, cfg.full_motion_px)
+    if len(x_all) < 2:
+        raise ValueError(f"not enough usable frames to train the {kind} net ({len(x_all)})")
+    val = split_gestures(frames.gesture[used], cfg.val_fraction, cfg.seed)
+    x_tr, t_tr = torch.from_numpy(x_all[~val]), torch.from_numpy(t_all[~val])
+    x_va, t_va = torch.from_numpy(x_all[val]), torch.from_numpy(t_all[val])
+    net = build(kind, seed=cfg.seed)
+    if cfg.schedule == "paper":
+        opt: torch.optim.Optimizer = torch.optim.SGD(net.parameters(), lr=cfg.lr)
+    else:
+        opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    gen = torch.Generator().manual_seed(cfg.seed)
+    best, best_epoch, best_state, history = float("inf"), 0, None, []
+    start = time.perf_counter()
+    bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {kind}", disable=not progress, leave=False)
+    for epoch in bar:
+        net.train()
+        order = torch.randperm(len(x_tr), generator=gen)
+        total = 0.0
+        for i in range(0, len(order), cfg.batch_size):
+            idx = order[i : i + cfg.batch_size]
+            opt.zero_grad()
+            loss = _loss(net, x_tr[idx], t_tr[idx])
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(idx)
+        net.eval()
+        with torch.no_grad():
+            val_loss = float(_loss(net, x_va, t_va)) if len(x_va) else float("nan")
+        history.append({"epoch": epoch, "train": total / len(x_tr), "val": val_loss})
+        bar.set_postfix(train=f"{total / len(x_tr):.4f}", val=f"{val_loss:.4f}")
+        if cfg.schedule == "paper" or not len(x_va):
+            continue
+        if val_loss < best - 1e-6:
+            best, best_epoch = val_loss, epoch
+            best_state = {k: v.clone() for k, v in net.state_dict().items()}
+        elif epoch - best_epoch >= cfg.patience:
+            break
+    if best_state is not None:
+        net.load_state_dict(best_state)
+    else:
+        best_epoch = len(history)
+    net.eval()
+    seconds = time.perf_counter() - start
+    log.info("%s net: %d epochs, best %d, %.1f s", kind, len(history), best_epoch, seconds)
+    return TrainResult(net, history, best_epoch, seconds, {**asdict(cfg), "kind": kind,
+                                                           "train_rows": len(x_tr), "val_rows": len(x_va)})
+
+
+def predict(net: PointingNet, x: np.ndarray) -> np.ndarray:
+    """(N, inputs) -> (N, 8) outputs, no gradient."""
+    with torch.no_grad():
+        return net(torch.as_tensor(np.asarray(x, dtype=np.float32))).numpy()
