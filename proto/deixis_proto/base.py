@@ -22,8 +22,8 @@ class Stamp(msgspec.Struct, frozen=True):
 
     def __post_init__(self) -> None:
         if self.seq < 0:
-            raise ValueError("stamp.seq must be >= 0")
-        finite("stamp.sim_time_s", self.sim_time_s)
+            raise ValueError("seq must be >= 0")
+        finite("sim_time_s", self.sim_time_s)
 
 
 class Message(msgspec.Struct, kw_only=True):

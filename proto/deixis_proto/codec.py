@@ -42,18 +42,21 @@ def decode(payload: bytes | bytearray | memoryview, cls: type[M], key: str = "?"
         return dec.decode(payload)
     except msgspec.ValidationError as e:
         text = str(e)
+        where = "$"
         if " - at `" in text:
-            problem, _, where = text.rpartition(" - at `")
-            return _raise(key, cls, where.rstrip("`"), problem)
-        return _raise(key, cls, _field_of(text), text)
+            text, _, at = text.rpartition(" - at `")
+            where = at.rstrip("`")
+        head = _field_of(text)
+        return _raise(key, cls, f"{where}.{head}" if head else where, text)
     except msgspec.DecodeError as e:
         return _raise(key, cls, "$", f"not msgpack: {e}")
 
 
 def _field_of(text: str) -> str:
+    """The field a __post_init__ message names first (`values[0] must be ...`), or '' for msgspec's own."""
     head = text.split(" ", 1)[0].rstrip(":")
-    if not head or head in ("Expected", "Object", "Invalid") or not (head[0].isalpha() or head[0] == "$"):
-        return "$"
+    if not head or head in ("Expected", "Object", "Invalid") or not head[0].isalpha():
+        return ""
     return head
 
 
