@@ -17,6 +17,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
+
 from deixis_proto import CameraFrame, Stamp, StepAck, Topic
 
 from .bus import Bus

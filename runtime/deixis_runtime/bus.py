@@ -16,6 +16,7 @@ from typing import Any, Generic, TypeVar
 
 import msgpack
 import zenoh
+
 from deixis_proto import DEFAULT_PREFIX, DecodeError, Message, Topic, decode, encode, encoding_of
 
 from .config import BusConfig

@@ -126,11 +126,17 @@ def coerce(value: Any, tp: Any, where: str) -> Any:
         if tp is int:
             if isinstance(value, bool) or (isinstance(value, float) and not value.is_integer()):
                 raise ValueError(f"not an integer: {value!r}")
-            return int(value)
+            try:
+                return int(value)
+            except ValueError:
+                raise ValueError(f"not an integer: {value!r}") from None
         if tp is float:
             if isinstance(value, bool):
                 raise ValueError(f"not a number: {value!r}")
-            return float(value)
+            try:
+                return float(value)
+            except ValueError:
+                raise ValueError(f"not a number: {value!r}") from None
         if tp is str:
             if not isinstance(value, str | int | float):
                 raise ValueError(f"not a string: {value!r}")
