@@ -9,6 +9,7 @@ count it and go on.
 from __future__ import annotations
 
 import numpy as np
+
 from deixis_proto import CameraFrame, Stamp
 
 CHANNELS = {"rgb8": 3, "bgr8": 3, "mono8": 1}

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+
 from deixis_proto import DetectedObject
 
 from .colour import ColourRange, parse_ranges

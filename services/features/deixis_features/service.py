@@ -1,0 +1,117 @@
+"""The features service: camera frames in, the fovea's edge and flow features out, one of each per frame.
+
+Why its shape: frames arrive newest-only (a slow consumer skips rather than queues), so a skipped or rejected
+frame leaves a gap in `seq`; the `FlowTracker` then answers "no flow" (FlowFeatures(valid=False)) for the next
+frame instead of matching across the gap. Each processed frame gets exactly one EdgeFeatures and one
+FlowFeatures, both carrying the frame's stamp.
+
+A frame of the wrong size or encoding is rejected: it is counted (`rejected` on the camera key, and
+`frames_rejected` in `deixis status`), logged with its reason (rate-limited), and answered with nothing, since
+no feature of it exists; the service goes on with the next frame. Only this module knows the bus.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from deixis_camera.frames import FrameRejected, frame_to_rgb
+from deixis_proto import CAMERA, EDGES, FLOW, CameraFrame, EdgeFeatures, FlowFeatures
+from deixis_runtime import Service, ServiceConfig
+
+from .edges import edge_features
+from .flow import FlowTracker
+from .params import FeatureParams
+
+_D = FeatureParams()
+
+
+@dataclass(frozen=True)
+class FeaturesConfig(ServiceConfig):
+    """The frames accepted and the feature parameters (see deixis_features.params.FeatureParams)."""
+
+    width_px: int = field(default=320, metadata={"help": "frame width accepted; other sizes are rejected"})
+    height_px: int = field(default=240, metadata={"help": "frame height accepted; other sizes are rejected"})
+    encodings: tuple[str, ...] = field(default=("rgb8", "bgr8"), metadata={"help": "frame encodings accepted"})
+    fovea_px: int = field(default=_D.fovea_px, metadata={"help": "side of the central fovea, 7 receptive fields"})
+    rf_px: int = field(default=_D.rf_px, metadata={"help": "side of a receptive field"})
+    blur_sigma_px: float = field(default=_D.blur_sigma_px, metadata={"help": "Gaussian blur before Sobel"})
+    edge_threshold: float = field(
+        default=_D.edge_threshold, metadata={"help": "gradient magnitude of an edge pixel (sharp step ~0.8)"}
+    )
+    edge_nms: bool = field(default=_D.edge_nms, metadata={"help": "thin edges by non-maximum suppression"})
+    search_radius_px: int = field(default=_D.search_radius_px, metadata={"help": "flow search radius R"})
+    texture_min_var: float = field(
+        default=_D.texture_min_var, metadata={"help": "grey variance (on 0..1) below which a block has no flow"}
+    )
+    match_min_gain: float = field(
+        default=_D.match_min_gain, metadata={"help": "NCC gain over d=0 needed to report a displacement"}
+    )
+    subpixel: bool = field(default=_D.subpixel, metadata={"help": "parabolic sub-pixel displacement"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.width_px < self.fovea_px or self.height_px < self.fovea_px:
+            raise ValueError(f"width_px x height_px ({self.width_px}x{self.height_px}) must hold the "
+                             f"{self.fovea_px} px fovea")
+        bad = [e for e in self.encodings if e not in ("rgb8", "bgr8", "mono8")]
+        if bad or not self.encodings:
+            raise ValueError(f"encodings must be some of rgb8, bgr8, mono8, got {self.encodings}")
+        FeatureParams.from_mapping(self)  # the feature parameters' own checks
+
+    @property
+    def params(self) -> FeatureParams:
+        return FeatureParams.from_mapping(self)
+
+
+class FeaturesService(Service):
+    """CAMERA -> EDGES + FLOW, one of each per accepted frame, stamped with the frame's stamp."""
+
+    name = "features"
+    config_cls = FeaturesConfig
+    config: FeaturesConfig
+
+    def setup(self) -> None:
+        self.params = self.config.params
+        self.tracker = FlowTracker(self.params)
+        self.edges_out = self.bus.publisher(EDGES)
+        self.flow_out = self.bus.publisher(FLOW)
+        self.frames = self.bus.mailbox(CAMERA)
+        self.camera_key = self.bus.key(CAMERA)
+        self.processed = 0
+        self.rejected = 0
+
+    def run(self) -> None:
+        while not self.stopping.is_set():
+            frame = self.frames.get(timeout_s=0.1)
+            if frame is None:
+                continue
+            try:
+                self.handle(frame)
+            except Exception:  # a bug on one frame must not take the service down
+                self.bus.counters.add(self.camera_key, "errors")
+                self.log.exception("features: frame %d failed; going on", frame.stamp.seq)
+                self.tracker.reset()
+
+    def handle(self, frame: CameraFrame) -> None:
+        """Answer one frame: edges and flow (or "no flow"), or a counted, logged rejection."""
+        cfg = self.config
+        try:
+            rgb = frame_to_rgb(frame, cfg.width_px, cfg.height_px, cfg.encodings)
+        except FrameRejected as e:
+            self.rejected += 1
+            self.bus.counters.add(self.camera_key, "rejected")
+            self.bus.rejections.warning(f"{self.camera_key}:frame", f"features: rejected: {e}")
+            self.tracker.reset()
+            return
+        edges = edge_features(rgb, self.params)
+        flow = self.tracker.update(rgb, frame.stamp.seq)
+        self.edges_out.put(EdgeFeatures(stamp=frame.stamp, values=edges.tolist()))
+        if flow is None:
+            self.flow_out.put(FlowFeatures(stamp=frame.stamp, valid=False))
+        else:
+            self.flow_out.put(FlowFeatures(stamp=frame.stamp, valid=True, values=flow.tolist()))
+        self.processed += 1
+
+    def info(self) -> dict[str, Any]:
+        return {**super().info(), "frames_processed": self.processed, "frames_rejected": self.rejected}

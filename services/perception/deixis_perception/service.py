@@ -1,0 +1,94 @@
+"""The perception service: camera frames in, the objects seen by colour out, one Objects per frame.
+
+Each accepted frame is answered with exactly one `Objects` stamped with the frame's stamp; an empty list is the
+explicit "nothing seen". A frame of the wrong size or encoding (mono8 has no colour to mask) is rejected: it is
+counted (`rejected` on the camera key, and `frames_rejected` in `deixis status`), logged with its reason
+(rate-limited) and answered with nothing, since nothing was looked at; the service goes on. Only this module
+knows the bus.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from deixis_camera.frames import FrameRejected, frame_to_rgb
+from deixis_proto import CAMERA, OBJECTS, CameraFrame, Objects
+from deixis_runtime import Service, ServiceConfig
+
+from .detector import PerceptionParams, detect_objects
+
+_D = PerceptionParams()
+
+
+@dataclass(frozen=True)
+class PerceptionConfig(ServiceConfig):
+    """The frames accepted and the objects to find (see deixis_perception.detector.PerceptionParams)."""
+
+    width_px: int = field(default=320, metadata={"help": "frame width accepted; 0 accepts any width"})
+    height_px: int = field(default=240, metadata={"help": "frame height accepted; 0 accepts any height"})
+    encodings: tuple[str, ...] = field(default=("rgb8", "bgr8"), metadata={"help": "colour encodings accepted"})
+    objects: tuple[str, ...] = field(
+        default=_D.objects, metadata={"help": "objects as name:hLO-HI:sLO-HI:vLO-HI (OpenCV HSV, hue 0..179)"}
+    )
+    open_px: int = field(default=_D.open_px, metadata={"help": "opening disc that removes specks (0: none)"})
+    close_px: int = field(default=_D.close_px, metadata={"help": "closing disc that fills highlights (0: none)"})
+    min_area_px: float = field(default=_D.min_area_px, metadata={"help": "smallest blob reported"})
+    max_blobs: int = field(default=_D.max_blobs, metadata={"help": "blobs reported per object, largest first"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.width_px < 0 or self.height_px < 0:
+            raise ValueError(f"width_px and height_px must be >= 0, got {self.width_px}x{self.height_px}")
+        bad = [e for e in self.encodings if e not in ("rgb8", "bgr8")]
+        if bad or not self.encodings:
+            raise ValueError(f"encodings must be some of rgb8, bgr8 (colour is needed), got {self.encodings}")
+        self.params  # noqa: B018  (the detector's own checks, at load time)
+
+    @property
+    def params(self) -> PerceptionParams:
+        return PerceptionParams(objects=self.objects, open_px=self.open_px, close_px=self.close_px,
+                                min_area_px=self.min_area_px, max_blobs=self.max_blobs)
+
+
+class PerceptionService(Service):
+    """CAMERA -> OBJECTS, one per accepted frame, stamped with the frame's stamp."""
+
+    name = "perception"
+    config_cls = PerceptionConfig
+    config: PerceptionConfig
+
+    def setup(self) -> None:
+        self.params = self.config.params
+        self.out = self.bus.publisher(OBJECTS)
+        self.frames = self.bus.mailbox(CAMERA)
+        self.camera_key = self.bus.key(CAMERA)
+        self.processed = 0
+        self.rejected = 0
+
+    def run(self) -> None:
+        while not self.stopping.is_set():
+            frame = self.frames.get(timeout_s=0.1)
+            if frame is None:
+                continue
+            try:
+                self.handle(frame)
+            except Exception:  # a bug on one frame must not take the service down
+                self.bus.counters.add(self.camera_key, "errors")
+                self.log.exception("perception: frame %d failed; going on", frame.stamp.seq)
+
+    def handle(self, frame: CameraFrame) -> None:
+        """Answer one frame with the objects seen in it, or count and log its rejection."""
+        cfg = self.config
+        try:
+            rgb = frame_to_rgb(frame, cfg.width_px or None, cfg.height_px or None, cfg.encodings)
+        except FrameRejected as e:
+            self.rejected += 1
+            self.bus.counters.add(self.camera_key, "rejected")
+            self.bus.rejections.warning(f"{self.camera_key}:frame", f"perception: rejected: {e}")
+            return
+        self.out.put(Objects(stamp=frame.stamp, objects=detect_objects(rgb, self.params)))
+        self.processed += 1
+
+    def info(self) -> dict[str, Any]:
+        return {**super().info(), "frames_processed": self.processed, "frames_rejected": self.rejected}
