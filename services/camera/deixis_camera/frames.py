@@ -16,7 +16,12 @@ CHANNELS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
 
 
 class FrameRejected(ValueError):
-    """A well-formed frame that this consumer cannot use (wrong size, wrong encoding); str() says why."""
+    """A well-formed frame that this consumer cannot use; `reason` is "encoding", "size" or "data", str() the
+    whole story (which frame, what it was, what is accepted)."""
+
+    def __init__(self, reason: str, text: str) -> None:
+        super().__init__(text)
+        self.reason = reason
 
 
 def frame_to_rgb(
@@ -31,14 +36,14 @@ def frame_to_rgb(
     accepted only if listed, and then repeated into three equal channels.
     """
     if frame.encoding not in encodings:
-        raise FrameRejected(f"frame {frame.stamp.seq}: encoding {frame.encoding!r} is not accepted here "
+        raise FrameRejected("encoding", f"frame {frame.stamp.seq}: encoding {frame.encoding!r} is not accepted here "
                             f"(accepted: {', '.join(encodings)})")
     if (width is not None and frame.width != width) or (height is not None and frame.height != height):
-        raise FrameRejected(f"frame {frame.stamp.seq}: size {frame.width}x{frame.height} px, expected "
+        raise FrameRejected("size", f"frame {frame.stamp.seq}: size {frame.width}x{frame.height} px, expected "
                             f"{width}x{height}")
     ch = CHANNELS[frame.encoding]
     if len(frame.data) != frame.width * frame.height * ch:
-        raise FrameRejected(f"frame {frame.stamp.seq}: {len(frame.data)} bytes do not hold "
+        raise FrameRejected("data", f"frame {frame.stamp.seq}: {len(frame.data)} bytes do not hold "
                             f"{frame.width}x{frame.height} {frame.encoding}")
     img = np.frombuffer(frame.data, dtype=np.uint8).reshape(frame.height, frame.width, ch)
     if frame.encoding == "bgr8":

@@ -101,7 +101,7 @@ class FeaturesService(Service):
         except FrameRejected as e:
             self.rejected += 1
             self.bus.counters.add(self.camera_key, "rejected")
-            self.bus.rejections.warning(f"{self.camera_key}:frame", f"features: rejected: {e}")
+            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"features: rejected: {e}")
             self.tracker.reset()
             return
         edges = edge_features(rgb, self.params)

@@ -85,7 +85,7 @@ class PerceptionService(Service):
         except FrameRejected as e:
             self.rejected += 1
             self.bus.counters.add(self.camera_key, "rejected")
-            self.bus.rejections.warning(f"{self.camera_key}:frame", f"perception: rejected: {e}")
+            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"perception: rejected: {e}")
             return
         self.out.put(Objects(stamp=frame.stamp, objects=detect_objects(rgb, self.params)))
         self.processed += 1

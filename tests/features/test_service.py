@@ -1,0 +1,88 @@
+"""The features service on a real loopback Zenoh router: one EDGES and one FLOW per frame, same stamp; 'no flow'
+first and after a gap; frames of the wrong size or encoding rejected, counted, and the service goes on."""
+
+from __future__ import annotations
+
+import logging
+
+import cv2
+import numpy as np
+
+from deixis_camera.frames import rgb_to_frame
+from deixis_features import FeatureParams, FlowTracker, edge_features
+from deixis_features.service import FeaturesConfig, FeaturesService
+from deixis_proto import CAMERA, EDGES, FLOW, CameraFrame, Stamp
+from deixis_runtime.testing import Recorder, loopback, running, wait_for
+
+W, H = 320, 240
+
+
+def frame_at(x: int, seed: int = 4) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    tex = cv2.GaussianBlur((rng.random((100, 100)) * 255).astype(np.uint8), (0, 0), 1.2)
+    img = np.full((H, W, 3), 128, np.uint8)
+    img[70:170, x:x + 100] = tex[:, :, None]
+    return img
+
+
+def stamp(seq: int) -> Stamp:
+    return Stamp(seq=seq, sim_time_s=seq / 30)
+
+
+def send(pub, frame: CameraFrame, recorders: list[Recorder], timeout_s: float = 5.0) -> None:
+    """Publish `frame` and wait until every recorder holds an answer stamped with it (re-sent while routes
+    form, which only the first frame needs)."""
+    def answered() -> bool:
+        return all(any(m.stamp == frame.stamp for m in r.messages) for r in recorders)
+    wait_for(lambda: answered() or pub.put(frame), timeout_s, interval_s=0.05, what=f"answer to {frame.stamp}")
+
+
+def test_edges_and_flow_per_frame(caplog) -> None:
+    caplog.set_level(logging.WARNING)
+    frames = {seq: frame_at(90 + 3 * seq) for seq in (0, 1, 2, 4, 6, 7)}
+    with loopback() as net:
+        edges, flow = Recorder(net.bus("rec"), EDGES), Recorder(net.bus("rec2"), FLOW)
+        pub = net.bus("cam").publisher(CAMERA)
+        with running(FeaturesService, net.bus("features")) as svc:
+            for seq in (0, 1, 2, 4):
+                send(pub, rgb_to_frame(frames[seq], stamp(seq)), [edges, flow])
+            # a frame of the wrong size and one of the wrong encoding: no answer, counted, logged
+            pub.put(rgb_to_frame(cv2.resize(frames[4], (640, 480)), stamp(5)))
+            wait_for(lambda: svc.rejected == 1, what="the 640x480 frame rejected")
+            pub.put(rgb_to_frame(frames[4], stamp(5), encoding="mono8"))
+            wait_for(lambda: svc.rejected == 2, what="the mono8 frame rejected")
+            net.buses[0].session.put(net.buses[0].key(CAMERA), b"\x93not a frame")
+            wait_for(lambda: svc.bus.counters.get(svc.camera_key, "rejected") == 3, what="junk rejected")
+            for seq in (6, 7):
+                send(pub, rgb_to_frame(frames[seq], stamp(seq), encoding="bgr8"), [edges, flow])
+            info = svc.info()
+        assert not svc.failed
+
+    assert [m.stamp.seq for m in edges.messages] == [0, 1, 2, 4, 6, 7]
+    assert [m.stamp.seq for m in flow.messages] == [0, 1, 2, 4, 6, 7]
+    assert [m.valid for m in flow.messages] == [False, True, True, False, False, True]
+    assert all(m.values == [] for m in flow.messages if not m.valid)
+    p = FeatureParams()
+    for m in edges.messages:
+        np.testing.assert_allclose(m.values, edge_features(frames[m.stamp.seq], p), atol=1e-6)
+    tr = FlowTracker(p)
+    tr.update(frames[0], 0)
+    np.testing.assert_allclose(flow.messages[1].values, tr.update(frames[1], 1), atol=1e-6)
+    rightward = np.asarray(flow.messages[1].values).reshape(49, 8)
+    assert rightward[:, 0].max() > 0.3 and rightward[:, 4].max() == 0.0
+    assert info["frames_processed"] == 6 and info["frames_rejected"] == 2
+    text = caplog.text
+    assert "size 640x480 px, expected 320x240" in text and "encoding 'mono8' is not accepted" in text
+
+
+def test_config_is_checked() -> None:
+    import pytest
+
+    from deixis_runtime.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match="search_radius_px"):
+        load_config(FeaturesConfig, ["--search-radius-px", "0"], "features", env={})
+    with pytest.raises(ConfigError, match="encodings"):
+        load_config(FeaturesConfig, ["--encodings", "yuv"], "features", env={})
+    cfg = load_config(FeaturesConfig, ["--edge-threshold", "0.2"], "features", env={})
+    assert cfg.params.edge_threshold == 0.2

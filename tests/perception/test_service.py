@@ -1,0 +1,68 @@
+"""The perception service on a real loopback Zenoh router: one Objects per frame with the frame's stamp, an empty
+list when nothing is seen, and frames it cannot use rejected, counted, logged, the service going on."""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from deixis_camera.frames import rgb_to_frame
+from deixis_perception.service import PerceptionConfig, PerceptionService
+from deixis_proto import CAMERA, OBJECTS, Stamp
+from deixis_runtime.config import ConfigError, load_config
+from deixis_runtime.testing import Recorder, loopback, running, wait_for
+
+W, H = 320, 240
+
+
+def table(ball_xy: tuple[int, int] | None) -> np.ndarray:
+    img = np.full((H, W, 3), (185, 165, 135), np.uint8)
+    if ball_xy is not None:
+        cv2.circle(img, ball_xy, 10, (20, 40, 205), -1, cv2.LINE_AA)
+    return img
+
+
+def test_objects_per_frame(caplog) -> None:
+    caplog.set_level(logging.WARNING)
+    with loopback() as net:
+        rec = Recorder(net.bus("rec"), OBJECTS)
+        pub = net.bus("cam").publisher(CAMERA)
+
+        def send(img: np.ndarray, seq: int, encoding: str = "rgb8") -> None:
+            f = rgb_to_frame(img, Stamp(seq=seq, sim_time_s=seq / 30), encoding=encoding)
+            wait_for(lambda: any(m.stamp == f.stamp for m in rec.messages) or pub.put(f), 5, 0.05, f"answer {seq}")
+
+        with running(PerceptionService, net.bus("perception")) as svc:
+            send(table((80, 200)), 0)
+            send(table(None), 1)
+            pub.put(rgb_to_frame(table((80, 200)), Stamp(seq=2, sim_time_s=0.1), encoding="mono8"))
+            wait_for(lambda: svc.rejected == 1, what="mono8 rejected")
+            pub.put(rgb_to_frame(np.zeros((120, 160, 3), np.uint8), Stamp(seq=3, sim_time_s=0.1)))
+            wait_for(lambda: svc.rejected == 2, what="160x120 rejected")
+            send(table((250, 100)), 4, encoding="bgr8")
+        assert not svc.failed
+
+    seen = {m.stamp.seq: m.objects for m in rec.messages}
+    assert sorted(seen) == [0, 1, 4]
+    (ball,) = seen[0]
+    assert ball.name == "ball" and not ball.above_midline
+    assert abs(ball.angle_rad - math.atan2(119.5 - 200, 80 - 159.5)) < 0.01
+    assert seen[1] == []
+    (high,) = seen[4]
+    assert high.above_midline and high.angle_rad > 0
+    assert svc.bus.counters.get(svc.camera_key, "rejected") == 2
+    assert "encoding 'mono8' is not accepted" in caplog.text and "size 160x120 px" in caplog.text
+
+
+def test_config_is_checked() -> None:
+    with pytest.raises(ConfigError, match="colour range"):
+        load_config(PerceptionConfig, ["--objects", "ball:q1-2"], "perception", env={})
+    with pytest.raises(ConfigError, match="colour is needed"):
+        load_config(PerceptionConfig, ["--encodings", "mono8"], "perception", env={})
+    cfg = load_config(PerceptionConfig, [], "perception",
+                      env={"DEIXIS_PERCEPTION_OBJECTS": "ball:h100-130,cup:h170-8:s100-255"})
+    assert list(cfg.params.ranges) == ["ball", "cup"]
