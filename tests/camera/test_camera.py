@@ -1,0 +1,99 @@
+"""The camera service on a real video file that the test writes with OpenCV (MJPG in .avi), through a real
+loopback Zenoh router: frames arrive resized, in RGB order, stamped in sequence, at the file's rate, looping."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from deixis_camera.frames import frame_to_rgb
+from deixis_camera.service import CameraConfig, CameraService
+from deixis_camera.source import VideoSource, parse_source
+from deixis_proto import CAMERA
+from deixis_runtime.config import ConfigError, load_config
+from deixis_runtime.testing import Recorder, loopback, running, wait_for
+
+
+def write_video(path: Path, n: int, fps: float = 20.0, size: tuple[int, int] = (640, 480)) -> Path:
+    """Frame i: dark grey, a red square top-left (BGR red), a white bar whose x is 40 + 20 * i (at 640 px)."""
+    w, h = size
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (w, h))
+    assert vw.isOpened(), "OpenCV cannot write MJPG/avi here"
+    for i in range(n):
+        img = np.full((h, w, 3), 40, np.uint8)
+        img[20:120, 20:120] = (0, 0, 255)  # BGR: red
+        x = 40 + 20 * i
+        img[200:400, x:x + 30] = 255
+        vw.write(img)
+    vw.release()
+    return path
+
+
+def bar_x(rgb: np.ndarray) -> float:
+    """Centre column of the white bar in a 320x240 frame (it spans rows 100..200 there)."""
+    cols = np.flatnonzero(rgb[150, :, 1] > 200)
+    return float(cols.mean())
+
+
+def test_source_reads_resizes_and_orders_rgb(tmp_path: Path) -> None:
+    path = write_video(tmp_path / "clip.avi", 6)
+    src = VideoSource(str(path), 320, 240)
+    assert src.open() and src.fps == pytest.approx(20.0)
+    frames = [src.read() for _ in range(7)]
+    assert frames[-1] is None and all(f is not None and f.shape == (240, 320, 3) for f in frames[:6])
+    r, g, b = frames[0][35, 35].astype(int)
+    assert r > 200 and g < 60 and b < 60  # red stays red: BGR was turned into RGB
+    assert [round(bar_x(f)) for f in frames[:6]] == [round((40 + 20 * i + 14.5) / 2) for i in range(6)]
+    src.close()
+
+
+def test_service_publishes_the_file(tmp_path: Path) -> None:
+    path = write_video(tmp_path / "clip.avi", 10, fps=25.0)
+    with loopback() as net:
+        rec = Recorder(net.bus("rec"), CAMERA)
+        t0 = time.monotonic()
+        with running(CameraService, net.bus("camera"), source=str(path)) as svc:
+            frames = rec.wait(10, timeout_s=10)
+            elapsed = time.monotonic() - t0
+            wait_for(lambda: svc.finished, what="end of file")
+            assert svc.info()["frames_published"] == 10
+        assert not svc.failed
+    assert len(rec.messages) == 10
+    assert [f.stamp.seq for f in frames] == list(range(10))
+    assert [f.stamp.sim_time_s for f in frames] == pytest.approx([i / 25 for i in range(10)])
+    assert all((f.width, f.height, f.encoding, f.camera) == (320, 240, "rgb8", "left") for f in frames)
+    xs = [bar_x(frame_to_rgb(f, 320, 240)) for f in frames]
+    assert np.allclose(np.diff(xs), 10, atol=1)  # the bar moves 20 px per frame at 640 px: 10 px at 320
+    assert elapsed > 9 / 25 * 0.8  # paced at the file's 25 fps, not as fast as it decodes
+
+
+def test_service_loops_and_keeps_counting(tmp_path: Path) -> None:
+    path = write_video(tmp_path / "short.avi", 4)
+    with loopback() as net:
+        rec = Recorder(net.bus("rec"), CAMERA)
+        with running(CameraService, net.bus("camera"), source=str(path), loop=True, rate_hz=100,
+                     width_px=160, height_px=120, encoding="bgr8") as svc:
+            frames = rec.wait(11, timeout_s=10)
+        assert svc.source.loops >= 2 and not svc.finished
+    assert [f.stamp.seq for f in frames[:11]] == list(range(11))
+    rgb = [frame_to_rgb(f, 160, 120) for f in frames[:11]]
+    assert all(f.encoding == "bgr8" and f.width == 160 for f in frames[:11])
+    np.testing.assert_allclose(rgb[8].astype(float), rgb[0].astype(float), atol=2)  # frame 8 is frame 0 again
+    assert rgb[1][17, 17, 0] > 200 and rgb[1][17, 17, 2] < 60  # red still red through bgr8
+
+
+def test_bad_sources_are_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="no such video file"):
+        load_config(CameraConfig, ["--source", str(tmp_path / "missing.avi")], "camera", env={})
+    with pytest.raises(ConfigError, match="encoding"):
+        load_config(CameraConfig, ["--encoding", "yuv"], "camera", env={})
+    assert parse_source("2") == 2 and parse_source("rtsp://host/stream") == "rtsp://host/stream"
+    junk = tmp_path / "junk.avi"
+    junk.write_bytes(b"this is not a video")
+    with loopback() as net, pytest.raises(ValueError, match="cannot read"):
+        with running(CameraService, net.bus("camera"), source=str(junk)):
+            pass
