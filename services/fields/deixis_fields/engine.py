@@ -1,0 +1,281 @@
+"""The dynamic field engine: fields and nodes of a model file, integrated over a batch of trials at once.
+
+Why this shape: the IOWA appendix's complaints about COSIVINA (implicit update order, one Python dispatch per
+element, no batch axis) are answered by compiling the model into a handful of dense arrays. All elements live
+in one state vector of D = Σ sizes per trial, so each step is a few whole-array operations:
+
+1. outputs f = σ(β·u) for every element at once;
+2. the saccade detector reads f(r) and f(s) (before integrating, as in IOWA);
+3. inputs: h + timed stimuli (gated off during a saccade where declared) + one matrix product per field
+   source (kernel couplings with their foveal mask and global term, field → node sums, all folded into it)
+   + one product for every node source (node → field patterns, node → node weights);
+4. states: u += Δt/τ·(−u + inputs) + q·√Δt·(G_σq ∗ ξ).
+
+Noise comes from one numpy Generator per trial, seeded `default_rng([seed, trial])` and drawn in chunks of a
+fixed number of steps, so trial k of a batch sees exactly the noise of trial k run alone: a batch is a loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernels
+from .protocol import Saccade, Stimulus
+from .spec import ModelSpec, SpecError
+
+NOISE_CHUNK_STEPS = 8
+
+
+@dataclass(frozen=True)
+class SaccadeEvent:
+    """One detected saccade of one trial: onset and offset steps, IOWA amplitude and landing position."""
+
+    trial: int
+    onset: int
+    offset: int | None
+    amplitude: float | None
+    landing: float
+
+
+class Engine:
+    """A compiled model plus the state of a batch of trials (see the module docstring for the step)."""
+
+    def __init__(self, spec: ModelSpec, seeds: Sequence[int], trials: Sequence[int] | None = None,
+                 saccade: Saccade | None = None, first_saccade: bool = True, dt: float = 1.0,
+                 dtype: type = np.float64) -> None:
+        self.spec, self.dt, self.dtype = spec, float(dt), dtype
+        self.saccade = saccade or Saccade()
+        self.first_saccade = first_saccade
+        seeds = list(seeds)
+        self.trial_ids = np.arange(len(seeds)) if trials is None else np.asarray(list(trials))
+        if len(self.trial_ids) != len(seeds) or not seeds:
+            raise ValueError("need one seed per trial and at least one trial")
+        self.rngs = [np.random.default_rng([int(s), int(k)]) for s, k in zip(seeds, self.trial_ids, strict=True)]
+        self._layout()
+        self.compile()
+        self.reset()
+
+    # ---------------------------------------------------------------- build
+    def _layout(self) -> None:
+        res = self.spec.resolve()
+        self.n = int(res["space"]["samples"])
+        self.x_min, self.x_max = float(res["space"]["min"]), float(res["space"]["max"])
+        self.coords = np.linspace(self.x_min, self.x_max, self.n)
+        self.slices: dict[str, slice] = {}
+        start = 0
+        for name, el in res["elements"].items():
+            size = self.n if el["kind"] == "field" else 1
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.D = start
+        self.fields = [k for k, e in res["elements"].items() if e["kind"] == "field"]
+        self.nodes = [k for k, e in res["elements"].items() if e["kind"] == "node"]
+        self.node_idx = np.array([self.slices[k].start for k in self.nodes], dtype=np.intp)
+        for role in ("node", "motor"):
+            name = getattr(self.saccade, role)
+            if name not in self.slices:
+                raise SpecError(f"{self.spec.source}: saccade.{role} {name!r} is not an element")
+
+    def index_of(self, position: float) -> float:
+        """Fractional sample index of a position in model coordinates."""
+        return (position - self.x_min) / (self.x_max - self.x_min) * (self.n - 1)
+
+    def compile(self) -> None:
+        """Resolve the spec's numbers into the coefficient arrays; the state is kept (live parameter change)."""
+        res = self.spec.resolve()
+        dt, D, n = self.dt, self.D, self.n
+        self.inputs_spec = res["inputs"]
+        tau, h, beta, amp = (np.zeros(D) for _ in range(4))
+        noise_groups: dict[float, list[slice]] = {}
+        for name, el in res["elements"].items():
+            sl = self.slices[name]
+            if el["tau"] <= 0:
+                raise SpecError(f"{self.spec.source}: elements.{name}.tau must be > 0")
+            tau[sl], h[sl], beta[sl] = el["tau"], el["h"], el["beta"]
+            amp[sl] = el.get("noise", 0.0) * math.sqrt(dt)
+            sigma = el.get("noise_sigma", 0.0) if el["kind"] == "field" else 0.0
+            if sigma > 0 and el.get("noise", 0.0):
+                noise_groups.setdefault(sigma, []).append(sl)
+        self.rate = (dt / tau).astype(self.dtype)
+        self.h, self.beta, self.amp = h.astype(self.dtype), beta.astype(self.dtype), amp.astype(self.dtype)
+        self.noise_groups = [(sls, kernels.conv_matrix(
+            kernels.gauss_normalized(s, kernels.support_of(s)), n).astype(self.dtype))
+            for s, sls in noise_groups.items()]
+        field_w: dict[str, dict[str, np.ndarray]] = {}
+        node_w = np.zeros((len(self.nodes), D))
+        for c in res["couplings"]:
+            src, tgt, kind = c["source"], c["target"], c["kind"]
+            if kind == "kernel":
+                k = kernels.mexican_hat(c.get("c_exc", 0.0), c.get("sigma_exc", 0.0), c.get("c_inh", 0.0),
+                                        c.get("sigma_inh", 0.0),
+                                        int(c["support"]) if "support" in c else None)
+                m = kernels.conv_matrix(k, n) - c.get("c_glob", 0.0)
+                if c.get("mask_sigma", 0.0) > 0:
+                    m = kernels.foveal_mask(n, c["mask_sigma"])[:, None] * m
+            elif kind == "sum":
+                m = np.full((n, 1), c["weight"])
+            else:
+                row = self.nodes.index(src)
+                if kind == "pattern":
+                    centre = self.index_of(c["position"]) if "position" in c else (n - 1) / 2
+                    node_w[row, self.slices[tgt]] += kernels.pattern(
+                        n, c.get("offset", 0.0), c.get("amplitude", 0.0), c.get("sigma", 0.0), centre)
+                else:
+                    node_w[row, self.slices[tgt]] += c["weight"]
+                continue
+            per_src = field_w.setdefault(src, {})
+            per_src[tgt] = per_src[tgt] + m if tgt in per_src else m
+        self.node_w = node_w.astype(self.dtype)
+        self.field_w = []
+        for src, per_tgt in field_w.items():
+            tgts = list(per_tgt)
+            w = np.concatenate([per_tgt[t] for t in tgts], axis=1).astype(self.dtype)
+            cols, col = [], 0
+            for t in tgts:
+                width = self.slices[t].stop - self.slices[t].start
+                cols.append((self.slices[t], slice(col, col + width)))
+                col += width
+            self.field_w.append((self.slices[src], w, cols))
+        self.sacc_x = self.coords.astype(self.dtype)
+        self.sacc_units = kernels.offsets(n).astype(self.dtype) * self.saccade.gain
+        if getattr(self, "stimuli", None) is not None:
+            self.set_stimuli(self.stimuli)
+
+    def set_param(self, name: str, value: float) -> None:
+        """Change one named parameter live: the spec re-resolves, coefficients recompile, state stays."""
+        self.spec.set_param(name, value)
+        self.compile()
+
+    # ---------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Every activation at its resting level h, step 0, no saccade, fresh noise chunks."""
+        B = len(self.rngs)
+        self.t = 0
+        self.u = np.tile(self.h, (B, 1))
+        self.in_sacc = np.zeros(B, bool)
+        self.done = np.zeros(B, bool)
+        self.integ = np.zeros(B, self.dtype)
+        self.onset = np.full(B, -1)
+        self.offset = np.full(B, -1)
+        self.amplitude = np.full(B, np.nan)
+        self.landing = np.full(B, np.nan)
+        self.events: list[SaccadeEvent] = []
+        self._pending: dict[int, tuple[int, float]] = {}
+        self._noise = np.zeros((B, NOISE_CHUNK_STEPS, self.D), self.dtype)
+        self._k = NOISE_CHUNK_STEPS
+        self.set_stimuli([])
+
+    def select(self, keep: np.ndarray) -> None:
+        """Keep only the trials at `keep` (row indices); used to drop finished trials from a batch."""
+        keep = np.asarray(keep, dtype=np.intp)
+        for name in ("u", "in_sacc", "done", "integ", "onset", "offset", "amplitude", "landing", "_noise",
+                     "trial_ids"):
+            setattr(self, name, getattr(self, name)[keep])
+        self.rngs = [self.rngs[i] for i in keep]
+        if self.ext_supp is not None and self.ext_supp.ndim == 2:
+            self.ext_supp = self.ext_supp[keep]
+
+    @property
+    def batch(self) -> int:
+        return len(self.rngs)
+
+    def set_stimuli(self, stimuli: Sequence[Stimulus]) -> None:
+        """The external input from now on: the sum of these stimuli (replacing the previous set)."""
+        self.stimuli = list(stimuli)
+        fixed, supp = np.zeros(self.D), np.zeros(self.D)
+        for s in self.stimuli:
+            if s.input not in self.inputs_spec:
+                raise SpecError(f"{self.spec.source}: unknown input {s.input!r} "
+                                f"(known: {', '.join(self.inputs_spec)})")
+            c = self.inputs_spec[s.input]
+            sl = self.slices[c["target"]]
+            size = sl.stop - sl.start
+            if c["shape"] == "level" or size == 1:
+                pat = np.full(size, s.amplitude * c.get("amplitude", 1.0))
+            elif c["shape"] == "gauss":
+                pat = kernels.gauss_stimulus(size, s.amplitude * c["amplitude"], c["sigma"],
+                                             self.index_of(s.position))
+            else:
+                smooth = c.get("c_smooth", 1.0) * kernels.gauss_normalized(
+                    c.get("sigma_smooth", 0.0), int(c.get("support", kernels.support_of(c.get("sigma_smooth", 0)))))
+                pat = kernels.box_stimulus(size, round(self.index_of(s.position)), s.width, s.amplitude, smooth)
+            (supp if c.get("suppress_in_saccade", False) else fixed)[sl] += pat
+        self.ext_fixed = (self.h + fixed).astype(self.dtype)
+        self.ext_supp = supp.astype(self.dtype) if supp.any() else None
+
+    def outputs(self) -> np.ndarray:
+        """σ(β·u) for every element of every trial, shape (batch, D)."""
+        return 1.0 / (1.0 + np.exp(-self.beta * self.u))
+
+    def activations(self, row: int = 0) -> dict[str, np.ndarray]:
+        """One trial's activations by element name (fields: arrays of `samples`; nodes: 1-element arrays)."""
+        return {name: self.u[row, sl].copy() for name, sl in self.slices.items()}
+
+    def _refill(self) -> None:
+        C = NOISE_CHUNK_STEPS
+        for i, rng in enumerate(self.rngs):
+            self._noise[i] = rng.standard_normal((C, self.D), dtype=self.dtype)
+        for sls, g in self.noise_groups:
+            for sl in sls:
+                block = self._noise[:, :, sl]
+                self._noise[:, :, sl] = (block.reshape(-1, block.shape[-1]) @ g).reshape(block.shape)
+        self._k = 0
+
+    # ---------------------------------------------------------------- dynamics
+    def step(self, n: int = 1) -> list[SaccadeEvent]:
+        """Advance every trial by n steps; returns the saccades that ended (or, at onset, began) meanwhile."""
+        new: list[SaccadeEvent] = []
+        r_col = self.slices[self.saccade.node].start
+        s_sl = self.slices[self.saccade.motor]
+        on, off = self.saccade.onset, self.saccade.offset
+        for _ in range(n):
+            self.t += 1
+            f = 1.0 / (1.0 + np.exp(-self.beta * self.u))
+            r = f[:, r_col]
+            fs = f[:, s_sl]
+            start = (r >= on) & ~self.in_sacc & ~self.done
+            end = (r < off) & self.in_sacc
+            if start.any() or end.any():
+                self._detect(start, end, fs, new)
+            self.integ += fs @ self.sacc_units
+            if self.nodes:
+                inp = f[:, self.node_idx] @ self.node_w + self.ext_fixed
+            else:
+                inp = np.tile(self.ext_fixed, (self.batch, 1))
+            if self.ext_supp is not None:
+                inp += (~self.in_sacc)[:, None] * self.ext_supp
+            for src, w, cols in self.field_w:
+                prod = f[:, src] @ w
+                for tgt, col in cols:
+                    inp[:, tgt] += prod[:, col]
+            if self._k >= NOISE_CHUNK_STEPS:
+                self._refill()
+            self.u += self.rate * (inp - self.u) + self.amp * self._noise[:, self._k]
+            self._k += 1
+        return new
+
+    def _detect(self, start: np.ndarray, end: np.ndarray, fs: np.ndarray, new: list[SaccadeEvent]) -> None:
+        for i in np.flatnonzero(start):
+            total = fs[i].sum()
+            land = float(fs[i] @ self.sacc_x / total) if total > 0 else float("nan")
+            self._pending[int(self.trial_ids[i])] = (self.t, land)
+            if self.onset[i] < 0:
+                self.onset[i], self.landing[i] = self.t, land
+            new.append(SaccadeEvent(int(self.trial_ids[i]), self.t, None, None, land))
+        self.in_sacc |= start
+        for i in np.flatnonzero(end):
+            trial = int(self.trial_ids[i])
+            t_on, land = self._pending.pop(trial, (-1, float("nan")))
+            if self.offset[i] < 0:
+                self.offset[i], self.amplitude[i] = self.t, float(self.integ[i])
+            ev = SaccadeEvent(trial, t_on, self.t, float(self.integ[i]), land)
+            self.events.append(ev)
+            new.append(ev)
+            self.integ[i] = 0.0
+        self.in_sacc &= ~end
+        if self.first_saccade:
+            self.done |= end

@@ -1,0 +1,158 @@
+"""Running trials: a whole protocol over a batch of noisy trials, or one live trial driven step by step.
+
+Batch (the CLI, the calibration, the bench)::
+
+    model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
+    result = run_protocol(model, protocols, "incongruent", trials=300, seed=1)
+    result.onset            # (trials,) onset step of the first saccade, -1 if none before t_max
+    result.landing          # (trials,) landing position (model coordinates) at onset
+
+Live (the service, the experiment runner)::
+
+    trial = LiveTrial(ModelSpec.load("paper"), ProtocolSpec.load("paper"), seed=7, trial=0)
+    trial.set_object(-2 * math.pi / 3)          # or None: nothing seen
+    trial.set_pointing(edge=-math.pi / 6, flow=None)   # angles or None, optional strengths
+    events = trial.advance(33)                  # -> [SaccadeEvent(trial, onset, offset, amplitude, landing)]
+    trial.step, trial.activations(), trial.reset(seed=7, trial=1)
+
+A live trial and trial k of a batch with the same seed see the same noise; the same held inputs give the
+same saccade at the same step. Live inputs map onto the model's input channels named in the protocol file's
+`[live]`-free convention: `object` (perception), `edge` and `flow` (pointing), plus every stimulus of the
+protocol's `background` condition that is not one of these (e.g. the gaze-change drive), held throughout.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .engine import Engine, SaccadeEvent
+from .protocol import ProtocolSpec, Stimulus
+from .spec import ModelSpec
+
+LIVE_INPUTS = ("object", "edge", "flow")
+
+
+@dataclass
+class BatchResult:
+    """First-saccade outcome of every trial of a batch (−1 / NaN where none happened before t_max)."""
+
+    model: str
+    protocol: str
+    seed: int
+    onset: np.ndarray
+    offset: np.ndarray
+    amplitude: np.ndarray
+    landing: np.ndarray
+    t_max: int
+
+
+def run_protocol(model: ModelSpec, protocols: ProtocolSpec, name: str, trials: int, seed: int,
+                 batch: int = 500, progress=None, dtype: type = np.float64) -> BatchResult:
+    """Run `trials` trials of condition `name`, `batch` at a time; trial k uses noise `default_rng([seed, k])`.
+
+    Finished trials (first saccade over, when the stop rule says so) are dropped from the batch as it goes.
+    `progress(n)` is called with the number of trials finished in each batch.
+    """
+    cond = protocols.condition(name)
+    out = {k: [] for k in ("onset", "offset", "amplitude", "landing")}
+    for lo in range(0, trials, batch):
+        ids = list(range(lo, min(trials, lo + batch)))
+        eng = Engine(model, [seed] * len(ids), ids, protocols.saccade(), protocols.first_saccade, dtype=dtype)
+        res = {k: np.full(len(ids), -1 if k in ("onset", "offset") else np.nan) for k in out}
+        changes = [*cond.change_steps(), cond.t_max + 1]
+        for t0, t1 in itertools.pairwise(changes):
+            eng.set_stimuli(cond.active(t0))
+            t = t0
+            while t < t1 and eng.batch:
+                n = min(t1 - t, 25)
+                eng.step(n)
+                t += n
+                if eng.done.any() and eng.first_saccade:
+                    _harvest(eng, res, lo, eng.done)
+                    eng.select(np.flatnonzero(~eng.done))
+            if not eng.batch:
+                break
+        if eng.batch:
+            _harvest(eng, res, lo, np.ones(eng.batch, bool))
+        for k in out:
+            out[k].append(res[k])
+        if progress is not None:
+            progress(len(ids))
+    arrays = {k: np.concatenate(v) for k, v in out.items()}
+    return BatchResult(model.name, name, seed, arrays["onset"].astype(int), arrays["offset"].astype(int),
+                       arrays["amplitude"], arrays["landing"], cond.t_max)
+
+
+def _harvest(eng: Engine, res: dict[str, np.ndarray], lo: int, mask: np.ndarray) -> None:
+    rows = np.flatnonzero(mask)
+    idx = eng.trial_ids[rows] - lo
+    for k in res:
+        res[k][idx] = getattr(eng, k)[rows]
+
+
+class LiveTrial:
+    """One trial whose inputs are set from outside between advances (see the module docstring)."""
+
+    def __init__(self, model: ModelSpec, protocols: ProtocolSpec, seed: int = 0, trial: int = 0,
+                 background: str = "background", first_saccade: bool = False) -> None:
+        self.model, self.protocols = model, protocols
+        self.background = [s for s in protocols.condition(background).stimuli if s.input not in LIVE_INPUTS] \
+            if background in protocols.names else []
+        self.first_saccade = first_saccade
+        self.engine = Engine(model, [seed], [trial], protocols.saccade(), first_saccade)
+        self.seed, self.trial = seed, trial
+        self._live: dict[str, Stimulus | None] = dict.fromkeys(LIVE_INPUTS)
+        self._apply()
+
+    @property
+    def step(self) -> int:
+        """The last integrated model step (0 before the first)."""
+        return self.engine.t
+
+    def reset(self, seed: int | None = None, trial: int | None = None) -> None:
+        """Back to step 0 at rest, no inputs, with fresh noise `default_rng([seed, trial])`."""
+        self.seed = self.seed if seed is None else seed
+        self.trial = self.trial if trial is None else trial
+        self.engine = Engine(self.model, [self.seed], [self.trial], self.protocols.saccade(), self.first_saccade)
+        self._live = dict.fromkeys(LIVE_INPUTS)
+        self._apply()
+
+    def set_object(self, angle: float | None, strength: float = 1.0) -> None:
+        """The seen object's position (model coordinates, radians for `paper`), or None for nothing seen."""
+        self._set("object", angle, strength)
+
+    def set_pointing(self, edge: float | None, flow: float | None, edge_strength: float = 1.0,
+                     flow_strength: float = 1.0) -> None:
+        """The two networks' pointed angles (None where a network says nothing) and their strengths."""
+        self._set("edge", edge, edge_strength, apply=False)
+        self._set("flow", flow, flow_strength)
+
+    def _set(self, name: str, position: float | None, strength: float, apply: bool = True) -> None:
+        if position is not None and not np.isfinite(position):
+            raise ValueError(f"{name}: position must be finite, got {position!r}")
+        self._live[name] = None if position is None else Stimulus(name, float(position), float(strength))
+        if apply:
+            self._apply()
+
+    def _apply(self) -> None:
+        live = [s for s in self._live.values() if s is not None]
+        self.engine.set_stimuli(self.background + live)
+
+    def inputs(self) -> dict[str, tuple[float, float] | None]:
+        """The held live inputs: name -> (position, strength) or None."""
+        return {k: None if s is None else (s.position, s.amplitude) for k, s in self._live.items()}
+
+    def advance(self, steps: int) -> list[SaccadeEvent]:
+        """Integrate `steps` steps with the held inputs; saccade events that began or ended meanwhile."""
+        if steps < 0:
+            raise ValueError("steps must be >= 0")
+        return self.engine.step(steps) if steps else []
+
+    def activations(self) -> dict[str, np.ndarray]:
+        return self.engine.activations(0)
+
+    def set_param(self, name: str, value: float) -> None:
+        self.engine.set_param(name, value)
