@@ -1,0 +1,114 @@
+"""The paper's Motor Control Module: a 1-D saccade angle becomes eye joint targets that fixate a scene point.
+
+Serhan et al. (2018): the module "takes one dimensional input, turns into a point on a semicircle on 2D plane
+and sets the motor decoders of the robot's eyes to fixate that point". Here: the angle (in ]-pi, 0[, y up)
+becomes the pixel `semicircle_radius_px` from the image centre; the ray through that pixel finds the scene
+point seen there (the room and objects; the person's arm is looked through); pan and tilt are solved so the
+eye camera's optical axis passes through it. Every command is validated first (finite, in range, not sooner
+than `min_interval_s` after the last accepted one), so a bad command never reaches an actuator.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+REASONS = ("nan", "out_of_range", "too_frequent")
+
+
+@dataclass(frozen=True)
+class MotorConfig:
+    """Settings of the motor control; radii in pixels of the current image, times in sim seconds."""
+
+    semicircle_radius_px: float = 80.0
+    min_interval_s: float = 0.2
+    joint_limit_rad: float = math.radians(30.0)
+    settle_tol_rad: float = math.radians(0.5)
+    settle_vel_rad_s: float = math.radians(5.0)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.semicircle_radius_px) and self.semicircle_radius_px > 0):
+            raise ValueError(f"semicircle_radius_px must be > 0, got {self.semicircle_radius_px!r}")
+        if not (math.isfinite(self.min_interval_s) and self.min_interval_s >= 0):
+            raise ValueError(f"min_interval_s must be >= 0, got {self.min_interval_s!r}")
+        if not 0 < self.joint_limit_rad <= math.radians(30.0):
+            raise ValueError("joint_limit_rad must be in ]0, 30 deg] (the eyes' joint range)")
+
+
+@dataclass(frozen=True)
+class SaccadeResult:
+    """What became of one command: accepted (with the pixel and joint targets) or the rejection reason."""
+
+    accepted: bool
+    reason: str
+    angle_rad: float
+    target_px: tuple[float, float] | None = None
+    pan_rad: float | None = None
+    tilt_rad: float | None = None
+    clipped: bool = False
+
+    def __bool__(self) -> bool:
+        return self.accepted
+
+
+@dataclass
+class MotorControl:
+    """Validation, counters and the fixation geometry; the Simulation applies the joint targets."""
+
+    config: MotorConfig = field(default_factory=MotorConfig)
+    last_accepted_s: float | None = None
+    fixation_angle_rad: float | None = None
+    counts: dict[str, int] = field(default_factory=lambda: dict.fromkeys(("accepted", *REASONS), 0))
+
+    def check(self, angle_rad: float, now_s: float) -> str | None:
+        """The reason to reject `angle_rad` at sim time `now_s`, or None if it may move the eyes."""
+        try:
+            a = float(angle_rad)
+        except (TypeError, ValueError):
+            return "nan"
+        if not math.isfinite(a):
+            return "nan"
+        if not -math.pi < a < 0.0:
+            return "out_of_range"
+        if self.last_accepted_s is not None and now_s - self.last_accepted_s < self.config.min_interval_s - 1e-9:
+            return "too_frequent"
+        return None
+
+    def reject(self, angle_rad: float, reason: str) -> SaccadeResult:
+        self.counts[reason] += 1
+        return SaccadeResult(False, reason, float(angle_rad) if _is_number(angle_rad) else math.nan)
+
+    def accept(self, angle_rad: float, now_s: float, px: tuple[float, float], pan: float, tilt: float) -> SaccadeResult:
+        lim = self.config.joint_limit_rad
+        cp, ct = min(lim, max(-lim, pan)), min(lim, max(-lim, tilt))
+        self.counts["accepted"] += 1
+        self.last_accepted_s = now_s
+        self.fixation_angle_rad = float(angle_rad)
+        return SaccadeResult(True, "ok", float(angle_rad), px, cp, ct, clipped=(cp != pan or ct != tilt))
+
+    def reset(self) -> None:
+        self.last_accepted_s = None
+        self.fixation_angle_rad = None
+        self.counts = dict.fromkeys(("accepted", *REASONS), 0)
+
+
+def _is_number(x: object) -> bool:
+    try:
+        float(x)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def fixation_angles(head_rot: np.ndarray, eye_pos: np.ndarray, point: np.ndarray) -> tuple[float, float]:
+    """Pan and tilt (radians) that aim the eye at `point`, for the head's world rotation `head_rot`.
+
+    The eyes' tilt link turns about the head's y (positive looks down), each eye pans about the tilted z
+    (positive looks left), and the camera sits where the axes cross: gaze = Ry(tilt) Rz(pan) x_head, so
+    pan = asin(v_y) and tilt = atan2(-v_z, v_x) for the unit direction v in head coordinates.
+    """
+    v = head_rot.T @ (np.asarray(point, dtype=float) - eye_pos)
+    v = v / np.linalg.norm(v)
+    return math.asin(max(-1.0, min(1.0, float(v[1])))), math.atan2(-float(v[2]), float(v[0]))

@@ -1,0 +1,230 @@
+"""The MuJoCo scene of one scenario: the compiled model dressed for it, and where everything is placed.
+
+Why a separate layer: the MJCF (assets/scene.xml) fixes only the topology (room, table, ball, clutter,
+robot head with eyes, a person as mocap segments). An actor's arm lengths, the skin and sleeve colours, the
+light, the wall texture and the ball's size are edits of the compiled model, and the placement of the ball,
+the pointing target, the rest and hold poses of the hand are computed from the eye camera at its rest pose,
+so that "the ball at -2pi/3, 80 px from the centre" and "the hand at the image centre" hold by construction.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import math
+from dataclasses import dataclass
+from importlib import resources
+
+import mujoco
+import numpy as np
+
+from .camera import Pinhole, px_at_angle
+from .gesture import HandPose, elbow, hand_frame, reachable_shoulder, segment_frame, unit
+from .scenario import Scenario
+
+TABLE_Z = 0.75
+HIDDEN = np.array([0.0, 0.0, -5.0])
+SHOULDER = np.array([1.03, 0.19, 1.17])
+CAMERA = "left_eye"
+EYE_JOINTS = ("eyes_tilt", "left_eye_pan", "right_eye_pan")
+PERSON = ("torso", "point_upper", "point_fore", "point_hand", "idle_upper", "idle_fore", "idle_hand")
+WALL_MATERIALS = {"plain": "mat_plain", "checker": "mat_checker", "gradient": "mat_gradient", "noise": "mat_noise"}
+SCENE_GROUPS = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)  # rays see the room and objects, not people
+
+
+def load_model() -> mujoco.MjModel:
+    """Compile the packaged scene (a fresh model: scenarios edit it)."""
+    path = resources.files("deixis_robot_sim").joinpath("assets/scene.xml")
+    with resources.as_file(path) as p:
+        return mujoco.MjModel.from_xml_path(str(p))
+
+
+@dataclass
+class Layout:
+    """World positions fixed for a trial: ball, target, the hand's rest and hold poses, the shoulders."""
+
+    ball: np.ndarray
+    target: np.ndarray | None
+    rest: HandPose
+    hold: HandPose
+    shoulder: np.ndarray
+    idle_shoulder: np.ndarray
+    idle_hand: HandPose
+
+
+def rest_camera(model: mujoco.MjModel, data: mujoco.MjData, width: int, height: int) -> Pinhole:
+    """The eye camera with the eyes at zero: the frame in which scenarios are written."""
+    saved = data.qpos.copy()
+    data.qpos[:] = 0.0
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
+    cam = camera_of(model, data, width, height)
+    data.qpos[:] = saved
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
+    return cam
+
+
+def camera_of(model: mujoco.MjModel, data: mujoco.MjData, width: int, height: int) -> Pinhole:
+    cid = model.camera(CAMERA).id
+    return Pinhole(data.cam_xpos[cid].copy(), data.cam_xmat[cid].reshape(3, 3).copy(), width, height,
+                   float(model.cam_fovy[cid]))
+
+
+def _resize(model: mujoco.MjModel, name: str, size: tuple[float, ...], pos: tuple[float, float, float]) -> None:
+    g = model.geom(name).id
+    s = np.zeros(3)
+    s[: len(size)] = size
+    model.geom_size[g] = s
+    model.geom_pos[g] = pos
+    kind = model.geom_type[g]
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        half = np.array([s[0]] * 3)
+    elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        half = np.array([s[0], s[0], s[1] + s[0]])
+    elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        half = np.array([s[0], s[0], s[1]])
+    else:
+        half = s.copy()
+    model.geom_rbound[g] = float(np.linalg.norm(half))
+    model.geom_aabb[g] = np.concatenate([np.zeros(3), half])
+
+
+def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> None:
+    """Apply the actor's body and colours, the light and the background to the compiled model."""
+    a, th = scn.actor, scn.actor.thickness
+    hs = 1.0 if a.handedness == "right" else -1.0
+    for arm in ("point", "idle"):
+        _resize(model, f"{arm}_upper", (0.042 * th, a.upper_arm_m / 2), (0, 0, 0))
+        _resize(model, f"{arm}_fore", (0.032 * th, a.forearm_m / 2), (0, 0, 0))
+    r = 0.0095 * th
+    _resize(model, "point_palm", (a.palm_m / 2, 0.04 * th, 0.018 * th), (a.palm_m / 2, -hs * 0.03 * th, 0))
+    _resize(model, "point_index", (r, (a.finger_m - r) / 2), (a.palm_m + (a.finger_m - r) / 2, 0, 0))
+    _resize(model, "point_fist", (0.017 * th, 0.024 * th), (a.palm_m + 0.008, -hs * 0.032 * th, -0.01 * th))
+    _resize(model, "point_thumb", (0.01 * th, 0.022), (0.6 * a.palm_m, hs * 0.03 * th, -0.006))
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.array([0.0, math.pi / 2, 0.0]), "xyz")
+    qz = np.array([math.cos(hs * 0.18), 0, 0, math.sin(hs * 0.18)])
+    mujoco.mju_mulQuat(model.geom_quat[model.geom("point_thumb").id], qz, q)
+    _resize(model, "idle_palm", (a.palm_m / 2 + 0.02, 0.042 * th, 0.02 * th), (a.palm_m / 2 + 0.02, 0, 0))
+    _resize(model, "ball", (scn.ball_radius_m,), (0, 0, 0))
+
+    mat = {n: model.material(n).id for n in ("mat_skin", "mat_sleeve", "mat_shirt", "mat_table")}
+    model.mat_rgba[mat["mat_skin"]] = (*a.skin_rgb, 1)
+    model.mat_rgba[mat["mat_sleeve"]] = (*a.sleeve_rgb, 1)
+    model.mat_rgba[mat["mat_shirt"]] = (*a.shirt_rgb, 1)
+    model.mat_rgba[mat["mat_table"]] = (*scn.background.table_rgb, 1)
+    forearm_mat = mat["mat_skin"] if a.sleeve == "short" else mat["mat_sleeve"]
+    for g in ("point_fore", "idle_fore"):
+        model.geom_matid[model.geom(g).id] = forearm_mat
+    model.geom_rgba[model.geom("ball").id] = (*scn.ball_rgb, 1)
+
+    wall = model.material(WALL_MATERIALS[scn.background.family]).id
+    model.geom_matid[model.geom("wall").id] = wall
+    tint = np.array(scn.background.wall_rgb)
+    if scn.background.family != "plain":
+        tint = tint / max(float(tint.max()), 1e-3)
+    model.mat_rgba[wall] = (*tint, 1)
+
+    lt = scn.lighting
+    frm = np.array([math.cos(lt.elevation_rad) * math.cos(lt.azimuth_rad),
+                    math.cos(lt.elevation_rad) * math.sin(lt.azimuth_rad), math.sin(lt.elevation_rad)])
+    model.light_dir[0] = -frm
+    model.light_pos[0] = np.array([0.5, 0.0, TABLE_Z]) + 2.0 * frm
+    model.light_diffuse[0] = 0.7 * lt.intensity
+    model.vis.headlight.ambient[:] = lt.ambient
+    for i in range(3):
+        h = (rng.uniform(0.0, 0.5) + 0.75 * (i == 2)) % 1.0  # warm and green-pink hues: never the ball's blue
+        model.geom_rgba[model.geom(f"clutter{i}").id] = (*colorsys.hsv_to_rgb(h, 0.7, 0.85), 1)
+
+
+def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
+    """Place the ball, the target and the hand's poses in the rest camera's view (see module docstring)."""
+    c = cam.centre_px
+    ball = cam.hit_plane_z(px_at_angle(c, scn.ball_angle_rad, scn.ball_distance_px), TABLE_Z + scn.ball_radius_m)
+    hs = 1.0 if scn.actor.handedness == "right" else -1.0  # the person's right is +y, the image's left
+    knuckle = cam.pos + scn.hand_depth_m * cam.ray((c[0] + scn.hand_px[0], c[1] + scn.hand_px[1]))
+    target: np.ndarray | None
+    if scn.target == "ball":
+        target = ball
+    elif scn.target == "table":
+        assert scn.pointed_angle_rad is not None
+        target = cam.hit_plane_z(px_at_angle(c, scn.pointed_angle_rad, scn.target_distance_px), TABLE_Z)
+    else:
+        assert scn.pointed_angle_rad is not None
+        th, b = scn.pointed_angle_rad, scn.toward_camera_rad
+        in_plane = cam.rot @ np.array([math.cos(th), math.sin(th), 0.0])
+        u = math.cos(b) * in_plane + math.sin(b) * unit(cam.pos - knuckle)
+        target = knuckle + (((TABLE_Z - knuckle[2]) / u[2]) if u[2] < -1e-3 else 0.5) * u
+    roll = scn.actor.wrist_roll_rad
+    hold = HandPose.make(knuckle, (target - knuckle) if target is not None else -cam.gaze, hs * roll)
+    rest_knuckle = cam.hit_plane_z((c[0] - hs * scn.rest_px[0], c[1] + scn.rest_px[1]), TABLE_Z + 0.02)
+    rest = HandPose.make(rest_knuckle, np.array([-1.0, -0.35 * hs, -0.08]))
+    idle_knuckle = cam.hit_plane_z((c[0] + hs * (scn.rest_px[0] + 20), c[1] + scn.rest_px[1] - 5), TABLE_Z + 0.025)
+    idle = HandPose.make(idle_knuckle, np.array([-1.0, 0.3 * hs, -0.05]))
+
+    a = scn.actor
+    base = SHOULDER * np.array([1, hs, 1]) + np.asarray(a.shoulder_offset_m)
+    wrists = [p.knuckle - a.palm_m * p.direction for p in (rest, hold)]
+    shoulder = reachable_shoulder(base, wrists, a.upper_arm_m, a.forearm_m)
+    lean = shoulder - base
+    idle_base = SHOULDER * np.array([1, -hs, 1]) + np.asarray(a.shoulder_offset_m) + lean
+    idle_wrist = idle.knuckle - (a.palm_m + 0.04) * idle.direction
+    idle_shoulder = reachable_shoulder(idle_base, [idle_wrist], a.upper_arm_m, a.forearm_m)
+    return Layout(ball, target, rest, hold, shoulder, idle_shoulder, idle)
+
+
+def clutter_positions(cam: Pinhole, scn: Scenario, layout: Layout, rng: np.random.Generator) -> list[np.ndarray]:
+    """Up to three table objects in view, clear of the ball and the target."""
+    out: list[np.ndarray] = []
+    keep_clear = [layout.ball] + ([layout.target] if layout.target is not None else [])
+    for _ in range(200):
+        if len(out) >= scn.background.clutter:
+            break
+        px = px_at_angle(cam.centre_px, rng.uniform(-math.pi + 0.15, -0.15), rng.uniform(60.0, 115.0))
+        p = cam.hit_plane_z(px, TABLE_Z + 0.03)
+        if all(np.linalg.norm((p - q)[:2]) > 0.1 for q in keep_clear + out):
+            out.append(p)
+    return out
+
+
+class Poser:
+    """Writes the person's mocap bodies for a hand pose; hides the person when nobody is in the scene."""
+
+    def __init__(self, model: mujoco.MjModel, scn: Scenario) -> None:
+        self.model, self.scn = model, scn
+        self.mocap = {n: int(model.body(n).mocapid[0]) for n in (*PERSON, "ball", "clutter0", "clutter1", "clutter2")}
+        self.side = 1.0 if scn.actor.handedness == "right" else -1.0
+
+    def put(self, data: mujoco.MjData, body: str, pos: np.ndarray, rot: np.ndarray | None = None) -> None:
+        i = self.mocap[body]
+        data.mocap_pos[i] = pos
+        if rot is not None:
+            mujoco.mju_mat2Quat(data.mocap_quat[i], np.ascontiguousarray(rot).reshape(9))
+
+    def static(self, data: mujoco.MjData, layout: Layout, clutter: list[np.ndarray], rng: np.random.Generator) -> None:
+        self.put(data, "ball", layout.ball)
+        for i in range(3):
+            pos = clutter[i] if i < len(clutter) else HIDDEN
+            yaw = rng.uniform(-math.pi, math.pi)
+            self.put(data, f"clutter{i}", pos, np.array([[math.cos(yaw), -math.sin(yaw), 0],
+                                                         [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1]]))
+        if self.scn.gesture == "none":
+            for b in PERSON:
+                self.put(data, b, HIDDEN)
+            return
+        mid = 0.5 * (layout.shoulder + layout.idle_shoulder)
+        self.put(data, "torso", mid + np.array([0.0, 0.0, -0.2]), np.eye(3))
+        self._arm(data, "idle", layout.idle_shoulder, layout.idle_hand, self.scn.actor.palm_m + 0.04, -self.side)
+
+    def hand(self, data: mujoco.MjData, layout: Layout, pose: HandPose) -> None:
+        if self.scn.gesture != "none":
+            self._arm(data, "point", layout.shoulder, pose, self.scn.actor.palm_m, self.side)
+
+    def _arm(self, data: mujoco.MjData, arm: str, shoulder: np.ndarray, pose: HandPose, palm_m: float,
+             side: float) -> None:
+        a = self.scn.actor
+        wrist, rot = hand_frame(pose, palm_m)
+        e = elbow(shoulder, wrist, a.upper_arm_m, a.forearm_m, a.elbow_swivel_rad, side, pose.direction)
+        self.put(data, f"{arm}_upper", *segment_frame(shoulder, e))
+        self.put(data, f"{arm}_fore", *segment_frame(e, wrist))
+        self.put(data, f"{arm}_hand", wrist, rot)

@@ -1,0 +1,208 @@
+"""The pure core of robot_sim: one trial of the scene, stepped, rendered and read back, with no bus.
+
+Interface the team relies on (keep these names):
+  sim = Simulation(scenario, width=320, height=240, seed=None)   # a Scenario or a built-in name / TOML path
+  sim.render() -> (H, W, 3) uint8 RGB of the left eye camera, now
+  sim.advance(dt_s)                   # physics (the eyes' position servos) + the kinematic arm to t + dt
+  sim.truth() -> dict                 # SceneTruth's fields except stamp
+  sim.eye_state() -> dict             # EyeState's fields except stamp
+  sim.command_saccade(angle_rad) -> SaccadeResult   # accepted, or the reason: nan / out_of_range / too_frequent
+  sim.sim_time_s, sim.frame, sim.reset(seed=None), sim.close()
+
+Why a class with no bus: the dataset builder renders thousands of gestures in worker processes, the tests
+check geometry directly, and the service is a thin loop around it. One Simulation belongs to one thread at a
+time: MuJoCo's offscreen GL context works only in the thread that made it, so the Renderer is created on the
+first render() in the rendering thread (a render from another thread raises a clear error). `seed` (None:
+the scenario's own) drives the clutter placement, the camera noise and the eye jitter; the same seed gives
+the same frames.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from .camera import Pinhole, angle_between_deg, image_angle, px_at_angle
+from .gesture import blend, phase_at
+from .motor import MotorConfig, MotorControl, SaccadeResult, fixation_angles
+from .scenario import Scenario, load_scenario
+from .scene import CAMERA, EYE_JOINTS, SCENE_GROUPS, Poser, camera_of, clutter_positions, dress, load_model, plan
+from .scene import rest_camera as _rest_camera
+
+MAX_SIZE = (1280, 960)
+
+
+class Simulation:
+    """One trial: MuJoCo model and data dressed for a scenario, a clock, the motor control."""
+
+    def __init__(self, scenario: Scenario | str | Path = "congruent", width: int = 320, height: int = 240,
+                 seed: int | None = None, motor: MotorConfig | None = None) -> None:
+        if not (isinstance(width, int) and isinstance(height, int) and 16 <= width <= MAX_SIZE[0]
+                and 16 <= height <= MAX_SIZE[1]):
+            raise ValueError(f"width x height must be integers within 16x16..{MAX_SIZE[0]}x{MAX_SIZE[1]}, "
+                             f"got {width!r}x{height!r}")
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.width, self.height = width, height
+        self.motor = MotorControl(motor or MotorConfig())
+        self.model = load_model()
+        self.data = mujoco.MjData(self.model)
+        self._cam_id = self.model.camera(CAMERA).id
+        self._head_id = self.model.body("head").id
+        self._qadr = [int(self.model.joint(j).qposadr[0]) for j in EYE_JOINTS]
+        self._vadr = [int(self.model.joint(j).dofadr[0]) for j in EYE_JOINTS]
+        self._option = mujoco.MjvOption()
+        self._option.geomgroup[:] = [1, 1, 1, 1, 0, 0]  # the robot's own head (group 4) stays invisible
+        self._renderer: mujoco.Renderer | None = None
+        self._render_thread: int | None = None
+        self.reset(seed)
+
+    # --- trial ---------------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Back to t = 0 with the eyes at rest; `seed` None keeps the scenario's seed."""
+        self.seed = int(self.scenario.seed if seed is None else seed)
+        rng = np.random.default_rng([self.seed, 1])
+        mujoco.mj_resetData(self.model, self.data)
+        dress(self.model, self.scenario, rng)
+        self.rest_camera = _rest_camera(self.model, self.data, self.width, self.height)
+        self.layout = plan(self.rest_camera, self.scenario, rng)
+        self._poser = Poser(self.model, self.scenario)
+        clutter = clutter_positions(self.rest_camera, self.scenario, self.layout, rng)
+        self._poser.static(self.data, self.layout, clutter, rng)
+        self._targets = np.zeros(3)
+        self.motor.reset()
+        self._t = 0.0
+        self.frame = 0
+        self._pose_person()
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def sim_time_s(self) -> float:
+        """Trial time in seconds (the nominal time of the current frame; physics runs within a step of it)."""
+        return self._t
+
+    def advance(self, dt_s: float) -> None:
+        """Run the eyes' physics and move the arm to t + dt_s."""
+        if not (isinstance(dt_s, int | float) and math.isfinite(dt_s) and 0 < dt_s <= 10.0):
+            raise ValueError(f"dt_s must be a finite number of seconds in ]0, 10], got {dt_s!r}")
+        self._t += float(dt_s)
+        self.frame += 1
+        ts = self.model.opt.timestep
+        steps = max(0, round((self._t - self.data.time) / ts))
+        jitter = self.scenario.camera_jitter_rad
+        if jitter > 0:
+            j = np.random.default_rng([self.seed, 2, self.frame]).normal(0.0, jitter, 2)
+            self.data.ctrl[:] = self._targets + np.array([j[1], j[0], j[0]])
+        else:
+            self.data.ctrl[:] = self._targets
+        for _ in range(steps):
+            mujoco.mj_step(self.model, self.data)
+        self._pose_person()
+        mujoco.mj_forward(self.model, self.data)
+
+    def _pose_person(self) -> None:
+        _, s = phase_at(self.scenario, self._t)
+        self._poser.hand(self.data, self.layout, blend(self.layout.rest, self.layout.hold, s))
+
+    # --- camera --------------------------------------------------------------------------------------------
+    def camera(self) -> Pinhole:
+        """The eye camera as it is now (after any saccade)."""
+        return camera_of(self.model, self.data, self.width, self.height)
+
+    def render(self) -> np.ndarray:
+        """The left eye's image now: (H, W, 3) uint8 RGB, with the scenario's sensor noise."""
+        me = threading.get_ident()
+        if self._renderer is None:
+            self.model.vis.global_.offwidth = max(self.width, int(self.model.vis.global_.offwidth))
+            self.model.vis.global_.offheight = max(self.height, int(self.model.vis.global_.offheight))
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            self._render_thread = me
+            flags = self._renderer.scene.flags
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(self.scenario.lighting.shadows)
+            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+            flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+        elif self._render_thread != me:
+            raise RuntimeError("Simulation.render() must stay in the thread of its first render "
+                               "(MuJoCo's GL context belongs to that thread); make one Simulation per thread")
+        self._renderer.update_scene(self.data, camera=self._cam_id, scene_option=self._option)
+        img = self._renderer.render()
+        sigma = self.scenario.camera_noise_sigma
+        if sigma > 0:
+            noise = np.random.default_rng([self.seed, 3, self.frame]).normal(0.0, sigma, img.shape)
+            img = np.clip(img + noise, 0, 255).astype(np.uint8)
+        return img
+
+    def close(self) -> None:
+        """Free the renderer (call from the rendering thread)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --- read back -----------------------------------------------------------------------------------------
+    def fingertip(self) -> np.ndarray:
+        """World position of the index fingertip now."""
+        a = self.scenario.actor
+        hand = self.model.body("point_hand").id
+        x = self.data.xmat[hand].reshape(3, 3)[:, 0]
+        return self.data.xpos[hand] + (a.palm_m + a.finger_m) * x
+
+    def truth(self) -> dict[str, Any]:
+        """SceneTruth's fields (no stamp): image angles around the current image centre, y up."""
+        cam = self.camera()
+        c = cam.centre_px
+        ball_px = cam.project(self.layout.ball) or c
+        phase, _ = phase_at(self.scenario, self._t)
+        tip_px = pointed = None
+        if self.scenario.gesture != "none":
+            tip = cam.project(self.fingertip())
+            tip_px = (float(tip[0]), float(tip[1])) if tip else None
+            target = cam.project(self.layout.target) if self.layout.target is not None else None
+            if phase in ("transport", "hold", "retract") and tip and target:
+                pointed = image_angle(tip, target)
+        return {
+            "scenario": self.scenario.name,
+            "ball_angle_rad": image_angle(c, ball_px),
+            "ball_px": (float(ball_px[0]), float(ball_px[1])),
+            "pointed_angle_rad": pointed,
+            "phase": phase,
+            "fingertip_px": tip_px,
+            "gaze_to_ball_deg": angle_between_deg(cam.gaze, self.layout.ball - cam.pos),
+        }
+
+    def eye_state(self) -> dict[str, Any]:
+        """EyeState's fields (no stamp): joint angles, the world gaze direction, last fixation, settled."""
+        q = self.data.qpos[self._qadr]
+        v = self.data.qvel[self._vadr]
+        cfg = self.motor.config
+        settled = bool(np.all(np.abs(q - self._targets) < cfg.settle_tol_rad)
+                       and np.all(np.abs(v) < cfg.settle_vel_rad_s))
+        g = self.camera().gaze
+        return {
+            "pan_rad": float(q[1]),
+            "tilt_rad": float(q[0]),
+            "gaze_dir": (float(g[0]), float(g[1]), float(g[2])),
+            "fixation_angle_rad": self.motor.fixation_angle_rad,
+            "settled": settled,
+        }
+
+    # --- motor control -------------------------------------------------------------------------------------
+    def command_saccade(self, angle_rad: float) -> SaccadeResult:
+        """The paper's motor control: validate, find the scene point on the semicircle, aim both eyes at it."""
+        reason = self.motor.check(angle_rad, self._t)
+        if reason is not None:
+            return self.motor.reject(angle_rad, reason)
+        cam = self.camera()
+        px = px_at_angle(cam.centre_px, float(angle_rad), self.motor.config.semicircle_radius_px)
+        ray = cam.ray(px)
+        geom = np.array([-1], dtype=np.int32)
+        dist = mujoco.mj_ray(self.model, self.data, cam.pos, ray, SCENE_GROUPS, 1, -1, geom)
+        point = cam.pos + (dist if dist > 0 else 5.0) * ray
+        pan, tilt = fixation_angles(self.data.xmat[self._head_id].reshape(3, 3), cam.pos, point)
+        result = self.motor.accept(angle_rad, self._t, px, pan, tilt)
+        self._targets = np.array([result.tilt_rad, result.pan_rad, result.pan_rad])
+        self.data.ctrl[:] = self._targets
+        return result
