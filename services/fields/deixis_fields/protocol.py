@@ -15,7 +15,7 @@ from typing import Any
 from .spec import MODELS_DIR, SpecError, check_keys, evaluate, read_table
 
 SACCADE_KEYS = {"node", "motor", "onset", "offset", "gain"}
-SCORING_KEYS = {"rt_origin_step", "latency_steps", "rt_min", "rt_max", "correct", "target", "competitor",
+SCORING_KEYS = {"rt_from", "rt_origin_step", "latency_steps", "rt_min", "rt_max", "correct", "target", "competitor",
                 "tolerance"}
 STIMULUS_KEYS = {"input", "position", "width", "amplitude", "t_on", "t_off"}
 
@@ -47,10 +47,12 @@ class Saccade:
 class Scoring:
     """How a trial is scored: RT from an origin step, a validity window, and what counts as correct.
 
-    `correct` is "amplitude_positive" (IOWA: the saccade goes right) or "landing_near" (the landing angle lies
+    `rt_from` is "offset" (IOWA's code) or "onset" (the paper's "saccade signal at t"). `correct` is
+    "amplitude_positive" (IOWA: the saccade goes right) or "landing_near" (the landing angle lies
     within `tolerance` of `target`); `competitor` names a second location to report the share won by each.
     """
 
+    rt_from: str = "offset"
     rt_origin_step: int = 0
     latency_steps: int = 0
     rt_min: float = float("-inf")
@@ -125,7 +127,11 @@ class ProtocolSpec:
     def _scoring(self, table: dict[str, Any], where: str) -> Scoring:
         out: dict[str, Any] = {}
         for k, v in table.items():
-            if k == "correct":
+            if k == "rt_from":
+                if v not in ("onset", "offset"):
+                    raise SpecError(f"{where}.rt_from: must be 'onset' or 'offset'")
+                out[k] = v
+            elif k == "correct":
                 if v not in ("amplitude_positive", "landing_near"):
                     raise SpecError(f"{where}.correct: must be 'amplitude_positive' or 'landing_near'")
                 out[k] = v

@@ -1,0 +1,160 @@
+"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs), and the live params.
+
+    deixis fields simulate --model iowa --age 7 --protocol none --trials 200
+    deixis fields simulate --model paper --protocol incongruent --trials 300 --seed 1 --json
+    deixis fields simulate --model paper --protocol congruent --plot fig2.png
+    deixis fields simulate --model paper --inputs recorded.json --seed 3
+    deixis fields params get            # the running service's parameters, over the bus
+    deixis fields params set c_pa 5.5
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+from .protocol import ProtocolSpec
+from .spec import ModelSpec, SpecError
+
+
+def _model(args: argparse.Namespace) -> tuple[ModelSpec, ProtocolSpec]:
+    model = ModelSpec.load(args.model, variant=args.age)
+    for item in args.set or []:
+        name, _, value = item.partition("=")
+        try:
+            model.set_param(name, float(value))
+        except ValueError as exc:
+            raise SpecError(f"--set {item!r}: {exc}") from exc
+    protocols = ProtocolSpec.load(args.protocol_file or model.source.replace(".toml", ".protocol.toml")
+                                  if model.source.endswith(".toml") else args.protocol_file or args.model)
+    return model, protocols
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_clean(v) for v in value]
+    return value
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .summary import format_text, summarize
+    from .trial import run_protocol
+
+    try:
+        model, protocols = _model(args)
+        if args.inputs:
+            return _replay(args, model, protocols)
+        if not args.protocol:
+            raise SpecError(f"--protocol is required (one of: {', '.join(protocols.names)})")
+        cond = protocols.condition(args.protocol)
+        if args.trials < 1:
+            raise SpecError("--trials must be >= 1")
+    except SpecError as exc:
+        sys.stderr.write(f"deixis fields simulate: {exc}\n")
+        return 2
+    from tqdm import tqdm
+
+    with tqdm(total=args.trials, unit="trial", file=sys.stderr, disable=args.no_progress or None) as bar:
+        result = run_protocol(model, protocols, args.protocol, args.trials, args.seed, batch=args.batch,
+                              progress=bar.update)
+    summary = summarize(result, cond.scoring)
+    if args.plot:
+        from .figure import plot_history, record_trial
+
+        hist = record_trial(model, protocols, args.protocol, args.seed, 0)
+        plot_history(hist, args.plot, f"{model.name} / {args.protocol}, seed {args.seed}, trial 0: "
+                                      f"onset {hist.onset}")
+        summary["plot"] = str(args.plot)
+    print(json.dumps(_clean(summary)) if args.json else format_text(summary))
+    return 0
+
+
+def _replay(args: argparse.Namespace, model: ModelSpec, protocols: ProtocolSpec) -> int:
+    from .record import replay
+
+    events, last, data = replay(args.inputs, model, protocols, seed=args.seed if args.seed_given else None)
+    first = next((e for e in events if e.offset is None or e.onset >= 0), None)
+    out = {"inputs": args.inputs, "model": model.name, "seed": args.seed if args.seed_given else data["seed"],
+           "trial": data["trial"], "steps": last, "onset_step": first.onset if first else None,
+           "landing": first.landing if first else None,
+           "events": [{"onset": e.onset, "offset": e.offset, "amplitude": e.amplitude, "landing": e.landing}
+                      for e in events]}
+    if args.json:
+        print(json.dumps(_clean(out)))
+    else:
+        print(f"replayed {args.inputs}: {last} steps, seed {out['seed']}, trial {out['trial']}: "
+              f"first saccade onset {out['onset_step']}, landing {out['landing']}")
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    from deixis_proto import params_key
+    from deixis_runtime.bus import Bus
+    from deixis_runtime.config import BusConfig
+    from deixis_runtime.session import BusUnreachable
+
+    request: dict[str, Any] = {}
+    if args.params_command == "set":
+        try:
+            request = {"set": {args.name: float(args.value)}}
+        except ValueError:
+            sys.stderr.write(f"deixis fields params set: VALUE must be a number, got {args.value!r}\n")
+            return 2
+    try:
+        cfg = BusConfig(connect=tuple(args.connect.split(",")), prefix=args.prefix,
+                        connect_timeout_s=args.timeout_s)
+        with Bus.open(cfg, "fields-cli") as bus:
+            replies = bus.query(params_key("fields", args.prefix), request, timeout_s=args.timeout_s)
+    except (BusUnreachable, ValueError) as exc:
+        sys.stderr.write(f"deixis fields params: {exc}\n")
+        return 3
+    if not replies:
+        sys.stderr.write("deixis fields params: no fields service answered (is it running?)\n")
+        return 3
+    reply = replies[0]
+    print(json.dumps(reply, indent=2))
+    return 1 if "error" in reply else 0
+
+
+def register(subparsers: Any) -> None:
+    """Add `deixis fields simulate | params get | params set NAME VALUE`."""
+    p = subparsers.add_parser("fields", help="the dynamic field model: simulate trials, live parameters")
+    sub = p.add_subparsers(dest="fields_command", required=True)
+    s = sub.add_parser("simulate", help="run a protocol over many noisy trials and print the distributions")
+    s.add_argument("--model", default="paper", help="a shipped model (iowa, paper) or a model file")
+    s.add_argument("--protocol", default=None, help="condition name in the protocol file")
+    s.add_argument("--protocol-file", default=None, help="protocol file (default: the model's own)")
+    s.add_argument("--age", default=None, help="model variant: IOWA age in months (5, 7, 10)")
+    s.add_argument("--trials", type=int, default=300)
+    s.add_argument("--seed", type=int, default=None, help="trial k uses noise default_rng([seed, k]); default 0")
+    s.add_argument("--batch", type=int, default=500, help="trials integrated together")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a model parameter")
+    s.add_argument("--inputs", default=None, help="replay a recorded-inputs JSON file (the service's record)")
+    s.add_argument("--plot", default=None, help="draw Figure 2 for trial 0 into this PNG")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--no-progress", action="store_true")
+    s.set_defaults(func=_simulate_entry)
+    pp = sub.add_parser("params", help="get or set the running fields service's parameters over the bus")
+    psub = pp.add_subparsers(dest="params_command", required=True)
+    psub.add_parser("get", help="print every parameter and whether it may change live")
+    ps = psub.add_parser("set", help="change one parameter live")
+    ps.add_argument("name")
+    ps.add_argument("value")
+    for q in (pp,):
+        q.add_argument("--connect", default="tcp/127.0.0.1:7447")
+        q.add_argument("--prefix", default="deixis")
+        q.add_argument("--timeout-s", type=float, default=3.0)
+    pp.set_defaults(func=cmd_params)
+
+
+def _simulate_entry(args: argparse.Namespace) -> int:
+    args.seed_given = args.seed is not None
+    args.seed = 0 if args.seed is None else args.seed
+    return cmd_simulate(args)

@@ -1,0 +1,69 @@
+"""Recorded inputs: what the service integrated, per model-step interval, as a JSON file that replays alone.
+
+The service writes one segment per frame: the steps it integrated (`from_step` < t <= `to_step`) and the live
+inputs it held meanwhile. Replaying the file through the engine with the same model, seed and trial gives the
+same saccade at the same step: the experiment runner uses this to check the pipeline against the core.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from .engine import SaccadeEvent
+from .protocol import ProtocolSpec
+from .spec import ModelSpec, SpecError
+from .trial import LIVE_INPUTS, LiveTrial
+
+
+class InputRecord:
+    """Segments of held inputs, appended as a live trial advances, written as JSON."""
+
+    def __init__(self, model: str, seed: int, trial: int, params: dict[str, float] | None = None) -> None:
+        self.meta = {"model": model, "seed": seed, "trial": trial, "params": dict(params or {})}
+        self.segments: list[dict[str, Any]] = []
+
+    def add(self, from_step: int, to_step: int, inputs: dict[str, tuple[float, float] | None]) -> None:
+        if to_step <= from_step:
+            return
+        held = {k: None if v is None else [float(v[0]), float(v[1])] for k, v in inputs.items()}
+        last = self.segments[-1] if self.segments else None
+        if last and last["to_step"] == from_step and all(last[k] == held[k] for k in LIVE_INPUTS):
+            last["to_step"] = to_step
+        else:
+            self.segments.append({"from_step": from_step, "to_step": to_step, **held})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**self.meta, "segments": self.segments}
+
+    def write(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+def replay(path: str | Path, model: ModelSpec | None = None, protocols: ProtocolSpec | None = None,
+           seed: int | None = None, first_saccade: bool = True) -> tuple[list[SaccadeEvent], int, dict]:
+    """Run a recorded file through the engine alone; returns (saccade events, last step, the file's dict)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise SpecError(f"{path}: cannot read a recorded-inputs JSON file: {exc}") from exc
+    for key in ("model", "seed", "trial", "segments"):
+        if key not in data:
+            raise SpecError(f"{path}: missing key {key!r}")
+    model = model or ModelSpec.load(data["model"])
+    for name, value in data.get("params", {}).items():
+        model.set_param(name, value)
+    protocols = protocols or ProtocolSpec.load(data["model"])
+    live = LiveTrial(model, protocols, seed=data["seed"] if seed is None else seed, trial=int(data["trial"]),
+                     first_saccade=first_saccade)
+    events: list[SaccadeEvent] = []
+    for i, seg in enumerate(data["segments"]):
+        if seg["from_step"] != live.step:
+            raise SpecError(f"{path}: segments[{i}] starts at step {seg['from_step']}, expected {live.step}")
+        held = {k: seg.get(k) for k in LIVE_INPUTS}
+        live.set_object(*(held["object"] or [None]))
+        edge, flow = held["edge"] or [None, 1.0], held["flow"] or [None, 1.0]
+        live.set_pointing(edge[0], flow[0], edge[1], flow[1])
+        events += live.advance(seg["to_step"] - seg["from_step"])
+    return events, live.step, data
