@@ -202,7 +202,7 @@ class Poser:
             mujoco.mju_mat2Quat(data.mocap_quat[i], np.ascontiguousarray(rot).reshape(9))
 
     def static(self, data: mujoco.MjData, layout: Layout, clutter: list[np.ndarray], rng: np.random.Generator) -> None:
-        self.put(data, "ball", layout.ball)
+        self.put(data, "ball", layout.ball if self.scn.ball_visible else HIDDEN)
         for i in range(3):
             pos = clutter[i] if i < len(clutter) else HIDDEN
             yaw = rng.uniform(-math.pi, math.pi)

@@ -1,0 +1,146 @@
+"""Randomised actors and gestures for the gesture networks' training data (gesture-frontend.md §5.4).
+
+Why it is built this way: a prototype that sampled targets on the table and then solved the arm got image
+angles that bunched up and hands that left the fovea. Here the hand's pose comes first: the index knuckle is
+put near the image centre, the finger's image angle is drawn uniformly (minus any held-out bands), it is
+tipped out of the image plane towards the camera by a random amount, and the target is where that finger
+line meets the table. So the labels are uniform, the hand stays in the fovea, and the pointed angle (from the
+fingertip to the projected target) is the drawn angle by construction. The arm then follows by the analytic
+solve with a randomised shoulder, swivel and wrist roll, so the same angle comes with different arm layouts.
+
+A dataset holds out whole actors (`sample_actor` with another id and rng), a band of angles
+(`exclude_bands`) and a background family (`family`) or a lighting family (`lighting`).
+"""
+
+from __future__ import annotations
+
+import colorsys
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .scenario import BACKGROUNDS, Actor, Background, Lighting, Scenario
+
+BALL_HUES = (0.5, 0.75)  # cyan to violet: the ball's blue lives here, so sleeves and clutter stay out
+LIGHTING = ("any", "dim", "bright")
+KINDS = ("point", "rest", "none")
+SKIN_LIGHT = np.array([0.96, 0.82, 0.72])
+SKIN_DARK = np.array([0.33, 0.21, 0.14])
+
+
+def _colour(rng: np.random.Generator, s: tuple[float, float], v: tuple[float, float]) -> tuple[float, float, float]:
+    while True:
+        h = float(rng.uniform(0.0, 1.0))
+        if not BALL_HUES[0] <= h <= BALL_HUES[1]:
+            break
+    r, g, b = colorsys.hsv_to_rgb(h, float(rng.uniform(*s)), float(rng.uniform(*v)))
+    return (round(r, 4), round(g, 4), round(b, 4))
+
+
+def sample_actor(rng: np.random.Generator, actor_id: str) -> Actor:
+    """A person: arm segment lengths x0.85-1.15, thickness, handedness, skin tone, sleeve and shirt colour."""
+    k = rng.uniform(0.85, 1.15, 4)
+    t = float(rng.uniform(0.0, 1.0))
+    skin = (1.0 - t) * SKIN_LIGHT + t * SKIN_DARK + rng.normal(0.0, 0.02, 3)
+    sleeve = _colour(rng, (0.2, 0.9), (0.2, 0.95))
+    return Actor(
+        actor_id=actor_id,
+        handedness="right" if rng.uniform() < 0.75 else "left",
+        upper_arm_m=round(0.29 * k[0], 4),
+        forearm_m=round(0.26 * k[1], 4),
+        palm_m=round(0.09 * k[2], 4),
+        finger_m=round(0.075 * k[3], 4),
+        thickness=round(float(rng.uniform(0.85, 1.15)), 4),
+        skin_rgb=tuple(round(float(c), 4) for c in np.clip(skin, 0.05, 1.0)),
+        sleeve_rgb=sleeve,
+        shirt_rgb=sleeve if rng.uniform() < 0.5 else _colour(rng, (0.1, 0.9), (0.2, 0.95)),
+        sleeve="short" if rng.uniform() < 0.3 else "long",
+        shoulder_offset_m=tuple(round(float(x), 4) for x in rng.uniform([-0.05, -0.04, -0.03], [0.05, 0.04, 0.03])),
+    )
+
+
+def _angle(rng: np.random.Generator, band: tuple[float, float], exclude: Sequence[tuple[float, float]]) -> float:
+    lo, hi = band
+    if not -math.pi < lo < hi < 0:
+        raise ValueError(f"angle_band must lie inside ]-pi, 0[ with lo < hi, got {band!r}")
+    for _ in range(10_000):
+        a = float(rng.uniform(lo, hi))
+        if not any(e_lo <= a <= e_hi for e_lo, e_hi in exclude):
+            return a
+    raise ValueError(f"exclude_bands {list(exclude)} leave nothing of angle_band {band!r}")
+
+
+def sample_lighting(rng: np.random.Generator, lighting: str = "any") -> Lighting:
+    """Light direction, intensity x0.4-1.5 (dim: 0.4-0.8, bright: 0.8-1.5), ambient, shadows."""
+    if lighting not in LIGHTING:
+        raise ValueError(f"lighting must be one of {LIGHTING}, got {lighting!r}")
+    lo, hi = {"any": (0.4, 1.5), "dim": (0.4, 0.8), "bright": (0.8, 1.5)}[lighting]
+    return Lighting(
+        intensity=round(float(rng.uniform(lo, hi)), 4),
+        azimuth_rad=round(float(rng.uniform(-math.pi, math.pi)), 4),
+        elevation_rad=round(float(rng.uniform(0.5, 1.45)), 4),
+        ambient=round(float(rng.uniform(0.15, 0.5)) * (0.7 if lighting == "dim" else 1.0), 4),
+        shadows=bool(rng.uniform() < 0.3),
+    )
+
+
+def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain", *, kind: str = "point",
+                   lighting: str = "any", angle_rad: float | None = None,
+                   angle_band: tuple[float, float] = (-math.pi + 0.17, -0.17),
+                   exclude_bands: Sequence[tuple[float, float]] = ()) -> Scenario:
+    """One randomised trial of `actor` against background `family`.
+
+    kind: `point` (a gesture), `rest` (the hand lies at rest throughout) or `none` (nobody: an empty scene),
+    the last two for negative examples. The pointed angle is `angle_rad` or uniform over `angle_band` minus
+    `exclude_bands`; speed (transport 0.4-1.5 s), onset, hold, retract, the ball's place, lighting, clutter,
+    sensor noise (sigma 1-3 of 255) and eye jitter vary per gesture.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    if family not in BACKGROUNDS:
+        raise ValueError(f"family must be one of {BACKGROUNDS}, got {family!r}")
+    theta = float(angle_rad) if angle_rad is not None else _angle(rng, angle_band, exclude_bands)
+    if not -math.pi < theta < 0:
+        raise ValueError(f"angle_rad must lie in ]-pi, 0[, got {theta!r}")
+    per_gesture = rng.uniform([-0.1, -0.08, -0.04], [0.1, 0.08, 0.04])
+    shoulder = tuple(round(float(a + b), 4) for a, b in zip(actor.shoulder_offset_m, per_gesture, strict=True))
+    gesture_actor = Actor(**{**actor.__dict__, "shoulder_offset_m": shoulder,
+                             "elbow_swivel_rad": round(float(rng.uniform(-0.4, 0.4)), 4),
+                             "wrist_roll_rad": round(float(rng.uniform(-0.5, 0.5)), 4)})
+    onset = round(float(rng.uniform(0.0, 0.3)), 4)
+    transport = round(float(rng.uniform(0.4, 1.5)), 4)
+    hold = round(float(rng.uniform(0.3, 1.0)), 4)
+    retract = bool(rng.uniform() < 0.5)
+    duration = onset + transport + hold + (0.4 if retract else 0.0)
+    background = Background(
+        family=family,
+        wall_rgb=_colour(rng, (0.0, 0.4), (0.45, 0.95)),
+        table_rgb=_colour(rng, (0.1, 0.6), (0.3, 0.8)),
+        clutter=int(rng.integers(0, 4)),
+    )
+    seed = int(rng.integers(0, 2**31 - 1))
+    return Scenario(
+        name=f"{actor.actor_id}-{kind}-{seed}",
+        seed=seed,
+        duration_s=round(duration if kind == "point" else float(rng.uniform(0.8, 1.6)), 4),
+        ball_angle_rad=round(float(rng.uniform(-math.pi + 0.3, -0.3)), 4),
+        ball_distance_px=round(float(rng.uniform(60.0, 110.0)), 2),
+        ball_visible=bool(rng.uniform() < 0.5),
+        gesture=kind,
+        target="direction",
+        pointed_angle_rad=theta,
+        toward_camera_rad=round(float(rng.uniform(0.0, 0.7)), 4),
+        onset_s=onset,
+        transport_s=transport,
+        hold_s=hold if retract else None,
+        retract_s=0.4,
+        hand_px=tuple(round(float(x), 2) for x in rng.uniform(-15.0, 15.0, 2)),
+        hand_depth_m=round(float(rng.uniform(0.5, 0.62)), 4),
+        rest_px=(round(float(rng.uniform(88.0, 110.0)), 2), round(float(rng.uniform(10.0, 35.0)), 2)),
+        camera_noise_sigma=round(float(rng.uniform(1.0, 3.0)), 3),
+        camera_jitter_rad=round(math.radians(float(rng.uniform(0.0, 0.3))), 6),
+        actor=gesture_actor,
+        lighting=sample_lighting(rng, lighting),
+        background=background,
+    )

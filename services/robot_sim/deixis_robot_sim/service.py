@@ -1,0 +1,216 @@
+"""robot_sim's thin shell: the Simulation on the bus, with a real-time and a lock-step clock.
+
+Publishes, once per frame and all stamped Stamp(seq, sim_time_s) with seq from 0 in each trial:
+CAMERA (CameraFrame rgb8), GAZE (EyeState), TRUTH (SceneTruth). Takes SACCADE (SaccadeCommand) and hands
+each to the motor control, which validates it before any actuator moves (rejections are counted and logged).
+
+Clocks. `realtime`: a frame every 1/fps of wall time. `lockstep`: frame N+1 is rendered only after a StepAck
+(ACK) with stamp.seq == N arrived (from `ack_service`, any service if empty); without one within
+`lockstep_timeout_s`, frame N is published again (same stamp) and the resend is logged. Saccade commands that
+arrive before the ack of frame N are applied at frame N's sim time, so a lock-step run is deterministic as long
+as the fields service publishes a saccade before its ack of the same frame. A command stamped with a seq
+later than the last frame sent belongs to another trial and is dropped.
+
+Trials end after `max_frames` (0: the scenario's `duration_s`, or `duration_s` here); `trials` of them run
+(0: forever), each reset with seed + trial index. Rendering happens in run()'s thread, never in a callback.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from deixis_proto import (
+    ACK,
+    CAMERA,
+    GAZE,
+    SACCADE,
+    TRUTH,
+    CameraFrame,
+    EyeState,
+    SaccadeCommand,
+    SceneTruth,
+    Stamp,
+    StepAck,
+)
+from deixis_runtime import Service, ServiceConfig
+
+from .motor import MotorConfig
+from .scenario import load_scenario
+from .simulation import Simulation
+
+CLOCKS = ("realtime", "lockstep")
+
+
+@dataclass(frozen=True)
+class RobotSimConfig(ServiceConfig):
+    scenario: str = field(default="congruent", metadata={"help": "object, congruent, incongruent or a TOML file"})
+    seed: int | None = field(default=None, metadata={"help": "seed of trial 0 (None: the scenario's)"})
+    ball_angle_rad: float | None = field(default=None, metadata={"help": "override: ball's image angle"})
+    pointed_angle_rad: float | None = field(
+        default=None, metadata={"help": "override: point at the table at this image angle (not the ball)"})
+    onset_s: float | None = field(default=None, metadata={"help": "override: gesture onset"})
+    transport_s: float | None = field(default=None, metadata={"help": "override: transport duration"})
+    duration_s: float | None = field(default=None, metadata={"help": "override: trial length"})
+    width: int = field(default=320, metadata={"help": "camera width in pixels"})
+    height: int = field(default=240, metadata={"help": "camera height in pixels"})
+    fps: float = field(default=30.0, metadata={"help": "frames per second of sim time (and of wall time)"})
+    clock: str = field(default="realtime", metadata={"help": "realtime or lockstep"})
+    lockstep_timeout_s: float = field(default=2.0, metadata={"help": "resend a frame after this long unacked"})
+    ack_service: str = field(default="fields", metadata={"help": "whose StepAck counts ('' for any)"})
+    max_frames: int = field(default=0, metadata={"help": "frames per trial (0: from the duration)"})
+    trials: int = field(default=0, metadata={"help": "trials to run, then stop (0: loop forever)"})
+    semicircle_radius_px: float = field(default=80.0, metadata={"help": "motor control: semicircle radius"})
+    min_saccade_interval_s: float = field(default=0.2, metadata={"help": "reject saccades sooner than this"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.clock not in CLOCKS:
+            raise ValueError(f"clock must be one of {CLOCKS}, got {self.clock!r}")
+        for name in ("fps", "lockstep_timeout_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0, got {v!r}")
+        if self.max_frames < 0 or self.trials < 0:
+            raise ValueError("max_frames and trials must be >= 0")
+        MotorConfig(self.semicircle_radius_px, self.min_saccade_interval_s)
+        self.load()
+
+    def load(self):
+        """The scenario with this config's overrides (raises ValueError on a bad one)."""
+        over: dict[str, Any] = {"ball_angle_rad": self.ball_angle_rad, "onset_s": self.onset_s,
+                                "transport_s": self.transport_s, "duration_s": self.duration_s}
+        if self.pointed_angle_rad is not None:
+            over["pointed_angle_rad"] = self.pointed_angle_rad
+            base = load_scenario(self.scenario)
+            if base.target == "ball":
+                over["target"] = "table"
+            if base.gesture != "point":
+                over["gesture"] = "point"
+        return load_scenario(self.scenario, **over)
+
+
+class RobotSimService(Service):
+    """The simulated robot: camera frames, eye state and ground truth out; saccade commands in."""
+
+    name = "robot_sim"
+    config_cls = RobotSimConfig
+
+    def setup(self) -> None:
+        cfg: RobotSimConfig = self.config  # type: ignore[assignment]
+        self.scenario = cfg.load()
+        self.trial = 0
+        self.seq = -1
+        self.resends = 0
+        self._saccades: queue.Queue[SaccadeCommand] = queue.Queue()
+        self._acked = -1
+        self._ack_cond = threading.Condition()
+        self._sim: Simulation | None = None
+        self.cam_out = self.bus.publisher(CAMERA)
+        self.gaze_out = self.bus.publisher(GAZE)
+        self.truth_out = self.bus.publisher(TRUTH)
+        self.bus.subscribe(SACCADE, self._saccades.put)
+        self.bus.subscribe(ACK, self._on_ack)
+
+    def _on_ack(self, ack: StepAck) -> None:
+        cfg: RobotSimConfig = self.config  # type: ignore[assignment]
+        if cfg.ack_service and ack.service != cfg.ack_service:
+            return
+        with self._ack_cond:
+            if ack.stamp.seq == self.seq:
+                self._acked = ack.stamp.seq
+                self._ack_cond.notify_all()
+
+    def info(self) -> dict[str, Any]:
+        out = super().info()
+        sim = self._sim
+        out.update(trial=self.trial, seq=self.seq, resends=self.resends, scenario=self.scenario.name,
+                   clock=self.config.clock, saccades=dict(sim.motor.counts) if sim else {})  # type: ignore[attr-defined]
+        return out
+
+    def run(self) -> None:
+        cfg: RobotSimConfig = self.config  # type: ignore[assignment]
+        motor = MotorConfig(cfg.semicircle_radius_px, cfg.min_saccade_interval_s)
+        sim = self._sim = Simulation(self.scenario, cfg.width, cfg.height, cfg.seed, motor)
+        base_seed = sim.seed
+        n_frames = cfg.max_frames or max(1, math.floor(self.scenario.duration_s * cfg.fps + 1e-9) + 1)
+        try:
+            while not self.stopping.is_set() and (cfg.trials == 0 or self.trial < cfg.trials):
+                self._run_trial(sim, base_seed + self.trial, n_frames)
+                self.trial += 1
+        finally:
+            sim.close()
+
+    def _run_trial(self, sim: Simulation, seed: int, n_frames: int) -> None:
+        cfg: RobotSimConfig = self.config  # type: ignore[assignment]
+        sim.reset(seed)
+        self._drain(sim, apply=False)
+        self.log.info("trial %d: %s, seed %d, %d frames, %s clock", self.trial, self.scenario.name, seed,
+                      n_frames, cfg.clock)
+        start = time.monotonic()
+        for n in range(n_frames):
+            if self.stopping.is_set():
+                return
+            if cfg.clock == "realtime":
+                delay = start + n / cfg.fps - time.monotonic()
+                if delay > 0 and self.stopping.wait(delay):
+                    return
+            with self._ack_cond:
+                self.seq, self._acked = n, -1
+            self._publish(sim, n)
+            if cfg.clock == "lockstep" and not self._await_ack(sim, n):
+                return
+            self._drain(sim, apply=True)
+            if n + 1 < n_frames:
+                sim.advance(1.0 / cfg.fps)
+
+    def _publish(self, sim: Simulation, n: int) -> None:
+        stamp = Stamp(n, sim.sim_time_s)
+        img = sim.render()
+        self.cam_out.put(CameraFrame(stamp=stamp, width=sim.width, height=sim.height, encoding="rgb8",
+                                     data=img.tobytes()))
+        self.gaze_out.put(EyeState(stamp=stamp, **sim.eye_state()))
+        self.truth_out.put(SceneTruth(stamp=stamp, **sim.truth()))
+        self._last = (img, stamp)
+
+    def _await_ack(self, sim: Simulation, n: int) -> bool:
+        cfg: RobotSimConfig = self.config  # type: ignore[assignment]
+        while not self.stopping.is_set():
+            with self._ack_cond:
+                if self._ack_cond.wait_for(lambda: self._acked == n or self.stopping.is_set(),
+                                           cfg.lockstep_timeout_s) and self._acked == n:
+                    return True
+            if self.stopping.is_set():
+                break
+            self.resends += 1
+            self.log.warning("lockstep: no ack for frame %d of trial %d within %.1f s; sending it again",
+                             n, self.trial, cfg.lockstep_timeout_s)
+            img, stamp = self._last
+            self.cam_out.put(CameraFrame(stamp=stamp, width=sim.width, height=sim.height, encoding="rgb8",
+                                         data=img.tobytes()))
+            self.gaze_out.put(EyeState(stamp=stamp, **sim.eye_state()))
+            self.truth_out.put(SceneTruth(stamp=stamp, **sim.truth()))
+        return False
+
+    def _drain(self, sim: Simulation, apply: bool) -> None:
+        """Hand queued saccade commands to the motor control (or drop them at a trial's start)."""
+        while True:
+            try:
+                cmd = self._saccades.get_nowait()
+            except queue.Empty:
+                return
+            if not apply or cmd.stamp.seq > self.seq:
+                self.log.info("dropped a saccade stamped seq %d: not of this trial", cmd.stamp.seq)
+                continue
+            result = sim.command_saccade(cmd.angle_rad)
+            if result.accepted:
+                self.log.info("saccade to %.3f rad at t=%.3f s (frame %d, onset step %d)", cmd.angle_rad,
+                              sim.sim_time_s, self.seq, cmd.onset_step)
+            else:
+                self.bus.counters.add(self.bus.key(SACCADE), "rejected")
+                self.bus.rejections.warning(f"saccade:{result.reason}",
+                                            f"saccade {cmd.angle_rad!r} rejected: {result.reason}")
