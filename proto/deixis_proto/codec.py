@@ -12,7 +12,15 @@ M = TypeVar("M", bound=Message)
 
 ENCODING_PREFIX = "application/msgpack;deixis."
 
-_encoder = msgspec.msgpack.Encoder()
+def _enc_hook(obj: Any) -> Any:
+    """numpy scalars and arrays (anything with `tolist`) go out as plain msgpack numbers and arrays."""
+    tolist = getattr(obj, "tolist", None)
+    if tolist is None:
+        raise NotImplementedError(f"cannot encode {type(obj).__name__}")
+    return tolist()
+
+
+_encoder = msgspec.msgpack.Encoder(enc_hook=_enc_hook)
 _decoders: dict[type, msgspec.msgpack.Decoder] = {}
 
 

@@ -1,0 +1,99 @@
+"""Headless Chromium over the DevTools protocol: open a page, wait for it to settle, take a screenshot.
+
+Why not `chromium --screenshot`: it fires before Rerun's WASM viewer has compiled. Used by the viewer's test
+and by `deixis viewer screenshot`, so a user on a headless machine can see what the web viewer shows.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import itertools
+import json
+import shutil
+import socket
+import subprocess
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+FLAGS = (
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+    "--disable-sync", "--no-first-run", "--disable-quic", "--enable-unsafe-swiftshader", "--window-size=1600,1000",
+)
+
+
+def chromium_path() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+async def _cdp(ws_url: str, url: str, settle_s: float) -> tuple[bytes, list[str]]:
+    import websockets
+
+    ids = itertools.count(1)
+    console: list[str] = []
+    async with websockets.connect(ws_url, max_size=64 * 2**20) as ws:
+
+        async def call(method: str, **params) -> dict:
+            my_id = next(ids)
+            await ws.send(json.dumps({"id": my_id, "method": method, "params": params}))
+            while True:
+                msg = json.loads(await ws.recv())
+                if msg.get("method") == "Runtime.consoleAPICalled":
+                    console.append(" ".join(str(a.get("value", "")) for a in msg["params"]["args"]))
+                if msg.get("id") == my_id:
+                    return msg.get("result", {})
+
+        await call("Runtime.enable")
+        await call("Page.enable")
+        await call("Page.navigate", url=url)
+        deadline = time.monotonic() + settle_s
+        while time.monotonic() < deadline:
+            await call("Runtime.evaluate", expression="1")
+            await asyncio.sleep(0.5)
+        shot = await call("Page.captureScreenshot", format="png")
+        return base64.b64decode(shot["data"]), console
+
+
+def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 60.0) -> list[str]:
+    """Load `url` in headless Chromium, wait `settle_s`, write a PNG to `out`; returns console lines."""
+    exe = chromium_path()
+    if exe is None:
+        raise FileNotFoundError("chromium not found (Debian: apt-get install chromium)")
+    port = _free_port()
+    with tempfile.TemporaryDirectory() as profile:
+        proc = subprocess.Popen(
+            [exe, *FLAGS, f"--user-data-dir={profile}", f"--remote-debugging-port={port}",
+             "--remote-debugging-address=127.0.0.1", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+        try:
+            deadline = time.monotonic() + 20
+            ws_url = None
+            while ws_url is None:
+                try:
+                    with urllib.request.urlopen(f"http://127.0.0.1:{port}/json", timeout=1) as r:
+                        pages = [p for p in json.load(r) if p.get("type") == "page"]
+                        ws_url = pages[0]["webSocketDebuggerUrl"] if pages else None
+                except OSError:
+                    pass
+                if ws_url is None:
+                    if time.monotonic() > deadline:
+                        raise TimeoutError("chromium's DevTools endpoint did not come up")
+                    time.sleep(0.2)
+            png, console = asyncio.run(asyncio.wait_for(_cdp(ws_url, url, settle_s), timeout_s))
+            out.write_bytes(png)
+            return console
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
