@@ -70,11 +70,11 @@ class CameraService(Service):
         self.finished = False
         if not self.source.open():
             if self.source.is_file:
-                raise ValueError(f"camera: cannot read {cfg.source!r} as a video (OpenCV VideoCapture failed)")
-            self.log.error("camera: cannot open %r yet; retrying every %.1f s", cfg.source, cfg.reconnect_s)
+                raise ValueError(f"cannot read {cfg.source!r} as a video (OpenCV VideoCapture failed)")
+            self.log.error("cannot open %r yet; retrying every %.1f s", cfg.source, cfg.reconnect_s)
         fps = self.source.fps
         self.rate_hz = cfg.rate_hz or ((fps or DEFAULT_FILE_FPS) if self.source.is_file else 0.0)
-        self.log.info("camera: %r (%s fps) -> %dx%d %s at %s", cfg.source, fps or "?", cfg.width_px,
+        self.log.info("%r (%s fps) -> %dx%d %s at %s", cfg.source, fps or "?", cfg.width_px,
                       cfg.height_px, cfg.encoding, f"{self.rate_hz:g} Hz" if self.rate_hz else "the source's rate")
 
     def run(self) -> None:
@@ -90,10 +90,10 @@ class CameraService(Service):
             if rgb is None:
                 if self.source.is_file:
                     self.finished = True
-                    self.log.info("camera: end of %r after %d frames; idle", cfg.source, self.seq)
+                    self.log.info("end of %r after %d frames; idle", cfg.source, self.seq)
                     self.stopping.wait()
                     return
-                self.log.warning("camera: %r gave no frame; reopening in %.1f s", cfg.source, cfg.reconnect_s)
+                self.log.warning("%r gave no frame; reopening in %.1f s", cfg.source, cfg.reconnect_s)
                 if not self.stopping.wait(cfg.reconnect_s):
                     self.source.open()
                 next_t = time.monotonic()

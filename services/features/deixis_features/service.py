@@ -90,7 +90,7 @@ class FeaturesService(Service):
                 self.handle(frame)
             except Exception:  # a bug on one frame must not take the service down
                 self.bus.counters.add(self.camera_key, "errors")
-                self.log.exception("features: frame %d failed; going on", frame.stamp.seq)
+                self.log.exception("frame %d failed; going on", frame.stamp.seq)
                 self.tracker.reset()
 
     def handle(self, frame: CameraFrame) -> None:
@@ -101,7 +101,7 @@ class FeaturesService(Service):
         except FrameRejected as e:
             self.rejected += 1
             self.bus.counters.add(self.camera_key, "rejected")
-            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"features: rejected: {e}")
+            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"rejected: {e}")
             self.tracker.reset()
             return
         edges = edge_features(rgb, self.params)

@@ -75,7 +75,7 @@ class PerceptionService(Service):
                 self.handle(frame)
             except Exception:  # a bug on one frame must not take the service down
                 self.bus.counters.add(self.camera_key, "errors")
-                self.log.exception("perception: frame %d failed; going on", frame.stamp.seq)
+                self.log.exception("frame %d failed; going on", frame.stamp.seq)
 
     def handle(self, frame: CameraFrame) -> None:
         """Answer one frame with the objects seen in it, or count and log its rejection."""
@@ -85,7 +85,7 @@ class PerceptionService(Service):
         except FrameRejected as e:
             self.rejected += 1
             self.bus.counters.add(self.camera_key, "rejected")
-            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"perception: rejected: {e}")
+            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"rejected: {e}")
             return
         self.out.put(Objects(stamp=frame.stamp, objects=detect_objects(rgb, self.params)))
         self.processed += 1
