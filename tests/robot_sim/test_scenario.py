@@ -1,0 +1,127 @@
+"""Scenarios as data, the gesture's timing maths, and the randomised training gestures."""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import itertools
+
+import numpy as np
+import pytest
+
+from deixis_robot_sim.gesture import min_jerk, phase_at
+from deixis_robot_sim.randomize import sample_actor, sample_gesture
+from deixis_robot_sim.scenario import Scenario, load_scenario
+from deixis_robot_sim.simulation import Simulation
+
+
+def test_builtin_scenarios_follow_the_paper():
+    obj, con, inc = (load_scenario(n) for n in ("object", "congruent", "incongruent"))
+    for s in (obj, con, inc):
+        assert s.ball_angle_rad == pytest.approx(-2 * math.pi / 3)
+    assert obj.gesture == "none" and obj.aims_at is None
+    assert con.gesture == "point" and con.aims_at == pytest.approx(-2 * math.pi / 3)
+    assert inc.aims_at == pytest.approx(-math.pi / 6)
+
+
+def test_overrides_and_files(tmp_path):
+    s = load_scenario("congruent", seed=7, onset_s=0.2, **{"actor.handedness": "left"})
+    assert (s.seed, s.onset_s, s.actor.handedness) == (7, 0.2, "left")
+    path = tmp_path / "mine.toml"
+    path.write_text('name = "mine"\ngesture = "point"\ntarget = "table"\npointed_angle_rad = -1.0\n'
+                    "[lighting]\nintensity = 0.5\n")
+    mine = load_scenario(path, transport_s=0.8)
+    assert (mine.name, mine.pointed_angle_rad, mine.transport_s, mine.lighting.intensity) == (
+        "mine", -1.0, 0.8, 0.5)
+    assert Scenario().replace(seed=3).seed == 3
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"ball_angle_rad": 0.5}, "ball_angle_rad"),
+        ({"target": "table"}, "pointed_angle_rad"),
+        ({"gesture": "wave"}, "gesture"),
+        ({"colour": "red"}, "unknown key"),
+        ({"actor.handedness": "both"}, "handedness"),
+        ({"transport_s": -1.0}, "transport_s"),
+        ({"background.family": "marble"}, "family"),
+    ],
+)
+def test_bad_scenarios_fail_with_the_key_named(changes, match):
+    with pytest.raises(ValueError, match=match):
+        load_scenario("congruent", **changes)
+
+
+def test_bad_toml_is_reported(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \n")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        load_scenario(bad)
+
+
+def test_minimum_jerk_profile_and_phases():
+    assert min_jerk(0.0) == 0.0 and min_jerk(1.0) == pytest.approx(1.0) and min_jerk(0.5) == pytest.approx(0.5)
+    xs = [min_jerk(t) for t in np.linspace(0, 1, 101)]
+    assert all(b >= a for a, b in itertools.pairwise(xs))
+    eps = 1e-4
+    assert (min_jerk(eps) - min_jerk(0)) / eps < 1e-3  # starts and ends at rest
+    s = load_scenario("congruent", hold_s=0.5)
+    assert [phase_at(s, t)[0] for t in (0.05, 0.3, 0.7, 1.1, 1.5)] == ["rest", "transport", "hold", "retract", "rest"]
+
+
+def test_actor_and_gesture_sampling_is_seeded():
+    a1 = sample_actor(np.random.default_rng(3), "anna")
+    a2 = sample_actor(np.random.default_rng(3), "anna")
+    assert a1 == a2 and a1 != sample_actor(np.random.default_rng(4), "anna")
+    g1 = sample_gesture(np.random.default_rng(9), a1, family="checker")
+    g2 = sample_gesture(np.random.default_rng(9), a1, family="checker")
+    assert g1 == g2 and g1.background.family == "checker"
+
+
+def test_held_out_bands_are_never_drawn():
+    rng = np.random.default_rng(0)
+    actor = sample_actor(rng, "a")
+    band = (-2.0, -1.5)
+    angles = [sample_gesture(rng, actor, exclude_bands=[band]).pointed_angle_rad for _ in range(300)]
+    assert not any(band[0] <= a <= band[1] for a in angles)
+    lo, hi = -math.pi + 0.17, -0.17
+    left = np.mean([a < band[0] for a in angles])
+    assert left == pytest.approx((band[0] - lo) / ((band[0] - lo) + (hi - band[1])), abs=0.08)
+    hist, _ = np.histogram([a for a in angles if a > band[1]], bins=4, range=(band[1], hi))
+    assert hist.min() > 0.6 * hist.mean(), f"angles bunch up: {hist}"
+    with pytest.raises(ValueError, match="leave nothing"):
+        sample_gesture(rng, actor, angle_band=(-2.0, -1.5), exclude_bands=[(-2.1, -1.4)])
+
+
+def test_random_gestures_point_where_labelled_with_the_hand_in_the_fovea():
+    rng = np.random.default_rng(11)
+    errors = []
+    for i in range(10):
+        actor = sample_actor(rng, f"actor{i % 3}")
+        scn = sample_gesture(rng, actor, family=("plain", "checker", "gradient", "noise")[i % 4])
+        sim = Simulation(scn, width=160, height=120)
+        while sim.sim_time_s < scn.onset_s + scn.transport_s + 0.05:
+            sim.advance(1 / 30)
+        truth = sim.truth()
+        assert truth["phase"] == "hold"
+        err = math.remainder(truth["pointed_angle_rad"] - scn.pointed_angle_rad, 2 * math.pi)
+        errors.append(abs(math.degrees(err)))
+        c = np.array(sim.camera().centre_px)
+        assert np.all(np.abs(np.array(truth["fingertip_px"]) - c) < 84 / 2), "fovea at half size"
+        img = sim.render()
+        assert img.shape == (120, 160, 3) and img.std() > 5
+    assert max(errors) < 3.0
+
+
+def test_negative_examples_rest_and_empty_scenes():
+    rng = np.random.default_rng(2)
+    actor = sample_actor(rng, "neg")
+    rest = Simulation(sample_gesture(rng, actor, kind="rest"))
+    rest.advance(0.5)
+    assert rest.truth()["phase"] == "rest" and rest.truth()["pointed_angle_rad"] is None
+    empty = Simulation(sample_gesture(rng, actor, kind="none"))
+    assert empty.truth()["phase"] == "none" and empty.truth()["fingertip_px"] is None
