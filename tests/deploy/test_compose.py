@@ -43,5 +43,5 @@ def test_each_command_parses(name):
         cfg = load_config(cls.config_cls, argv[2:], argv[1], env=spec.get("environment", {}))
         assert cfg.bus.connect == ("tcp/router:7447",)
     else:
-        args, rest = parser().parse_known_args(argv)
+        args, _rest = parser().parse_known_args(argv)
         assert args.command == argv[0]
