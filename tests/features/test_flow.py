@@ -43,7 +43,10 @@ def interior_rfs(x: float, y: float, size: int = 96, margin: int = 9) -> list[in
     return out
 
 
-@pytest.mark.parametrize("dx, dy_down", [(3, 0), (0, 3), (-4, 0), (0, -5), (2, 2), (-3, 3), (5, -2), (-6, -6)])
+SHIFTS = [(3, 0), (0, 3), (-4, 0), (0, -5), (2, 2), (-3, 3), (5, -2), (-6, -6), (10, -3), (-11, 0)]
+
+
+@pytest.mark.parametrize("dx, dy_down", SHIFTS)
 def test_shift_gives_direction_and_size(dx: int, dy_down: int) -> None:
     x0, y0 = 110.0, 70.0
     a, b = patch_frame(x0, y0), patch_frame(x0 + dx, y0 + dy_down)
@@ -101,7 +104,7 @@ def test_tracker_says_no_flow_first_and_after_gap() -> None:
     assert tr.update(frames[0], 10) is None
     f = tr.update(frames[1], 11)
     assert f is not None and f.shape == (392,) and f.dtype == np.float32
-    assert f.reshape(49, 8)[:, 0].max() > 0.2  # rightward
+    assert f.reshape(49, 8)[:, 0].max() > 0.8 * 2 / P.search_radius_px  # 2 px rightward
     assert tr.update(frames[3], 13) is None  # seq 12 missing: a gap
     assert tr.update(frames[4], 14) is not None
     assert tr.update(frames[4], 14) is None  # a repeated seq is not the next frame

@@ -69,7 +69,7 @@ def test_edges_and_flow_per_frame(caplog) -> None:
     tr.update(frames[0], 0)
     np.testing.assert_allclose(flow.messages[1].values, tr.update(frames[1], 1), atol=1e-6)
     rightward = np.asarray(flow.messages[1].values).reshape(49, 8)
-    assert rightward[:, 0].max() > 0.3 and rightward[:, 4].max() == 0.0
+    assert rightward[:, 0].max() > 0.8 * 3 / p.search_radius_px and rightward[:, 4].max() == 0.0  # 3 px right
     assert info["frames_processed"] == 6 and info["frames_rejected"] == 2
     text = caplog.text
     assert "size 640x480 px, expected 320x240" in text and "encoding 'mono8' is not accepted" in text

@@ -21,7 +21,11 @@ class FeatureParams:
     """Fovea, receptive fields, edge and flow settings. Grey levels are on [0, 1] everywhere.
 
     `edge_threshold` is on the gradient magnitude of the blurred grey image, scaled so that a sharp black to
-    white step gives about 0.8 after the blur (the Sobel response divided by 4*255).
+    white step gives about 0.64 after a 1 px blur (the Sobel response divided by 4*255).
+
+    `search_radius_px` is 12, not the 8 of reference/gesture-frontend.md §2.3: robot_sim's pointing hand moves
+    9-20 px per frame at 30 fps during transport (measured at the fingertip), and a 48x48 window costs no more
+    than a 40x40 one in OpenCV's matchTemplate (measured; `deixis bench features`).
     """
 
     fovea_px: int = 168
@@ -29,7 +33,7 @@ class FeatureParams:
     blur_sigma_px: float = 1.0
     edge_threshold: float = 0.12
     edge_nms: bool = True
-    search_radius_px: int = 8
+    search_radius_px: int = 12
     texture_min_var: float = 2.5e-4
     match_min_gain: float = 0.05
     subpixel: bool = True

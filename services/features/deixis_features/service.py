@@ -37,7 +37,7 @@ class FeaturesConfig(ServiceConfig):
     rf_px: int = field(default=_D.rf_px, metadata={"help": "side of a receptive field"})
     blur_sigma_px: float = field(default=_D.blur_sigma_px, metadata={"help": "Gaussian blur before Sobel"})
     edge_threshold: float = field(
-        default=_D.edge_threshold, metadata={"help": "gradient magnitude of an edge pixel (sharp step ~0.8)"}
+        default=_D.edge_threshold, metadata={"help": "gradient magnitude of an edge pixel (sharp step ~0.64)"}
     )
     edge_nms: bool = field(default=_D.edge_nms, metadata={"help": "thin edges by non-maximum suppression"})
     search_radius_px: int = field(default=_D.search_radius_px, metadata={"help": "flow search radius R"})
