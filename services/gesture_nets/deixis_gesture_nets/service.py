@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
 from deixis_proto import EDGES, FLOW, POINTING, EdgeFeatures, FlowFeatures, PointingEstimate, params_key
 from deixis_runtime import Service, ServiceConfig
 

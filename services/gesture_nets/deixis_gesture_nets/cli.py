@@ -1,0 +1,145 @@
+"""`deixis gestures make-dataset | train | evaluate`: from simulated gestures to shipped weights and figures.
+
+Why lazy imports: every `deixis` invocation registers every sub-command, and torch and MuJoCo take seconds to
+import; they load only when a gestures command actually runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_DATA = "data/gestures/default"
+DEFAULT_WEIGHTS = "data/gestures/weights"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("gestures", help="gesture networks: make-dataset, train, evaluate")
+    sub = p.add_subparsers(dest="gestures_command", required=True)
+
+    d = sub.add_parser("make-dataset", help="render randomised pointing gestures and compute their features")
+    d.add_argument("--out", default=DEFAULT_DATA, help="dataset path without suffix (.npz + .json)")
+    d.add_argument("--actors", type=int, default=12, help="distinct actors")
+    d.add_argument("--gestures-per-actor", type=int, default=16, help="pointing gestures per actor")
+    d.add_argument("--negatives-per-actor", type=int, default=2, help="no-hand and rest clips per actor")
+    d.add_argument("--fps", type=float, default=30.0, help="camera frame rate of the clips")
+    d.add_argument("--max-frames", type=int, default=45, help="frames per clip at most")
+    d.add_argument("--workers", type=int, default=1, help="rendering processes")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
+    d.set_defaults(func=_make_dataset)
+
+    t = sub.add_parser("train", help="train the edge-NN and the flow-NN on a dataset and write weights")
+    t.add_argument("--data", default=DEFAULT_DATA)
+    t.add_argument("--out", default=DEFAULT_WEIGHTS, help="weights folder (edge.pt, flow.pt, pointer.json)")
+    _train_args(t)
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
+    e.add_argument("--data", default=DEFAULT_DATA)
+    e.add_argument("--folds", type=int, default=3)
+    e.add_argument("--no-controls", action="store_true", help="skip the shuffled-label control")
+    e.add_argument("--weights", default=None, help="score these weights on the whole dataset (no training)")
+    e.add_argument("--save", default=None, help="also write the figures to this JSON file")
+    e.add_argument("--json", action="store_true", help="print one JSON object")
+    _train_args(e)
+    e.set_defaults(func=_evaluate)
+
+
+def _train_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--schedule", choices=("early-stop", "paper"), default="early-stop",
+                   help="early-stop (Adam, validation split by gesture) or paper (online SGD, lr 0.05)")
+    p.add_argument("--epochs", type=int, default=None, help="max epochs (default 400; paper 10000)")
+    p.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-3; paper 0.05)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _train_config(args: argparse.Namespace):
+    from .training import TrainConfig
+
+    if args.schedule == "paper":
+        cfg = TrainConfig.paper(epochs=args.epochs or 10000, seed=args.seed)
+    else:
+        cfg = TrainConfig(epochs=args.epochs or 400, seed=args.seed)
+    if args.lr is not None:
+        from dataclasses import replace
+
+        cfg = replace(cfg, lr=args.lr)
+    return cfg
+
+
+def _setup(quiet: bool) -> None:
+    import torch
+
+    torch.set_num_threads(1)  # ~10k weights: threads cost more than they give on a shared machine
+    logging.basicConfig(level=logging.WARNING if quiet else logging.INFO, format="%(message)s")
+
+
+def _make_dataset(args: argparse.Namespace) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from .dataset import DatasetConfig, make_dataset
+
+    _setup(args.quiet)
+    cfg = DatasetConfig(actors=args.actors, gestures_per_actor=args.gestures_per_actor,
+                        negatives_per_actor=args.negatives_per_actor, fps=args.fps, max_frames=args.max_frames,
+                        workers=args.workers, seed=args.seed)
+    start = time.perf_counter()
+    frames, meta = make_dataset(cfg, progress=not args.quiet)
+    frames.save(Path(args.out), meta)
+    print(f"{len(frames)} frames of {meta['clips']} clips in {time.perf_counter() - start:.0f} s -> "
+          f"{Path(args.out).with_suffix('.npz')}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from .evaluation import fit_pointer
+    from .frames import Frames
+
+    _setup(args.quiet)
+    frames, data_cfg = Frames.load(Path(args.data))
+    cfg = _train_config(args)
+    start = time.perf_counter()
+    pointer = fit_pointer(frames, cfg, progress=not args.quiet)
+    seconds = time.perf_counter() - start
+    from dataclasses import asdict
+
+    pointer.save(Path(args.out), {"train": asdict(cfg), "train_seconds": seconds, "dataset": data_cfg,
+                                  "dataset_path": str(args.data), "frames": len(frames)})
+    print(f"trained both nets on {len(frames)} frames in {seconds:.0f} s -> {args.out} "
+          f"(thresholds {pointer.thresholds})")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from .evaluation import SplitConfig, cross_validate, score
+    from .frames import Frames
+    from .pointer import Pointer
+    from .report import check_targets, table
+
+    _setup(args.quiet)
+    frames, _ = Frames.load(Path(args.data))
+    start = time.perf_counter()
+    if args.weights:
+        result = {"weights": args.weights, "all": score(Pointer.load(args.weights), frames, None, SplitConfig())}
+    else:
+        split = SplitConfig(folds=args.folds, seed=args.seed)
+        result = cross_validate(frames, split, _train_config(args), controls=not args.no_controls,
+                                progress=not args.quiet)
+        result["targets"] = check_targets(result)
+    result["seconds"] = time.perf_counter() - start
+    if args.save:
+        Path(args.save).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    if args.json or args.weights:
+        json.dump(result, sys.stdout, indent=2, sort_keys=True)
+        print()
+    else:
+        print(table(result))
+        print(f"({result['seconds']:.0f} s)")
+    return 0
