@@ -60,6 +60,8 @@ def test_shift_gives_direction_and_size(dx: int, dy_down: int) -> None:
     for i in rfs:
         assert int(np.argmax(f[i])) == want_k
         np.testing.assert_allclose(f[i], np.maximum(UNIT_VECTORS @ want, 0) / P.search_radius_px, atol=0.05)
+        # the code is linear and lossless: d = (R / 2) * sum_k f_k u_k, since the 8 rectified projections sum to 2d
+        np.testing.assert_allclose(P.search_radius_px / 2 * f[i] @ UNIT_VECTORS, d[i], atol=1e-5)
 
 
 def test_moving_down_the_image_is_direction_six() -> None:

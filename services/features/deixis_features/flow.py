@@ -10,7 +10,9 @@ beat staying put by `match_min_gain` is no evidence of motion; both give d = 0.
 Layout of the 392 values, RF-major: index = (r * 7 + c) * 8 + k, with direction k the unit vector
 u_k = (cos k*pi/4, sin k*pi/4) in a frame whose y axis points UP (image rows grow downward, so a block moving
 down the image has d_y < 0 and lights k = 6). Each value is the rectified projection max(0, d . u_k) / R, in
-[0, sqrt 2]. A still frame gives zeros; "no flow yet" is not zeros but `None` from `FlowTracker`.
+[0, sqrt 2]. The code loses nothing: the 8 rectified projections sum to 2d, so d = (R / 2) * sum_k f_k u_k,
+and a linear read-out (the flow network) can pass the mean direction straight through. A still frame gives
+zeros; "no flow yet" is not zeros but `None` from `FlowTracker`.
 """
 
 from __future__ import annotations
