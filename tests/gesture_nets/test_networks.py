@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 import torch
-from deixis_gesture_nets.networks import build, load, save
 from torch import nn
+
+from deixis_gesture_nets.networks import build, load, save
 
 
 def test_edge_net_is_196_49_8_with_sigmoid_hidden_and_linear_out() -> None:

@@ -1,6 +1,7 @@
 """Edge and flow halves of a frame pair by seq, in either order, each frame answered exactly once."""
 
 import pytest
+
 from deixis_gesture_nets.pairing import Pairer
 
 

@@ -4,9 +4,10 @@ import math
 
 import numpy as np
 import pytest
-from deixis_gesture_nets.tuning import angular_error_deg, decode, encode, to_lower_half
 from hypothesis import given
 from hypothesis import strategies as st
+
+from deixis_gesture_nets.tuning import angular_error_deg, decode, encode, to_lower_half
 
 
 @given(st.floats(min_value=-math.pi, max_value=math.pi, allow_nan=False))
