@@ -127,8 +127,8 @@ def parser() -> argparse.ArgumentParser:
     for name in registry.names(registry.COMMANDS):
         try:
             registry.load(registry.COMMANDS, name)(sub)
-        except (ImportError, AttributeError) as e:  # a sub-command still being built must not break the rest
-            logging.getLogger("deixis").debug("sub-command %s unavailable: %s", name, e)
+        except Exception as e:  # one broken sub-command must not take the whole CLI down
+            logging.getLogger("deixis").warning("sub-command %r unavailable: %s: %s", name, type(e).__name__, e)
     return p
 
 

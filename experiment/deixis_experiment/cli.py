@@ -1,0 +1,114 @@
+"""`deixis experiment`: the paper's three scenarios through the whole pipeline, beside the paper's numbers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from deixis_runtime import Bus, BusConfig, Router
+from deixis_runtime.logsetup import setup_logging
+from deixis_runtime.testing import free_port
+
+from .launcher import ProcessLauncher
+from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, SCENARIOS
+from .runner import ExperimentConfig, Run, order_ok, table, to_jsonable
+
+log = logging.getLogger("deixis.experiment")
+
+
+def parse_settings(items: list[str]) -> dict[str, dict[str, Any]]:
+    """`--set fields.seed=3 --set robot_sim.fps=15` -> {'fields': {'seed': '3'}, 'robot_sim': {'fps': '15'}}."""
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, eq, value = item.partition("=")
+        service, dot, name = key.partition(".")
+        if not (eq and dot and service and name):
+            raise ValueError(f"--set {item!r}: expected SERVICE.SETTING=VALUE, e.g. fields.seed=3")
+        out.setdefault(service, {})[name] = value
+    return out
+
+
+def _angle(text: str) -> float:
+    """A float, or an expression of pi such as -2pi/3 or -pi/6."""
+    t = text.replace(" ", "").replace("π", "pi")
+    if "pi" in t:
+        num, _, den = t.partition("/")
+        coef = num.replace("pi", "") or "1"
+        coef = {"-": "-1", "+": "1"}.get(coef, coef)
+        return float(coef) * math.pi / (float(den) if den else 1.0)
+    return float(t)
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    setup_logging(args.log_level, "experiment")
+    scenarios = tuple(s for s in args.scenarios.split(",") if s)
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown or not scenarios:
+        sys.stderr.write(f"deixis experiment: unknown scenario(s) {unknown}; known: {', '.join(SCENARIOS)}\n")
+        return 2
+    try:
+        settings = parse_settings(args.set)
+        ball, point = _angle(args.ball_angle), _angle(args.point_angle)
+    except ValueError as e:
+        sys.stderr.write(f"deixis experiment: {e}\n")
+        return 2
+    if args.trials < 1:
+        sys.stderr.write("deixis experiment: --trials must be >= 1\n")
+        return 2
+    out = Path(args.out) if args.out else None
+    cfg = ExperimentConfig(scenarios=scenarios, trials=args.trials, seed=args.seed, ball_angle_rad=ball,
+                           point_angle_rad=point, duration_s=args.duration_s, out=out, settings=settings)
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    t0 = time.monotonic()
+    router = Router((endpoint,))
+    launcher = ProcessLauncher(endpoint, (out or Path(".")) / "logs")
+    bus = Bus.open(BusConfig(connect=(endpoint,)), "experiment")
+    results = []
+    try:
+        run = Run(cfg, launcher, bus)
+        run.start_stages()
+        for name in scenarios:
+            log.info("scenario %s: %d trial(s), seed %d", name, cfg.trials, cfg.seed)
+            results.append(run.scenario(name))
+    finally:
+        launcher.stop_all()
+        bus.close()
+        router.close()
+    summary = {"scenarios": results, "order_congruent_object_incongruent": order_ok(results),
+               "wall_s": time.monotonic() - t0, "seed": cfg.seed, "trials": cfg.trials,
+               "ball_angle_rad": ball, "point_angle_rad": point}
+    summary = to_jsonable(summary)
+    if out:
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(table(results))
+        print(f"\norder congruent < object < incongruent: {summary['order_congruent_object_incongruent']}; "
+              f"wall time {summary['wall_s']:.1f} s" + (f"; results in {out}/" if out else ""))
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("experiment", help="the paper's three scenarios through the whole pipeline")
+    p.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated: object,congruent,incongruent")
+    p.add_argument("--trials", type=int, default=1, help="trials per scenario (new noise seed each)")
+    p.add_argument("--seed", type=int, default=0, help="seed of trial 0; trial k uses seed + k")
+    p.add_argument("--ball-angle", default="-2pi/3", help=f"ball's image angle (default {BALL_ANGLE_RAD:.4f})")
+    p.add_argument("--point-angle", default="-pi/6",
+                   help=f"pointed angle in incongruent (default {INCONGRUENT_POINT_RAD:.4f})")
+    p.add_argument("--duration-s", type=float, default=2.0, help="sim time per trial")
+    p.add_argument("--out", default=None, help="folder for summary.json, Figure-2 PNGs, records and logs")
+    p.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE",
+                   help="a service setting, e.g. --set fields.model=paper (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--log-level", default="WARNING")
+    p.set_defaults(func=cmd_experiment)

@@ -1,0 +1,120 @@
+"""Starting and stopping the pipeline's services: each in its own OS process, or each in a thread of this one.
+
+The experiment runs every service as its own process over a real router, as a deployment would; the
+integration tests run the same services' real shells in threads on a loopback router. Both take the same
+per-service settings (dotted names, as in the services' config dataclasses).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Protocol
+
+from deixis_runtime import Bus, registry
+from deixis_runtime.config import replace
+from deixis_runtime.service import Service
+from deixis_runtime.status import live_services
+from deixis_runtime.testing import wait_for
+
+
+class Launcher(Protocol):
+    def start(self, name: str, settings: dict[str, Any]) -> None: ...
+    def wait(self, name: str, timeout_s: float) -> bool: ...
+    def stop(self, name: str) -> None: ...
+    def stop_all(self) -> None: ...
+
+
+def flags(settings: dict[str, Any]) -> list[str]:
+    out: list[str] = []
+    for k, v in settings.items():
+        if v is None:
+            continue
+        if isinstance(v, tuple | list):
+            v = ",".join(map(str, v))
+        out += [f"--{k.replace('_', '-')}", str(v)]
+    return out
+
+
+def wait_live(bus: Bus, names: list[str], timeout_s: float = 60.0) -> None:
+    """Until every named service has its liveliness token on the bus."""
+    want = set(names)
+    wait_for(lambda: want <= {r["name"] for r in live_services(bus, timeout_s=0.5)}, timeout_s, interval_s=0.2,
+             what=f"services {sorted(want)} to come up")
+
+
+class ProcessLauncher:
+    """`deixis service NAME` processes connected to `endpoint`, their output in `log_dir/NAME.log`."""
+
+    def __init__(self, endpoint: str, log_dir: Path) -> None:
+        self.endpoint, self.log_dir = endpoint, log_dir
+        log_dir.mkdir(parents=True, exist_ok=True)
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, settings: dict[str, Any]) -> None:
+        argv = [sys.executable, "-m", "deixis_runtime.cli", "service", name, "--bus.connect", self.endpoint,
+                *flags(settings)]
+        log = open(self.log_dir / f"{name}.log", "a")
+        env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+        self.procs[name] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                            env=env)
+
+    def wait(self, name: str, timeout_s: float) -> bool:
+        try:
+            self.procs[name].wait(timeout_s)
+            return True
+        except subprocess.TimeoutExpired:
+            return False
+
+    def returncode(self, name: str) -> int | None:
+        return self.procs[name].poll()
+
+    def stop(self, name: str) -> None:
+        p = self.procs.pop(name, None)
+        if p is None or p.poll() is not None:
+            return
+        p.send_signal(signal.SIGTERM)
+        try:
+            p.wait(5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+    def stop_all(self) -> None:
+        for name in list(self.procs)[::-1]:
+            self.stop(name)
+
+
+class ThreadLauncher:
+    """The services' real shells in threads of this process, each on its own client session of `net`."""
+
+    def __init__(self, net: Any) -> None:
+        self.net = net
+        self.services: dict[str, Service] = {}
+
+    def start(self, name: str, settings: dict[str, Any]) -> None:
+        cls = registry.load_service(name)
+        cfg = replace(cls.config_cls(bus=self.net.bus_config), **settings)
+        self.services[name] = cls(cfg, self.net.bus(name)).start()
+
+    def wait(self, name: str, timeout_s: float) -> bool:
+        svc = self.services[name]
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if svc._thread is None or not svc._thread.is_alive():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def stop(self, name: str) -> None:
+        svc = self.services.pop(name, None)
+        if svc is not None:
+            svc.stop()
+
+    def stop_all(self) -> None:
+        for name in list(self.services)[::-1]:
+            self.stop(name)
