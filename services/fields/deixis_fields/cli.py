@@ -143,11 +143,11 @@ def register(subparsers: Any) -> None:
     s.set_defaults(func=_simulate_entry)
     pp = sub.add_parser("params", help="get or set the running fields service's parameters over the bus")
     psub = pp.add_subparsers(dest="params_command", required=True)
-    psub.add_parser("get", help="print every parameter and whether it may change live")
+    pg = psub.add_parser("get", help="print every parameter and whether it may change live")
     ps = psub.add_parser("set", help="change one parameter live")
     ps.add_argument("name")
     ps.add_argument("value")
-    for q in (pp,):
+    for q in (pg, ps):
         q.add_argument("--connect", default="tcp/127.0.0.1:7447")
         q.add_argument("--prefix", default="deixis")
         q.add_argument("--timeout-s", type=float, default=3.0)

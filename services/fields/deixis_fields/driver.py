@@ -1,0 +1,167 @@
+"""Frame-driven integration: the pure core of the fields service (no bus), testable on its own.
+
+Model time follows the inputs' stamps: a frame with sim time t is model step round(t · 1000) (1 step = 1 ms).
+When frame N is complete, the driver integrates from the current step up to frame N's step with the inputs
+held from frame N−1, then takes frame N's inputs and holds them until the next frame. So the inputs of a frame
+act on the steps after it, and the acknowledgement of frame N says "model time has reached frame N".
+
+Rules:
+* Complete = both an `Objects` and a `PointingEstimate` stamped with frame N have arrived (every stage answers
+  each frame, an explicit "nothing" included). An input that never comes: `input_timeout_s` after the first
+  message of frame N arrived, frame N is processed with what arrived, the missing input keeping its held
+  value; so the `object` scenario never stalls on a silent gesture stage. Frames are processed in order; a
+  message for a frame already processed is dropped (and counted).
+* New trial: a frame whose `seq` is 0 after the first frame, or whose seq or step goes backwards, resets the
+  model to step 0 at rest with noise `default_rng([seed, trial])`, the trial counter counting from 0.
+* Inputs: the object named `object_name` (else the first) gives the perception input, an empty list none;
+  `gesture=False` gives no pointing input, else each network's angle that is not None (strength 1, or the
+  message's strengths when `use_strengths`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from deixis_proto import Objects, PointingEstimate, Stamp
+
+from .engine import SaccadeEvent
+from .protocol import ProtocolSpec
+from .record import InputRecord
+from .spec import ModelSpec
+from .trial import LiveTrial
+
+
+@dataclass
+class FrameOutput:
+    """What processing one frame produced, for the shell to publish."""
+
+    stamp: Stamp
+    trial: int
+    model_step: int
+    saccades: list[SaccadeEvent] = field(default_factory=list)
+    snapshots: list[tuple[int, dict[str, np.ndarray]]] = field(default_factory=list)
+    timed_out: bool = False
+    new_trial: bool = False
+
+
+@dataclass
+class _Pending:
+    stamp: Stamp
+    first_s: float
+    objects: Objects | None = None
+    pointing: PointingEstimate | None = None
+
+
+class FrameDriver:
+    """Collects per-frame inputs, decides when a frame is ready and integrates the live trial through it."""
+
+    def __init__(self, model: ModelSpec, protocols: ProtocolSpec, seed: int = 0, input_timeout_s: float = 0.5,
+                 activation_every_steps: int = 0, record_path: str = "", use_strengths: bool = False,
+                 object_name: str = "ball", clock: Callable[[], float] = time.monotonic) -> None:
+        self.trial = LiveTrial(model, protocols, seed=seed, trial=0)
+        self.seed, self.timeout_s, self.every = seed, input_timeout_s, activation_every_steps
+        self.record_path, self.use_strengths, self.object_name, self.clock = record_path, use_strengths, \
+            object_name, clock
+        self.trial_no = 0
+        self.last_seq: int | None = None
+        self.pending: dict[int, _Pending] = {}
+        self.lock = threading.RLock()
+        self.dropped = 0
+        self.record = self._new_record()
+
+    def _new_record(self) -> InputRecord | None:
+        if not self.record_path:
+            return None
+        return InputRecord(self.trial.model.name, self.seed, self.trial_no, dict(self.trial.model.overrides))
+
+    def offer(self, msg: Objects | PointingEstimate) -> None:
+        """Take one input message (from any thread)."""
+        with self.lock:
+            seq = msg.stamp.seq
+            if self.last_seq is not None and seq == self.last_seq:
+                self.dropped += 1  # late for a frame already processed
+                return
+            p = self.pending.setdefault(seq, _Pending(msg.stamp, self.clock()))
+            if isinstance(msg, Objects):
+                p.objects = msg
+            else:
+                p.pointing = msg
+
+    def ready(self) -> list[_Pending]:
+        """Frames to process now, oldest first: complete ones, or the oldest after its timeout."""
+        out = []
+        with self.lock:
+            now = self.clock()
+            for seq in sorted(self.pending):
+                p = self.pending[seq]
+                complete = p.objects is not None and p.pointing is not None
+                if complete or now - p.first_s >= self.timeout_s:
+                    out.append(self.pending.pop(seq))
+                else:
+                    break
+        return out
+
+    def process(self, p: _Pending) -> FrameOutput:
+        """Integrate through frame `p` and take its inputs (see the module docstring)."""
+        with self.lock:
+            step = round(p.stamp.sim_time_s * 1000.0)
+            new_trial = self.last_seq is not None and (
+                p.stamp.seq == 0 or p.stamp.seq < self.last_seq or step < self.trial.step)
+            if new_trial:
+                self._write_record()
+                self.trial_no += 1
+                self.trial.reset(seed=self.seed, trial=self.trial_no)
+                self.record = self._new_record()
+            self.last_seq = p.stamp.seq
+            out = FrameOutput(p.stamp, self.trial_no, step, new_trial=new_trial,
+                              timed_out=p.objects is None or p.pointing is None)
+            start = self.trial.step
+            if step > start:
+                held = self.trial.inputs()
+                chunk = self.every if self.every > 0 else step - start
+                while self.trial.step < step:
+                    n = min(chunk, step - self.trial.step)
+                    out.saccades += [e for e in self.trial.advance(n) if e.offset is None]
+                    if self.every > 0:
+                        out.snapshots.append((self.trial.step, self.trial.activations()))
+                if self.record is not None:
+                    self.record.add(start, step, held)
+            if self.every <= 0:
+                out.snapshots.append((self.trial.step, self.trial.activations()))
+            self._take_inputs(p)
+            out.model_step = self.trial.step
+            self._write_record()
+            return out
+
+    def _take_inputs(self, p: _Pending) -> None:
+        if p.objects is not None:
+            objs = p.objects.objects
+            chosen = next((o for o in objs if o.name == self.object_name), objs[0] if objs else None)
+            self.trial.set_object(None if chosen is None else chosen.angle_rad)
+        if p.pointing is not None:
+            m = p.pointing
+            if not m.gesture:
+                self.trial.set_pointing(None, None)
+            else:
+                es = m.edge_strength if self.use_strengths else 1.0
+                fs = m.flow_strength if self.use_strengths else 1.0
+                self.trial.set_pointing(m.edge_angle_rad, m.flow_angle_rad, es, fs)
+
+    def _write_record(self) -> None:
+        if self.record is not None and self.record.segments:
+            self.record.write(Path(self.record_path.format(trial=self.trial_no)))
+
+    def set_params(self, values: dict[str, float]) -> None:
+        with self.lock:
+            for name, value in values.items():
+                self.trial.set_param(str(name), float(value))
+
+    def params(self) -> dict[str, float]:
+        with self.lock:
+            return {k: float(v) for k, v in self.trial.model.params().items()}

@@ -1,0 +1,146 @@
+"""The fields service: objects and pointing estimates in; saccade commands, activations and acks out.
+
+The integration rules (model time from the inputs' stamps, holding inputs between frames, the timeout for an
+input that never comes, the new-trial rule) live in `driver.FrameDriver`; this shell only wires it to the bus
+and serves the live parameters on `<prefix>/fields/params`:
+
+    request {}                          -> {"model", "variant", "trial", "step", "params": {name: value}, "live"}
+    request {"set": {"c_pa": 5.5}}      -> the same, after the change (any unknown name or bad value: an error)
+
+Every parameter of the model file may change live: the engine recompiles its coefficients and keeps its state.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+from deixis_proto import (
+    ACK,
+    ACTIVATION,
+    OBJECTS,
+    POINTING,
+    SACCADE,
+    FieldActivation,
+    SaccadeCommand,
+    StepAck,
+    params_key,
+)
+from deixis_runtime import Service, ServiceConfig
+
+from .driver import FrameDriver, FrameOutput
+from .protocol import ProtocolSpec
+from .spec import ModelSpec
+
+
+@dataclass(frozen=True)
+class FieldsConfig(ServiceConfig):
+    """Which model runs, its seed, and the rules of frame-driven integration."""
+
+    model: str = field(default="paper", metadata={"help": "shipped model name (paper, iowa) or model file"})
+    variant: str = field(default="", metadata={"help": "model variant (IOWA: age in months); empty: the file's"})
+    protocol_file: str = field(default="", metadata={"help": "protocol file; empty: the model's own"})
+    seed: int = field(default=0, metadata={"help": "noise seed; trial k uses default_rng([seed, k])"})
+    input_timeout_s: float = field(default=0.5, metadata={
+        "help": "wait this long for the missing input of a frame, then go on with the held value"})
+    activation_every_steps: int = field(default=0, metadata={
+        "help": "publish activations every N model steps; 0: once per frame"})
+    record_path: str = field(default="", metadata={
+        "help": "write the inputs used per step interval to this JSON file ('{trial}' is replaced)"})
+    use_strengths: bool = field(default=False, metadata={
+        "help": "scale each pointing Gaussian by the network's strength (default: 1, as calibrated)"})
+    object_name: str = field(default="ball", metadata={"help": "the object whose angle is the visual input"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.input_timeout_s <= 0:
+            raise ValueError("input_timeout_s must be > 0")
+        if self.activation_every_steps < 0:
+            raise ValueError("activation_every_steps must be >= 0")
+
+
+class FieldsService(Service):
+    """OBJECTS + POINTING -> SACCADE, ACTIVATION, ACK; parameters on a queryable."""
+
+    name = "fields"
+    config_cls = FieldsConfig
+    config: FieldsConfig
+
+    def setup(self) -> None:
+        cfg = self.config
+        model = ModelSpec.load(cfg.model, variant=cfg.variant or None)
+        protocols = ProtocolSpec.load(cfg.protocol_file or (
+            model.source.replace(".toml", ".protocol.toml") if model.source.endswith(".toml") else cfg.model))
+        self.driver = FrameDriver(model, protocols, cfg.seed, cfg.input_timeout_s, cfg.activation_every_steps,
+                                  cfg.record_path, cfg.use_strengths, cfg.object_name)
+        self.wake = threading.Event()
+        self.frames = 0
+        self.saccades = 0
+        self.timeouts = 0
+        self.sacc_out = self.bus.publisher(SACCADE)
+        self.act_out = self.bus.publisher(ACTIVATION)
+        self.ack_out = self.bus.publisher(ACK)
+        self.bus.subscribe(OBJECTS, self._on_input)
+        self.bus.subscribe(POINTING, self._on_input)
+        self.bus.queryable(params_key("fields", self.bus.prefix), self.on_params)
+
+    def _on_input(self, msg: Any) -> None:
+        self.driver.offer(msg)
+        self.wake.set()
+
+    def run(self) -> None:
+        tick = min(0.05, self.config.input_timeout_s / 4)
+        while not self.stopping.is_set():
+            self.wake.wait(tick)
+            self.wake.clear()
+            for frame in self.driver.ready():
+                try:
+                    self._publish(self.driver.process(frame))
+                except Exception:
+                    self.log.exception("frame %d could not be integrated; skipped", frame.stamp.seq)
+
+    def _publish(self, out: FrameOutput) -> None:
+        self.frames += 1
+        if out.timed_out:
+            self.timeouts += 1
+            self.log.debug("frame %d: an input timed out, held values used", out.stamp.seq)
+        if out.new_trial:
+            self.log.info("new trial %d at frame %d", out.trial, out.stamp.seq)
+        for ev in out.saccades:
+            self.saccades += 1
+            self.log.info("saccade: onset step %d, angle %.3f rad (trial %d)", ev.onset, ev.landing, out.trial)
+            self.sacc_out.put(SaccadeCommand(stamp=out.stamp, angle_rad=ev.landing, onset_step=ev.onset,
+                                             trial=out.trial))
+        eng = self.driver.trial.engine
+        for step, act in out.snapshots:
+            self.act_out.put(FieldActivation(
+                stamp=out.stamp, step=step, x_min_rad=eng.x_min, x_max_rad=eng.x_max, samples=eng.n,
+                fields={k: act[k].tolist() for k in eng.fields},
+                nodes={k: float(act[k][0]) for k in eng.nodes}))
+        self.ack_out.put(StepAck(stamp=out.stamp, service="fields", model_step=out.model_step))
+
+    def on_params(self, request: dict[str, Any]) -> dict[str, Any]:
+        unknown = set(request) - {"set"}
+        if unknown:
+            raise ValueError(f"unknown request key(s) {sorted(unknown)}; send {{}} or {{'set': {{NAME: VALUE}}}}")
+        changes = request.get("set", {})
+        if not isinstance(changes, dict):
+            raise ValueError("'set' must map parameter names to numbers")
+        for name, value in changes.items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{name}: value must be a number, got {value!r}")
+        self.driver.set_params(changes)
+        if changes:
+            self.log.info("parameters changed live: %s", changes)
+        model = self.driver.trial.model
+        return {"model": model.name, "variant": model.variant or "", "trial": self.driver.trial_no,
+                "step": self.driver.trial.step, "params": self.driver.params(), "changed": changes,
+                "live": "every parameter; kernels and patterns recompile, the state is kept"}
+
+    def info(self) -> dict[str, Any]:
+        base = super().info()
+        base.update(frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
+                    trial=self.driver.trial_no, model_step=self.driver.trial.step,
+                    late_inputs_dropped=self.driver.dropped)
+        return base
