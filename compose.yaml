@@ -35,7 +35,7 @@ services:
 
   robot_sim:
     <<: *service
-    command: ["service", "robot_sim", "--clock", "realtime", "--scenario", "congruent", "--loop", "true"]
+    command: ["service", "robot_sim", "--clock", "realtime", "--scenario", "congruent", "--trials", "0"]
 
   perception:
     <<: *service
