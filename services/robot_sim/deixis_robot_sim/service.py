@@ -58,6 +58,7 @@ class RobotSimConfig(ServiceConfig):
     duration_s: float | None = field(default=None, metadata={"help": "override: trial length"})
     width: int = field(default=320, metadata={"help": "camera width in pixels"})
     height: int = field(default=240, metadata={"help": "camera height in pixels"})
+    msaa_samples: int = field(default=0, metadata={"help": "offscreen multisampling (0: off, fastest)"})
     fps: float = field(default=30.0, metadata={"help": "frames per second of sim time (and of wall time)"})
     clock: str = field(default="realtime", metadata={"help": "realtime or lockstep"})
     lockstep_timeout_s: float = field(default=2.0, metadata={"help": "resend a frame after this long unacked"})
@@ -135,7 +136,7 @@ class RobotSimService(Service):
     def run(self) -> None:
         cfg: RobotSimConfig = self.config  # type: ignore[assignment]
         motor = MotorConfig(cfg.semicircle_radius_px, cfg.min_saccade_interval_s)
-        sim = self._sim = Simulation(self.scenario, cfg.width, cfg.height, cfg.seed, motor)
+        sim = self._sim = Simulation(self.scenario, cfg.width, cfg.height, cfg.seed, motor, cfg.msaa_samples)
         base_seed = sim.seed
         n_frames = cfg.max_frames or max(1, math.floor(self.scenario.duration_s * cfg.fps + 1e-9) + 1)
         try:

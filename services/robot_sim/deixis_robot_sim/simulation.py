@@ -1,7 +1,7 @@
 """The pure core of robot_sim: one trial of the scene, stepped, rendered and read back, with no bus.
 
 Interface the team relies on (keep these names):
-  sim = Simulation(scenario, width=320, height=240, seed=None)   # a Scenario or a built-in name / TOML path
+  sim = Simulation(scenario, width=320, height=240, seed=None)  # a Scenario, a built-in name or a TOML path
   sim.render() -> (H, W, 3) uint8 RGB of the left eye camera, now
   sim.advance(dt_s)                   # physics (the eyes' position servos) + the kinematic arm to t + dt
   sim.truth() -> dict                 # SceneTruth's fields except stamp
@@ -14,7 +14,8 @@ check geometry directly, and the service is a thin loop around it. One Simulatio
 time: MuJoCo's offscreen GL context works only in the thread that made it, so the Renderer is created on the
 first render() in the rendering thread (a render from another thread raises a clear error). `seed` (None:
 the scenario's own) drives the clutter placement, the camera noise and the eye jitter; the same seed gives
-the same frames.
+the same frames. `msaa_samples` (default 0) is the offscreen multisampling: llvmpipe renders about twice as
+fast without it, and the 1-px stair-steps it leaves are averaged away by the 24-px receptive fields.
 """
 
 from __future__ import annotations
@@ -41,13 +42,16 @@ class Simulation:
     """One trial: MuJoCo model and data dressed for a scenario, a clock, the motor control."""
 
     def __init__(self, scenario: Scenario | str | Path = "congruent", width: int = 320, height: int = 240,
-                 seed: int | None = None, motor: MotorConfig | None = None) -> None:
+                 seed: int | None = None, motor: MotorConfig | None = None, msaa_samples: int = 0) -> None:
         if not (isinstance(width, int) and isinstance(height, int) and 16 <= width <= MAX_SIZE[0]
                 and 16 <= height <= MAX_SIZE[1]):
             raise ValueError(f"width x height must be integers within 16x16..{MAX_SIZE[0]}x{MAX_SIZE[1]}, "
                              f"got {width!r}x{height!r}")
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         self.width, self.height = width, height
+        if not (isinstance(msaa_samples, int) and 0 <= msaa_samples <= 16):
+            raise ValueError(f"msaa_samples must be an integer in 0..16, got {msaa_samples!r}")
+        self.msaa_samples = msaa_samples
         self.motor = MotorControl(motor or MotorConfig())
         self.model = load_model()
         self.data = mujoco.MjData(self.model)
@@ -119,6 +123,7 @@ class Simulation:
         if self._renderer is None:
             self.model.vis.global_.offwidth = max(self.width, int(self.model.vis.global_.offwidth))
             self.model.vis.global_.offheight = max(self.height, int(self.model.vis.global_.offheight))
+            self.model.vis.quality.offsamples = self.msaa_samples
             self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             self._render_thread = me
             flags = self._renderer.scene.flags
