@@ -51,23 +51,36 @@ def test_source_reads_resizes_and_orders_rgb(tmp_path: Path) -> None:
     src.close()
 
 
+def expected_x(i: int) -> float:
+    """Centre of frame i's bar at 320 px (written at 640 px)."""
+    return (40 + 20 * i + 14.5) / 2
+
+
+def check_sequence(frames: list, n_min: int) -> list[int]:
+    """Frames travel with congestion control DROP (newest-only), so a loaded machine may drop one in transit:
+    the seqs seen must rise strictly, with at most a few missing; each frame's content must match its seq."""
+    seqs = [f.stamp.seq for f in frames]
+    assert seqs == sorted(set(seqs)) and seqs[0] <= 1 and len(seqs) >= n_min, seqs
+    return seqs
+
+
 def test_service_publishes_the_file(tmp_path: Path) -> None:
     path = write_video(tmp_path / "clip.avi", 10, fps=25.0)
     with loopback() as net:
         rec = Recorder(net.bus("rec"), CAMERA)
         t0 = time.monotonic()
         with running(CameraService, net.bus("camera"), source=str(path)) as svc:
-            frames = rec.wait(10, timeout_s=10)
+            wait_for(lambda: svc.finished, timeout_s=10, what="end of file")
             elapsed = time.monotonic() - t0
-            wait_for(lambda: svc.finished, what="end of file")
             assert svc.info()["frames_published"] == 10
+            wait_for(lambda: rec.messages and rec.messages[-1].stamp.seq >= 7, what="the last frames")
         assert not svc.failed
-    assert len(rec.messages) == 10
-    assert [f.stamp.seq for f in frames] == list(range(10))
-    assert [f.stamp.sim_time_s for f in frames] == pytest.approx([i / 25 for i in range(10)])
+    frames = list(rec.messages)
+    seqs = check_sequence(frames, n_min=8)
+    assert [f.stamp.sim_time_s for f in frames] == pytest.approx([s / 25 for s in seqs])
     assert all((f.width, f.height, f.encoding, f.camera) == (320, 240, "rgb8", "left") for f in frames)
-    xs = [bar_x(frame_to_rgb(f, 320, 240)) for f in frames]
-    assert np.allclose(np.diff(xs), 10, atol=1)  # the bar moves 20 px per frame at 640 px: 10 px at 320
+    for f in frames:  # the bar moves 20 px per frame at 640 px: 10 px at 320
+        assert abs(bar_x(frame_to_rgb(f, 320, 240)) - expected_x(f.stamp.seq)) < 1.0
     assert elapsed > 9 / 25 * 0.8  # paced at the file's 25 fps, not as fast as it decodes
 
 
@@ -77,13 +90,16 @@ def test_service_loops_and_keeps_counting(tmp_path: Path) -> None:
         rec = Recorder(net.bus("rec"), CAMERA)
         with running(CameraService, net.bus("camera"), source=str(path), loop=True, rate_hz=100,
                      width_px=160, height_px=120, encoding="bgr8") as svc:
-            frames = rec.wait(11, timeout_s=10)
+            wait_for(lambda: rec.messages and rec.messages[-1].stamp.seq >= 12, timeout_s=10, what="3 loops")
         assert svc.source.loops >= 2 and not svc.finished
-    assert [f.stamp.seq for f in frames[:11]] == list(range(11))
-    rgb = [frame_to_rgb(f, 160, 120) for f in frames[:11]]
-    assert all(f.encoding == "bgr8" and f.width == 160 for f in frames[:11])
-    np.testing.assert_allclose(rgb[8].astype(float), rgb[0].astype(float), atol=2)  # frame 8 is frame 0 again
-    assert rgb[1][17, 17, 0] > 200 and rgb[1][17, 17, 2] < 60  # red still red through bgr8
+    frames = list(rec.messages)
+    check_sequence(frames, n_min=10)
+    assert all(f.encoding == "bgr8" and f.width == 160 for f in frames)
+    for f in frames:  # seq keeps counting through the loops; the content starts over every 4 frames
+        rgb = frame_to_rgb(f, 160, 120)
+        cols = np.flatnonzero(rgb[75, :, 1] > 200)
+        assert abs(cols.mean() - expected_x(f.stamp.seq % 4) / 2) < 1.0
+        assert rgb[17, 17, 0] > 200 and rgb[17, 17, 2] < 60  # red still red through bgr8
 
 
 def test_bad_sources_are_clear_errors(tmp_path: Path) -> None:

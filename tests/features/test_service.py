@@ -29,12 +29,25 @@ def stamp(seq: int) -> Stamp:
     return Stamp(seq=seq, sim_time_s=seq / 30)
 
 
-def send(pub, frame: CameraFrame, recorders: list[Recorder], timeout_s: float = 5.0) -> None:
-    """Publish `frame` and wait until every recorder holds an answer stamped with it (re-sent while routes
-    form, which only the first frame needs)."""
-    def answered() -> bool:
-        return all(any(m.stamp == frame.stamp for m in r.messages) for r in recorders)
-    wait_for(lambda: answered() or pub.put(frame), timeout_s, interval_s=0.05, what=f"answer to {frame.stamp}")
+def send(pub, frame: CameraFrame, recorders: list[Recorder], svc: FeaturesService) -> None:
+    """Publish `frame` and wait until every recorder holds an answer stamped with it. Frames travel with
+    congestion control DROP (newest-only), so a loaded machine may drop one in transit: it is sent again only
+    if the service did not receive it within a second, never while it is being processed."""
+    before = svc.bus.counters.get(svc.camera_key, "in")
+    for _ in range(10):
+        pub.put(frame)
+        try:
+            wait_for(lambda: svc.bus.counters.get(svc.camera_key, "in") > before, 1.0, what="frame received")
+            break
+        except TimeoutError:
+            continue
+    wait_for(lambda: all(any(m.stamp == frame.stamp for m in r.messages) for r in recorders), 10,
+             what=f"answer to {frame.stamp}")
+
+
+def routed(pub, svc: FeaturesService) -> None:
+    """Wait until the camera publisher reaches the service and the service's publishers reach the recorders."""
+    wait_for(lambda: pub.matched and svc.edges_out.matched and svc.flow_out.matched, 10, what="routes")
 
 
 def test_edges_and_flow_per_frame(caplog) -> None:
@@ -44,8 +57,9 @@ def test_edges_and_flow_per_frame(caplog) -> None:
         edges, flow = Recorder(net.bus("rec"), EDGES), Recorder(net.bus("rec2"), FLOW)
         pub = net.bus("cam").publisher(CAMERA)
         with running(FeaturesService, net.bus("features")) as svc:
+            routed(pub, svc)
             for seq in (0, 1, 2, 4):
-                send(pub, rgb_to_frame(frames[seq], stamp(seq)), [edges, flow])
+                send(pub, rgb_to_frame(frames[seq], stamp(seq)), [edges, flow], svc)
             # a frame of the wrong size and one of the wrong encoding: no answer, counted, logged
             pub.put(rgb_to_frame(cv2.resize(frames[4], (640, 480)), stamp(5)))
             wait_for(lambda: svc.rejected == 1, what="the 640x480 frame rejected")
@@ -54,7 +68,7 @@ def test_edges_and_flow_per_frame(caplog) -> None:
             net.buses[0].session.put(net.buses[0].key(CAMERA), b"\x93not a frame")
             wait_for(lambda: svc.bus.counters.get(svc.camera_key, "rejected") == 3, what="junk rejected")
             for seq in (6, 7):
-                send(pub, rgb_to_frame(frames[seq], stamp(seq), encoding="bgr8"), [edges, flow])
+                send(pub, rgb_to_frame(frames[seq], stamp(seq), encoding="bgr8"), [edges, flow], svc)
             info = svc.info()
         assert not svc.failed
 

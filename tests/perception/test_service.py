@@ -33,10 +33,21 @@ def test_objects_per_frame(caplog) -> None:
         pub = net.bus("cam").publisher(CAMERA)
 
         def send(img: np.ndarray, seq: int, encoding: str = "rgb8") -> None:
+            """Publish once; again only if the service did not receive it within a second (frames travel with
+            congestion control DROP, so a loaded machine may drop one), then wait for its answer."""
             f = rgb_to_frame(img, Stamp(seq=seq, sim_time_s=seq / 30), encoding=encoding)
-            wait_for(lambda: any(m.stamp == f.stamp for m in rec.messages) or pub.put(f), 5, 0.05, f"answer {seq}")
+            before = svc.bus.counters.get(svc.camera_key, "in")
+            for _ in range(10):
+                pub.put(f)
+                try:
+                    wait_for(lambda: svc.bus.counters.get(svc.camera_key, "in") > before, 1.0, what="received")
+                    break
+                except TimeoutError:
+                    continue
+            wait_for(lambda: any(m.stamp == f.stamp for m in rec.messages), 10, what=f"answer {seq}")
 
         with running(PerceptionService, net.bus("perception")) as svc:
+            wait_for(lambda: pub.matched and svc.out.matched, 10, what="routes")
             send(table((80, 200)), 0)
             send(table(None), 1)
             pub.put(rgb_to_frame(table((80, 200)), Stamp(seq=2, sim_time_s=0.1), encoding="mono8"))
