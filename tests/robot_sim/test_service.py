@@ -126,3 +126,25 @@ def test_config_errors_are_one_clear_line():
     cfg = load_config(RobotSimConfig, ["--scenario", "congruent", "--pointed-angle-rad", "-0.7"], "robot_sim")
     scn = cfg.load()
     assert scn.target == "table" and scn.aims_at == pytest.approx(-0.7)
+
+
+def test_malformed_and_nan_saccades_are_rejected_by_the_shell_and_the_service_goes_on():
+    import msgspec
+
+    from deixis_proto import Stamp, encode
+
+    with loopback() as net:
+        probe = net.bus("probe")
+        truth = Recorder(probe, TRUTH)
+        key = probe.key(SACCADE)
+        raw = msgspec.msgpack.decode(encode(SaccadeCommand(stamp=Stamp(0, 0.0), angle_rad=-1.0, onset_step=0)))
+        raw["angle_rad"] = float("nan")
+        with running(RobotSimService, net.bus("robot_sim"), max_frames=40, trials=1, scenario="object") as svc:
+            truth.wait(2, timeout_s=20)
+            probe.session.put(key, b"\x93not a saccade")
+            probe.session.put(key, msgspec.msgpack.encode(raw))
+            wait_for(lambda: svc.bus.counters.get(key, "rejected") >= 2, 10, what="two rejections")
+            n = len(truth.messages)
+            wait_for(lambda: len(truth.messages) > n + 2, 10, what="frames after the bad commands")
+            assert svc.failed is None
+            assert svc.info()["saccades"]["accepted"] == 0

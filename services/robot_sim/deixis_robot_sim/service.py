@@ -24,6 +24,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import zenoh
+
 from deixis_proto import (
     ACK,
     CAMERA,
@@ -31,11 +33,13 @@ from deixis_proto import (
     SACCADE,
     TRUTH,
     CameraFrame,
+    DecodeError,
     EyeState,
     SaccadeCommand,
     SceneTruth,
     Stamp,
     StepAck,
+    decode,
 )
 from deixis_runtime import Service, ServiceConfig
 
@@ -114,8 +118,34 @@ class RobotSimService(Service):
         self.cam_out = self.bus.publisher(CAMERA)
         self.gaze_out = self.bus.publisher(GAZE)
         self.truth_out = self.bus.publisher(TRUTH)
-        self.bus.subscribe(SACCADE, self._saccades.put)
-        self.bus.subscribe(ACK, self._on_ack)
+        # One subscriber for both of the fields service's keys, so a saccade and the ack that follows it arrive
+        # on one thread in the order they were published (two callbacks would race).
+        self._keys = {self.bus.key(ACK): ACK, self.bus.key(SACCADE): SACCADE}
+        self._fields_sub = self.bus.session.declare_subscriber(f"{self.bus.prefix}/fields/*", self._on_fields)
+
+    def teardown(self) -> None:
+        self._fields_sub.undeclare()
+
+    def _on_fields(self, sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        topic = self._keys.get(key)
+        if topic is None:
+            return
+        self.bus.counters.add(key, "in")
+        try:
+            msg = decode(sample.payload.to_bytes(), topic.type, key)
+        except DecodeError as e:
+            self.bus.counters.add(key, "rejected")
+            self.bus.rejections.warning(key, f"rejected: {e}")
+            return
+        try:
+            if isinstance(msg, StepAck):
+                self._on_ack(msg)
+            else:
+                self._saccades.put(msg)
+        except Exception:
+            self.bus.counters.add(key, "errors")
+            self.log.exception("handler of %s failed; the service goes on", key)
 
     def _on_ack(self, ack: StepAck) -> None:
         cfg: RobotSimConfig = self.config  # type: ignore[assignment]
