@@ -65,9 +65,9 @@ def bench(argv: list[str]) -> dict[str, Any]:
             bus.subscribe(topic, clock.on(topic.suffix))
         for name in (*STAGES, "fields"):
             launcher.start(name, {})
-        wait_live(bus, [*STAGES, "fields"], 90)
+        wait_live(bus, [*STAGES, "fields"], 90, launcher)
         launcher.start("robot_sim", {"clock": "realtime", "fps": a.fps, "scenario": "congruent", "trials": 0})
-        wait_live(bus, ["robot_sim"], 60)
+        wait_live(bus, ["robot_sim"], 60, launcher)
         time.sleep(a.warmup_s)
         with clock.lock:
             start_keys = set(clock.t[CAMERA.suffix])

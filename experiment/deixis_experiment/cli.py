@@ -15,7 +15,7 @@ from deixis_runtime import Bus, BusConfig, Router
 from deixis_runtime.logsetup import setup_logging
 from deixis_runtime.testing import free_port
 
-from .launcher import ProcessLauncher
+from .launcher import ProcessLauncher, ServiceFailed
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, SCENARIOS
 from .runner import ExperimentConfig, Run, order_ok, table, to_jsonable
 
@@ -78,6 +78,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         for name in scenarios:
             log.info("scenario %s: %d trial(s), seed %d", name, cfg.trials, cfg.seed)
             results.append(run.scenario(name))
+    except ServiceFailed as e:
+        sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
+        return 1
     finally:
         launcher.stop_all()
         bus.close()

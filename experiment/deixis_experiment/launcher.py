@@ -24,6 +24,7 @@ from deixis_runtime.testing import wait_for
 
 class Launcher(Protocol):
     def start(self, name: str, settings: dict[str, Any]) -> None: ...
+    def failed(self) -> dict[str, str]: ...
     def wait(self, name: str, timeout_s: float) -> bool: ...
     def stop(self, name: str) -> None: ...
     def stop_all(self) -> None: ...
@@ -40,11 +41,22 @@ def flags(settings: dict[str, Any]) -> list[str]:
     return out
 
 
-def wait_live(bus: Bus, names: list[str], timeout_s: float = 60.0) -> None:
-    """Until every named service has its liveliness token on the bus."""
+class ServiceFailed(RuntimeError):
+    """A service of the pipeline exited before it came up; the message carries the end of its log."""
+
+
+def wait_live(bus: Bus, names: list[str], timeout_s: float = 60.0, launcher: Launcher | None = None) -> None:
+    """Until every named service has its liveliness token on the bus; fail at once if one of them died."""
     want = set(names)
-    wait_for(lambda: want <= {r["name"] for r in live_services(bus, timeout_s=0.5)}, timeout_s, interval_s=0.2,
-             what=f"services {sorted(want)} to come up")
+
+    def ready() -> bool:
+        if launcher is not None:
+            dead = {k: v for k, v in launcher.failed().items() if k in want}
+            if dead:
+                raise ServiceFailed("; ".join(f"{k} exited: {v}" for k, v in dead.items()))
+        return want <= {r["name"] for r in live_services(bus, timeout_s=0.5)}
+
+    wait_for(ready, timeout_s, interval_s=0.2, what=f"services {sorted(want)} to come up")
 
 
 class ProcessLauncher:
@@ -70,8 +82,14 @@ class ProcessLauncher:
         except subprocess.TimeoutExpired:
             return False
 
-    def returncode(self, name: str) -> int | None:
-        return self.procs[name].poll()
+    def failed(self) -> dict[str, str]:
+        """Services whose process exited with an error, with the last line of their log."""
+        out = {}
+        for name, p in self.procs.items():
+            if p.poll() not in (None, 0):
+                lines = (self.log_dir / f"{name}.log").read_text(errors="replace").strip().splitlines()
+                out[name] = f"rc {p.returncode}: {lines[-1] if lines else ''} (log: {self.log_dir / name}.log)"
+        return out
 
     def stop(self, name: str) -> None:
         p = self.procs.pop(name, None)
@@ -100,6 +118,9 @@ class ThreadLauncher:
         cls = registry.load_service(name)
         cfg = replace(cls.config_cls(bus=self.net.bus_config), **settings)
         self.services[name] = cls(cfg, self.net.bus(name)).start()
+
+    def failed(self) -> dict[str, str]:
+        return {name: repr(svc.failed) for name, svc in self.services.items() if svc.failed is not None}
 
     def wait(self, name: str, timeout_s: float) -> bool:
         svc = self.services[name]

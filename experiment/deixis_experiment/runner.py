@@ -79,7 +79,7 @@ class Run:
             record_dir.mkdir(parents=True, exist_ok=True)
         self.observer = Observer()
         self.launcher.start("fields", fields_settings(cfg, record_dir))
-        wait_live(self.bus, [*STAGES, "fields"], 90)
+        wait_live(self.bus, [*STAGES, "fields"], 90, self.launcher)
         t0 = time.monotonic()
         self.launcher.start("robot_sim", scenario_settings(cfg, name))
         budget = 60.0 + cfg.trials * cfg.duration_s * 30
