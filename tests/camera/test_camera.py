@@ -113,3 +113,21 @@ def test_bad_sources_are_clear_errors(tmp_path: Path) -> None:
     with loopback() as net, pytest.raises(ValueError, match="cannot read"):
         with running(CameraService, net.bus("camera"), source=str(junk)):
             pass
+
+
+def test_stream_url_reconnects_when_it_ends(tmp_path: Path) -> None:
+    """A URL is a live source: when it stops giving frames the service reopens it and keeps counting. FFmpeg
+    reads a file:// URL as a stream, which exercises that path with a real file."""
+    path = write_video(tmp_path / "stream.avi", 3)
+    with loopback() as net:
+        rec = Recorder(net.bus("rec"), CAMERA)
+        with running(CameraService, net.bus("camera"), source=path.as_uri(), rate_hz=50, reconnect_s=0.2) as svc:
+            assert not svc.source.is_file
+            wait_for(lambda: svc.seq >= 7, timeout_s=10, what="frames after two reconnects")
+        assert not svc.failed and not svc.finished
+    frames = list(rec.messages)
+    check_sequence(frames, n_min=5)
+    for f in frames:  # 3 frames per opening of the stream
+        rgb = frame_to_rgb(f, 320, 240)
+        assert abs(bar_x(rgb) - expected_x(f.stamp.seq % 3)) < 1.0
+        assert f.stamp.sim_time_s == pytest.approx(f.stamp.seq / 50)
