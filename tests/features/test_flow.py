@@ -130,6 +130,8 @@ def test_bad_input_is_a_clear_error() -> None:
         FlowTracker(P).update(a, -1)
     with pytest.raises(ValueError, match="uint8"):
         FlowTracker(P).update(a.astype(np.float64), 0)
+    with pytest.raises(ValueError, match="grey crop"):
+        displacements(grey_crop(a, P), grey_crop(a, FeatureParams(search_radius_px=4)), P)
 
 
 def test_small_frame_edges_are_padded() -> None:

@@ -48,6 +48,11 @@ def displacements(prev: np.ndarray, cur: np.ndarray, p: FeatureParams) -> np.nda
     `prev` and `cur` are grey crops from `grey_crop`: the fovea plus R pixels of context.
     """
     R, s, g = p.search_radius_px, p.rf_px, p.grid
+    want = (p.fovea_px + 2 * R, p.fovea_px + 2 * R)
+    for name, img in (("prev", prev), ("cur", cur)):
+        if img.shape != want or img.dtype != np.uint8:
+            raise ValueError(f"{name} must be a uint8 grey crop of {want} (grey_crop of a frame with the same "
+                             f"params), got {img.dtype} {img.shape}")
     fovea = prev[R:R + p.fovea_px, R:R + p.fovea_px]
     blocks = fovea.reshape(g, s, g, s).astype(np.float32) / 255.0
     textured = np.flatnonzero((blocks.var(axis=(1, 3)) >= p.texture_min_var).ravel())
