@@ -39,7 +39,7 @@ class Acker:
         with self._lock:
             first = not self.seen or self.seen[-1] != n  # a resend repeats the same seq at once
             self.seen.append(n)
-            self.digests.append(hashlib.sha1(frame.data).hexdigest())
+            self.digests.append((n, hashlib.sha1(frame.data).hexdigest()))
         if n == self.stall_once_at:
             self.stall_once_at = None
             return
@@ -92,8 +92,9 @@ def _lockstep_run(trials: int = 1, frames: int = 24):
         truth, gaze = Recorder(probe, TRUTH), Recorder(probe, GAZE)
         with running(RobotSimService, net.bus("robot_sim"), clock="lockstep", max_frames=frames, trials=trials,
                      lockstep_timeout_s=0.5, scenario="incongruent") as svc:
-            truth.wait(frames * trials, timeout_s=60)
-            gaze.wait(frames * trials, timeout_s=10)
+            for rec in (truth, gaze):
+                wait_for(lambda r=rec: sum(m.stamp.seq == frames - 1 for m in r.messages) >= trials, 60,
+                         what="the last frame of every trial")
             rejected = svc.bus.counters.get(svc.bus.key(SACCADE), "rejected")
         return truth.messages, gaze.messages, acker.digests, rejected
 
@@ -106,16 +107,20 @@ def test_lockstep_saccade_fixates_the_ball_and_runs_are_deterministic():
     assert truth1[0].gaze_to_ball_deg > 10.0
     assert gaze1[-1].fixation_angle_rad == pytest.approx(BALL) and gaze1[-1].settled
     truth2, _, digests2, _ = _lockstep_run()
-    key = [(m.stamp.seq, m.phase, round(m.gaze_to_ball_deg, 9), m.pointed_angle_rad) for m in truth1]
-    assert key == [(m.stamp.seq, m.phase, round(m.gaze_to_ball_deg, 9), m.pointed_angle_rad) for m in truth2]
-    assert digests1 == digests2
+
+    def by_seq(msgs):  # a resent frame (e.g. frame 0 before the probe's subscription is live) repeats its stamp
+        return {m.stamp.seq: (m.phase, round(m.gaze_to_ball_deg, 9), m.pointed_angle_rad) for m in msgs}
+
+    assert by_seq(truth1) == by_seq(truth2) and sorted(by_seq(truth1)) == list(range(24))
+    assert dict(digests1) == dict(digests2)
 
 
 def test_trials_loop_with_seq_restarting_and_the_scene_reset():
     truth, _, _, _ = _lockstep_run(trials=2, frames=14)
-    seqs = [m.stamp.seq for m in truth]
+    seqs = [m.stamp.seq for i, m in enumerate(truth) if i == 0 or truth[i - 1].stamp.seq != m.stamp.seq]
     assert seqs == list(range(14)) * 2
-    assert truth[13].gaze_to_ball_deg < 5.0 and truth[14].gaze_to_ball_deg > 10.0
+    boundary = next(i for i, m in enumerate(truth) if i > 0 and m.stamp.seq == 0 and truth[i - 1].stamp.seq == 13)
+    assert truth[boundary - 1].gaze_to_ball_deg < 5.0 and truth[boundary].gaze_to_ball_deg > 10.0
 
 
 def test_config_errors_are_one_clear_line():
