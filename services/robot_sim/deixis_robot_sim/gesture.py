@@ -29,16 +29,17 @@ def phase_at(scn: Scenario, t_s: float) -> tuple[str, float]:
     """The gesture phase at time `t_s` and the blend s in [0, 1] from the rest pose (0) to the hold pose (1)."""
     if scn.gesture == "none":
         return "none", 0.0
-    if scn.gesture == "rest" or t_s < scn.onset_s:
+    eps = 1e-9  # frame times are sums of 1/fps: 15 x (1/30) must count as 0.5 s
+    if scn.gesture == "rest" or t_s < scn.onset_s - eps:
         return "rest", 0.0
     t = t_s - scn.onset_s
-    if t < scn.transport_s:
+    if t < scn.transport_s - eps:
         return "transport", min_jerk(t / scn.transport_s)
     t -= scn.transport_s
-    if scn.hold_s is None or t < scn.hold_s:
+    if scn.hold_s is None or t < scn.hold_s - eps:
         return "hold", 1.0
     t -= scn.hold_s
-    if t < scn.retract_s:
+    if t < scn.retract_s - eps:
         return "retract", 1.0 - min_jerk(t / scn.retract_s)
     return "rest", 0.0
 
