@@ -3,8 +3,9 @@
 Three processes' worth of topology in two: a router (in this process; it routes on Zenoh's own threads), a
 pinger here and an echo in a child process, both clients of the router. Latency is half the round trip
 ping -> echo -> pong; throughput is what a decoding subscriber here receives per second while the child
-publishes as fast as it can. The raw path packs a msgpack dict and the echo re-puts the bytes; the runtime path
-is what a service does: a typed, validated decode and a typed put.
+publishes as fast as it can. Raw and runtime runs alternate, repeated, and medians are reported, so the
+machine's drift does not favour either. The raw path packs a msgpack dict and the echo re-puts the bytes;
+the runtime path is what a service does: a typed, validated decode and a typed put.
 """
 
 from __future__ import annotations
@@ -94,9 +95,8 @@ def _latency(bus: Bus, path: str, kind: str, n: int, warmup: int) -> list[float]
         send = lambda i: pub.put(_raw(kind, i))  # noqa: E731
     else:
         typed = bus.publisher(TOPICS[(kind, "ping")])
-        bus.subscribe(TOPICS[(kind, "pong")], lambda _m: got.set())
+        sub = bus.subscribe(TOPICS[(kind, "pong")], lambda _m: got.set())
         send = lambda i: typed.put(_typed(kind, i))  # noqa: E731
-        sub = None
     time.sleep(0.3)  # let the declarations reach the router before the first ping
     out = []
     for i in range(n + warmup):
@@ -107,8 +107,7 @@ def _latency(bus: Bus, path: str, kind: str, n: int, warmup: int) -> list[float]
             continue
         if i >= warmup:
             out.append((time.perf_counter() - t0) / 2)
-    if sub is not None:
-        sub.undeclare()
+    sub.undeclare()
     return out
 
 
@@ -120,8 +119,7 @@ def _throughput(bus: Bus, conn, path: str, kind: str, n: int) -> dict[str, float
             lambda s: (_raw_decode(kind, s.payload.to_bytes()), stamps.append(time.perf_counter())),
         )
     else:
-        sub = None
-        bus.subscribe(TOPICS[(kind, "pong")], lambda _m: stamps.append(time.perf_counter()))
+        sub = bus.subscribe(TOPICS[(kind, "pong")], lambda _m: stamps.append(time.perf_counter()))
     time.sleep(0.3)
     stamps.clear()
     conn.send(("burst", path, kind, n))
@@ -129,8 +127,7 @@ def _throughput(bus: Bus, conn, path: str, kind: str, n: int) -> dict[str, float
     deadline = time.monotonic() + 10
     while len(stamps) < n and time.monotonic() < deadline:
         time.sleep(0.01)
-    if sub is not None:
-        sub.undeclare()
+    sub.undeclare()
     span = stamps[-1] - stamps[0] if len(stamps) > 1 else float("nan")
     return {"msgs_per_s": (len(stamps) - 1) / span if span > 0 else 0.0, "received": len(stamps), "sent": n}
 
@@ -140,6 +137,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap.add_argument("--round-trips", type=int, default=500)
     ap.add_argument("--burst-small", type=int, default=20000)
     ap.add_argument("--burst-frames", type=int, default=1000)
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved repetitions; medians are reported")
     a = ap.parse_args(argv)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = Router((endpoint,))
@@ -151,30 +149,30 @@ def bench(argv: list[str]) -> dict[str, Any]:
     try:
         parent.recv()
         for kind in KINDS:
-            entry: dict[str, Any] = {}
-            for path in ("raw", "runtime"):
-                bus = Bus.open(BusConfig(connect=(endpoint,)), f"bench-{path}")
-                try:
-                    lat = np.array(_latency(bus, path, kind, a.round_trips, 50)) * 1e6
-                    burst = a.burst_frames if kind == "frame" else a.burst_small
-                    thr = _throughput(bus, parent, path, kind, burst)
-                finally:
-                    bus.close()
-                entry[path] = {
-                    "latency_p50_us": float(np.percentile(lat, 50)),
-                    "latency_p99_us": float(np.percentile(lat, 99)),
-                    "round_trips": int(lat.size),
-                    "throughput_msgs_per_s": thr["msgs_per_s"],
-                    "throughput_received": thr["received"],
-                    "throughput_sent": thr["sent"],
-                }
+            runs: dict[str, list[dict[str, float]]] = {"raw": [], "runtime": []}
+            for rep in range(a.repeats):  # interleaved, the order alternating, so drift hits both paths alike
+                for path in ("raw", "runtime") if rep % 2 == 0 else ("runtime", "raw"):
+                    bus = Bus.open(BusConfig(connect=(endpoint,)), f"bench-{path}")
+                    try:
+                        lat = np.array(_latency(bus, path, kind, a.round_trips, 50)) * 1e6
+                        burst = a.burst_frames if kind == "frame" else a.burst_small
+                        thr = _throughput(bus, parent, path, kind, burst)
+                    finally:
+                        bus.close()
+                    runs[path].append({"latency_p50_us": float(np.percentile(lat, 50)),
+                                       "latency_p99_us": float(np.percentile(lat, 99)),
+                                       "throughput_msgs_per_s": thr["msgs_per_s"],
+                                       "lost": thr["sent"] - thr["received"]})
+            entry: dict[str, Any] = {
+                path: {k: float(np.median([r[k] for r in rs])) for k in rs[0]} for path, rs in runs.items()
+            }
             entry["ratio_latency_p50"] = entry["runtime"]["latency_p50_us"] / entry["raw"]["latency_p50_us"]
             entry["ratio_latency_p99"] = entry["runtime"]["latency_p99_us"] / entry["raw"]["latency_p99_us"]
             entry["ratio_throughput"] = entry["raw"]["throughput_msgs_per_s"] / max(
-                entry["runtime"]["throughput_msgs_per_s"], 1e-9
-            )
+                entry["runtime"]["throughput_msgs_per_s"], 1e-9)
             result[kind] = entry
-        result["goal"] = "runtime / raw <= 1.3 (latency p50; raw / runtime for throughput)"
+        result["repeats"] = a.repeats
+        result["goal"] = "runtime costs at most 1.3x raw Zenoh (ratios: latency runtime/raw, throughput raw/runtime)"
     finally:
         parent.send(("quit",))
         proc.join(5)

@@ -157,8 +157,11 @@ class Bus:
             self.rejections.warning(key, f"rejected: {e}")
             return None
 
-    def subscribe(self, topic: Topic, callback: Callable[[M], None]) -> None:
-        """Every message of `topic`, decoded and validated, to `callback` on a Zenoh thread."""
+    def subscribe(self, topic: Topic, callback: Callable[[M], None]) -> zenoh.Subscriber:
+        """Every message of `topic`, decoded and validated, to `callback` on a Zenoh thread.
+
+        Returns the subscriber (`.undeclare()` ends it early; the bus undeclares the rest when it closes).
+        """
         key = topic.key(self.prefix)
 
         def on_sample(sample: zenoh.Sample) -> None:
@@ -172,7 +175,9 @@ class Bus:
                 self.counters.add(key, "errors")
                 log.exception("%s: handler of %s failed; the service goes on", self.name, key)
 
-        self._declared.append(self.session.declare_subscriber(key, on_sample))
+        sub = self.session.declare_subscriber(key, on_sample)
+        self._declared.append(sub)
+        return sub
 
     def mailbox(self, topic: Topic) -> Mailbox:
         box = Mailbox(self, topic)
@@ -217,7 +222,7 @@ class Bus:
         for d in reversed(self._declared):
             try:
                 d.undeclare()
-            except Exception:
+            except Exception:  # already undeclared by its owner
                 pass
         self.session.close()
 
