@@ -194,3 +194,19 @@ def test_a_simulation_made_in_one_thread_renders_in_another():
     t.start()
     t.join(10)
     assert out and out[0].shape == (48, 64, 3)
+
+
+def test_labels_and_eye_jitter_are_seeded():
+    scn = Simulation("congruent").scenario.replace(camera_jitter_rad=math.radians(0.3))
+    runs = []
+    for seed in (1, 1, 2):
+        sim = Simulation(scn, seed=seed)
+        pans = []
+        for _ in range(6):
+            sim.advance(1 / FPS)
+            pans.append(sim.eye_state()["pan_rad"])
+        runs.append(pans)
+        labels = sim.labels()
+    assert runs[0] == runs[1] and runs[0] != runs[2] and max(map(abs, runs[0])) > 1e-4
+    assert labels["actor_id"] == "paper" and labels["target_px"] is not None
+    assert np.allclose(labels["fingertip_world"], sim.fingertip())

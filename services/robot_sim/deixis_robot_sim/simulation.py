@@ -5,6 +5,7 @@ Interface the team relies on (keep these names):
   sim.render() -> (H, W, 3) uint8 RGB of the left eye camera, now
   sim.advance(dt_s)                   # physics (the eyes' position servos) + the kinematic arm to t + dt
   sim.truth() -> dict                 # SceneTruth's fields except stamp
+  sim.labels() -> dict                # more truth for datasets: actor, fingertip/wrist/elbow/target 3-D + px
   sim.eye_state() -> dict             # EyeState's fields except stamp
   sim.command_saccade(angle_rad) -> SaccadeResult   # accepted, or the reason: nan / out_of_range / too_frequent
   sim.sim_time_s, sim.frame, sim.reset(seed=None), sim.close()
@@ -177,6 +178,26 @@ class Simulation:
             "fingertip_px": tip_px,
             "gaze_to_ball_deg": angle_between_deg(cam.gaze, self.layout.ball - cam.pos),
         }
+
+    def labels(self) -> dict[str, Any]:
+        """More ground truth for datasets than SceneTruth carries: actor, joints and target in world and pixels."""
+        cam = self.camera()
+        hand = self.model.body("point_hand").id
+        fore = self.model.body("point_fore").id
+        a = self.scenario.actor
+        wrist = self.data.xpos[hand].copy()
+        elbow = 2.0 * self.data.xpos[fore] - wrist  # the forearm body sits midway between elbow and wrist
+        points = {"fingertip": self.fingertip(), "wrist": wrist, "elbow": elbow,
+                  "knuckle": wrist + a.palm_m * self.data.xmat[hand].reshape(3, 3)[:, 0]}
+        if self.layout.target is not None:
+            points["target"] = self.layout.target
+        out: dict[str, Any] = {"actor_id": a.actor_id, "handedness": a.handedness, "seed": self.seed,
+                               "frame": self.frame, "sim_time_s": self._t}
+        for name, p in points.items():
+            px = cam.project(p) if self.scenario.gesture != "none" else None
+            out[f"{name}_world"] = tuple(float(x) for x in p)
+            out[f"{name}_px"] = (float(px[0]), float(px[1])) if px else None
+        return out
 
     def eye_state(self) -> dict[str, Any]:
         """EyeState's fields (no stamp): joint angles, the world gaze direction, last fixation, settled."""
