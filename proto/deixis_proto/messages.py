@@ -21,13 +21,16 @@ ENCODINGS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
 
 
 class CameraFrame(Message):
-    """One camera image, row-major, top row first, `encoding` one of rgb8 / bgr8 / mono8."""
+    """One camera image, row-major, top row first, `encoding` one of rgb8 / bgr8 / mono8.
+
+    `data` decodes as a memoryview into the received payload (no copy); build it from bytes or any buffer.
+    """
 
     stamp: Stamp
     width: int
     height: int
     encoding: str
-    data: bytes
+    data: memoryview
     camera: str = "left"
 
     def check(self) -> None:
