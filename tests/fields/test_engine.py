@@ -121,3 +121,19 @@ def test_live_parameter_change_keeps_state():
     assert live.activations()["p"].max() < before.max()
     with pytest.raises(ValueError, match="nope"):
         live.set_param("nope", 1.0)
+
+
+def test_field_noise_is_smoothed_white_noise_scaled_with_sqrt_dt():
+    """One step from u = 0 with τ → ∞ leaves exactly q·√Δt·(G_σq ∗ ξ): per-unit SD ≈ 0.376·q (σ_q = 2)."""
+    spec = ModelSpec({"name": "noise", "space": {"samples": 301, "min": 0, "max": 300},
+                      "elements": {"u": {"kind": "field", "tau": 1e15, "h": 0.0, "beta": 1.0, "noise": 2.0,
+                                         "noise_sigma": 2.0}}})
+    for dt, want in ((1.0, 0.376 * 2.0), (0.25, 0.376 * 2.0 * 0.5)):
+        eng = Engine(spec, [1] * 400, saccade=Saccade(node="u", motor="u"), dt=dt)
+        eng.u[:] = 0.0
+        eng.step(1)
+        inner = eng.u[:, 20:-20]
+        assert inner.std() == pytest.approx(want, rel=0.03)
+        lag1 = np.corrcoef(inner[:, :-1].ravel(), inner[:, 1:].ravel())[0, 1]
+        assert 0.8 < lag1 < 0.95  # smoothed: neighbours are correlated
+        assert eng.u[:, 0].std() < inner.std() * 0.85  # zero padding: the edge unit sums fewer samples

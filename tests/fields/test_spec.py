@@ -2,8 +2,10 @@
 
 import json
 
+import numpy as np
 import pytest
 
+from deixis_fields import kernels
 from deixis_fields.engine import Engine
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec, SpecError, read_table
@@ -34,15 +36,34 @@ def test_iowa_ages_are_the_published_vectors(age, values):
 def test_iowa_compiles_to_the_published_geometry():
     eng = Engine(ModelSpec.load("iowa"), [0])
     a, s = eng.slices["a"], eng.slices["s"]
-    # the a -> s projection through the foveal mask: the fovea's output drives nothing
-    w, cols = next((w, cols) for src, w, cols in eng.field_w if src == a)
-    a_to_s = w[:, dict((t.start, c) for t, c in cols)[s.start]]
-    assert abs(a_to_s[150]).max() == 0.0 and a_to_s[160].max() > 0
-    assert a_to_s[160].argmax() == 160 and a_to_s[140].argmax() == 140
+    a_to_s = next((k, m) for src, tgt, k, m in eng.convs if (src, tgt) == ("a", "s"))
+    assert a_to_s[1][150] == 0.0 and a_to_s[0].size == 81  # foveal mask on a's output, support ±40
+    a_to_a = next(k for src, tgt, k, _ in eng.convs if (src, tgt) == ("a", "a"))
+    assert a_to_a.size == 161 and a_to_a.sum() == pytest.approx(27 - 24)
     row_g = eng.node_w[eng.nodes.index("g")]
     assert row_g[a][150] == pytest.approx(-8.0) and row_g[a][0] == pytest.approx(2.0)
     assert eng.node_w[eng.nodes.index("r")][s][0] == -24.0
+    assert eng.sum_w[eng.fields.index("a")][a][0] == pytest.approx(-0.195)  # global inhibition in a
+    assert eng.sum_w[eng.fields.index("s")][eng.slices["r"]][0] == pytest.approx(1.2)  # Σ f(s) -> r
     assert eng.rate[0] == pytest.approx(1 / 60)
+
+
+def test_the_spectral_step_is_the_direct_convolution_with_zero_padding():
+    """One noiseless step of the engine equals the same step with explicit convolution matrices."""
+    model = ModelSpec.load("iowa")
+    for name in ("q_a", "q_s", "q_r", "q_x"):
+        model.set_param(name, 0.0)
+    eng = Engine(model, [0])
+    rng = np.random.default_rng(0)
+    eng.u[:] = rng.normal(-2, 3, eng.u.shape)
+    u0, f = eng.u[0].copy(), eng.outputs()[0]
+    want = eng.ext_fixed + f[eng.node_idx] @ eng.node_w
+    want = want + np.array([f[eng.slices[k]].sum() for k in eng.fields]) @ eng.sum_w
+    for src, tgt, k, mask in eng.convs:
+        x = f[eng.slices[src]] * (1 if mask is None else mask)
+        want[eng.slices[tgt]] += x @ kernels.conv_matrix(k, eng.n)
+    eng.step(1)
+    assert np.allclose(eng.u[0], u0 + eng.rate * (want - u0), rtol=0, atol=1e-12)
 
 
 def test_protocol_conditions_of_iowa():

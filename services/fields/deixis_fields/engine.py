@@ -67,7 +67,9 @@ class Engine:
         self.coords = np.linspace(self.x_min, self.x_max, self.n)
         self.slices: dict[str, slice] = {}
         start = 0
-        for name, el in res["elements"].items():
+        # fields first, then nodes: the field block reshapes to (batch, fields, samples) for the sums
+        ordered = sorted(res["elements"].items(), key=lambda kv: kv[1]["kind"] != "field")
+        for name, el in ordered:
             size = self.n if el["kind"] == "field" else 1
             self.slices[name] = slice(start, start + size)
             start += size
@@ -90,22 +92,22 @@ class Engine:
         dt, D, n = self.dt, self.D, self.n
         self.inputs_spec = res["inputs"]
         tau, h, beta, amp = (np.zeros(D) for _ in range(4))
-        noise_groups: dict[float, list[slice]] = {}
+        smoothed: list[tuple[str, np.ndarray, float]] = []  # field, σ_q kernel, q·√Δt
         for name, el in res["elements"].items():
             sl = self.slices[name]
             if el["tau"] <= 0:
                 raise SpecError(f"{self.spec.source}: elements.{name}.tau must be > 0")
             tau[sl], h[sl], beta[sl] = el["tau"], el["h"], el["beta"]
-            amp[sl] = el.get("noise", 0.0) * math.sqrt(dt)
+            q = el.get("noise", 0.0) * math.sqrt(dt)
             sigma = el.get("noise_sigma", 0.0) if el["kind"] == "field" else 0.0
-            if sigma > 0 and el.get("noise", 0.0):
-                noise_groups.setdefault(sigma, []).append(sl)
+            if sigma > 0 and q:
+                smoothed.append((name, kernels.gauss_normalized(sigma, kernels.support_of(sigma)), q))
+            else:
+                amp[sl] = q  # nodes, and fields with unsmoothed noise: q·√Δt·ξ added directly
         self.rate = (dt / tau).astype(self.dtype)
         self.h, self.beta, self.amp = h.astype(self.dtype), beta.astype(self.dtype), amp.astype(self.dtype)
-        self.noise_groups = [(sls, kernels.conv_matrix(
-            kernels.gauss_normalized(s, kernels.support_of(s)), n).astype(self.dtype))
-            for s, sls in noise_groups.items()]
-        field_w: dict[str, dict[str, np.ndarray]] = {}
+        convs: list[tuple[str, str, np.ndarray, np.ndarray | None]] = []
+        sums = np.zeros((len(self.fields), D))  # Σ f(field) -> global terms and field -> node sums
         node_w = np.zeros((len(self.nodes), D))
         for c in res["couplings"]:
             src, tgt, kind = c["source"], c["target"], c["kind"]
@@ -113,37 +115,75 @@ class Engine:
                 k = kernels.mexican_hat(c.get("c_exc", 0.0), c.get("sigma_exc", 0.0), c.get("c_inh", 0.0),
                                         c.get("sigma_inh", 0.0),
                                         int(c["support"]) if "support" in c else None)
-                m = kernels.conv_matrix(k, n) - c.get("c_glob", 0.0)
-                if c.get("mask_sigma", 0.0) > 0:
-                    m = kernels.foveal_mask(n, c["mask_sigma"])[:, None] * m
+                mask = kernels.foveal_mask(n, c["mask_sigma"]) if c.get("mask_sigma", 0.0) > 0 else None
+                convs.append((src, tgt, k, mask))
+                if c.get("c_glob", 0.0):
+                    if mask is not None:
+                        raise SpecError(f"{self.spec.source}: a masked kernel coupling cannot have c_glob")
+                    sums[self.fields.index(src), self.slices[tgt]] -= c["c_glob"]
             elif kind == "sum":
-                m = np.full((n, 1), c["weight"])
+                sums[self.fields.index(src), self.slices[tgt]] += c["weight"]
+            elif kind == "pattern":
+                centre = self.index_of(c["position"]) if "position" in c else (n - 1) / 2
+                node_w[self.nodes.index(src), self.slices[tgt]] += kernels.pattern(
+                    n, c.get("offset", 0.0), c.get("amplitude", 0.0), c.get("sigma", 0.0), centre)
             else:
-                row = self.nodes.index(src)
-                if kind == "pattern":
-                    centre = self.index_of(c["position"]) if "position" in c else (n - 1) / 2
-                    node_w[row, self.slices[tgt]] += kernels.pattern(
-                        n, c.get("offset", 0.0), c.get("amplitude", 0.0), c.get("sigma", 0.0), centre)
-                else:
-                    node_w[row, self.slices[tgt]] += c["weight"]
-                continue
-            per_src = field_w.setdefault(src, {})
-            per_src[tgt] = per_src[tgt] + m if tgt in per_src else m
+                node_w[self.nodes.index(src), self.slices[tgt]] += c["weight"]
         self.node_w = node_w.astype(self.dtype)
-        self.field_w = []
-        for src, per_tgt in field_w.items():
-            tgts = list(per_tgt)
-            w = np.concatenate([per_tgt[t] for t in tgts], axis=1).astype(self.dtype)
-            cols, col = [], 0
-            for t in tgts:
-                width = self.slices[t].stop - self.slices[t].start
-                cols.append((self.slices[t], slice(col, col + width)))
-                col += width
-            self.field_w.append((self.slices[src], w, cols))
+        self.sum_w = sums.astype(self.dtype)
+        self.convs = convs
+        self._compile_fft(convs, smoothed, tau / dt)
         self.sacc_x = self.coords.astype(self.dtype)
         self.sacc_units = kernels.offsets(n).astype(self.dtype) * self.saccade.gain
         if getattr(self, "stimuli", None) is not None:
             self.set_stimuli(self.stimuli)
+
+    def _compile_fft(self, convs: list[tuple[str, str, np.ndarray, np.ndarray | None]],
+                     smoothed: list[tuple[str, np.ndarray, float]], tau_steps: np.ndarray) -> None:
+        """Kernel couplings and noise smoothing as spectra: linear convolution by zero-padded FFT.
+
+        Sources are (field, mask) pairs, so a masked projection (a -> s through the foveal mask) is its own
+        source. Smoothed field noise is a source too: white ξ of that field, its kernel G_σq scaled by
+        q·√Δt·τ/Δt, so that Δt/τ·(… + (τ/Δt)·q√Δt·G∗ξ) adds exactly q·√Δt·(G∗ξ) outside the 1/τ factor.
+        Every target field gets one inverse transform of the sum of its sources' products. L >= n + support
+        keeps the circular transform a linear, zero-padded convolution.
+        """
+        n = self.n
+        half = max((k.size // 2 for _, _, k, _ in convs), default=0)
+        half = max([half] + [g.size // 2 for _, g, _ in smoothed])
+        self.fft_len = L = 1 << math.ceil(math.log2(n + half + 1))
+        sources: list[tuple[str, np.ndarray | None]] = []
+        spectra: dict[tuple[int, str], np.ndarray] = {}
+        for src, tgt, k, mask in convs:
+            g = next((i for i, (s2, m2) in enumerate(sources) if s2 == src and (
+                m2 is mask or (m2 is not None and mask is not None and np.array_equal(m2, mask)))), None)
+            if g is None:
+                sources.append((src, mask))
+                g = len(sources) - 1
+            wrapped = np.zeros(L)
+            h = k.size // 2
+            wrapped[: h + 1] = k[h:]
+            if h:
+                wrapped[-h:] = k[:h]
+            spec = np.fft.rfft(wrapped)
+            spectra[(g, tgt)] = spectra[(g, tgt)] + spec if (g, tgt) in spectra else spec
+        self.fft_noise = []
+        for name, g, q in smoothed:
+            sources.append((name, None))
+            sl = self.slices[name]
+            self.fft_noise.append(sl)
+            h = g.size // 2
+            wrapped = np.zeros(L)
+            wrapped[: h + 1] = g[h:]
+            wrapped[-h:] = g[:h]
+            spec = np.fft.rfft(wrapped) * q * float(tau_steps[sl.start])
+            key = (len(sources) - 1, name)
+            spectra[key] = spec
+        self.fft_sources = [(self.slices[s], None if m is None else m.astype(self.dtype))
+                            for s, m in sources[: len(sources) - len(smoothed)]]
+        targets = list(dict.fromkeys(t for _, t in spectra))
+        self.fft_targets = [(self.slices[t], [(g, sp) for (g, t2), sp in spectra.items() if t2 == t])
+                            for t in targets]
 
     def set_param(self, name: str, value: float) -> None:
         """Change one named parameter live: the spec re-resolves, coefficients recompile, state stays."""
@@ -216,13 +256,10 @@ class Engine:
         return {name: self.u[row, sl].copy() for name, sl in self.slices.items()}
 
     def _refill(self) -> None:
+        """Draw the next chunk of white noise, per trial from its own generator (smoothing is spectral)."""
         C = NOISE_CHUNK_STEPS
         for i, rng in enumerate(self.rngs):
             self._noise[i] = rng.standard_normal((C, self.D), dtype=self.dtype)
-        for sls, g in self.noise_groups:
-            for sl in sls:
-                block = self._noise[:, :, sl]
-                self._noise[:, :, sl] = (block.reshape(-1, block.shape[-1]) @ g).reshape(block.shape)
         self._k = 0
 
     # ---------------------------------------------------------------- dynamics
@@ -248,14 +285,27 @@ class Engine:
                 inp = np.tile(self.ext_fixed, (self.batch, 1))
             if self.ext_supp is not None:
                 inp += (~self.in_sacc)[:, None] * self.ext_supp
-            for src, w, cols in self.field_w:
-                prod = f[:, src] @ w
-                for tgt, col in cols:
-                    inp[:, tgt] += prod[:, col]
+            nf = len(self.fields)
+            if nf:
+                inp += f[:, : nf * self.n].reshape(-1, nf, self.n).sum(axis=2) @ self.sum_w
             if self._k >= NOISE_CHUNK_STEPS:
                 self._refill()
-            self.u += self.rate * (inp - self.u) + self.amp * self._noise[:, self._k]
+            xi = self._noise[:, self._k]
             self._k += 1
+            if self.fft_targets:
+                B, ns, G = self.batch, self.n, len(self.fft_sources)
+                x = np.zeros((B, G + len(self.fft_noise), self.fft_len), self.dtype)
+                for g, (src, mask) in enumerate(self.fft_sources):
+                    x[:, g, :ns] = f[:, src] if mask is None else f[:, src] * mask
+                for j, sl in enumerate(self.fft_noise):
+                    x[:, G + j, :ns] = xi[:, sl]
+                spec = np.fft.rfft(x, axis=-1)
+                for tgt, parts in self.fft_targets:
+                    acc = spec[:, parts[0][0]] * parts[0][1]
+                    for g, sp in parts[1:]:
+                        acc += spec[:, g] * sp
+                    inp[:, tgt] += np.fft.irfft(acc, n=self.fft_len, axis=-1)[:, :ns]
+            self.u += self.rate * (inp - self.u) + self.amp * xi
         return new
 
     def _detect(self, start: np.ndarray, end: np.ndarray, fs: np.ndarray, new: list[SaccadeEvent]) -> None:
