@@ -123,3 +123,18 @@ def test_unreachable_router_is_a_clear_error():
     cfg = BusConfig(connect=(f"tcp/127.0.0.1:{free_port()}",), connect_timeout_s=0.3)
     with pytest.raises(BusUnreachable, match="cannot reach the Zenoh bus"):
         Bus.open(cfg)
+
+
+def test_rejections_are_logged_rate_limited_but_all_counted(caplog):
+    with loopback() as net:
+        sender = net.bus("sender")
+        with running(Counter, net.bus("counter")) as svc:
+            pub = sender.publisher(EDGES)
+            wait_for(lambda: pub.matched, 5)
+            for _ in range(50):
+                sender.session.put("deixis/features/edges", b"\x00junk")
+            pub.put(edges(9))
+            key = "deixis/features/edges"
+            wait_for(lambda: svc.bus.counters.get(key, "rejected") == 50 and svc.seen, 5, what="50 rejections")
+    lines = [r for r in caplog.records if "rejected" in r.getMessage()]
+    assert 1 <= len(lines) <= 2
