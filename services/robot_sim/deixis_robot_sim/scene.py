@@ -100,10 +100,10 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
     _resize(model, "point_palm", (a.palm_m / 2, 0.04 * th, 0.018 * th), (a.palm_m / 2, -hs * 0.03 * th, 0))
     _resize(model, "point_index", (r, (a.finger_m - r) / 2), (a.palm_m + (a.finger_m - r) / 2, 0, 0))
     _resize(model, "point_fist", (0.017 * th, 0.024 * th), (a.palm_m + 0.008, -hs * 0.032 * th, -0.01 * th))
-    _resize(model, "point_thumb", (0.01 * th, 0.022), (0.6 * a.palm_m, hs * 0.03 * th, -0.006))
+    _resize(model, "point_thumb", (0.0105 * th, 0.016), (0.72 * a.palm_m, hs * 0.004 * th, -0.02 * th))
     q = np.zeros(4)
     mujoco.mju_euler2Quat(q, np.array([0.0, math.pi / 2, 0.0]), "xyz")
-    qz = np.array([math.cos(hs * 0.18), 0, 0, math.sin(hs * 0.18)])
+    qz = np.array([math.cos(-hs * 0.25), 0, 0, math.sin(-hs * 0.25)])  # tucked under the index knuckle
     mujoco.mju_mulQuat(model.geom_quat[model.geom("point_thumb").id], qz, q)
     _resize(model, "idle_palm", (a.palm_m / 2 + 0.02, 0.042 * th, 0.02 * th), (a.palm_m / 2 + 0.02, 0, 0))
     _resize(model, "ball", (scn.ball_radius_m,), (0, 0, 0))
