@@ -37,12 +37,23 @@ def blue_centroid(img: np.ndarray) -> tuple[float, float] | None:
 
 
 def test_scene_compiles_and_a_trial_steps_without_mujoco_warnings():
-    model = load_model()
-    assert model.nu == 3 and model.ncam >= 1
-    sim = Simulation("incongruent")
-    run_to(sim, 0.6)
-    assert sim.command_saccade(-2 * math.pi / 3).accepted
-    run_to(sim, 2.0)
+    import mujoco
+
+    said: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)
+    try:
+        model = load_model()
+        assert model.nu == 3 and model.ncam >= 1
+        sim = Simulation("incongruent")
+        run_to(sim, 0.6)
+        assert sim.command_saccade(-2 * math.pi / 3).accepted
+        run_to(sim, 2.0)
+        sim.render()
+        sim.close()
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    assert said == []
     counts = [w.number for w in sim.data.warning]
     assert sum(counts) == 0, counts
     assert np.all(np.isfinite(sim.data.qpos)) and np.all(np.isfinite(sim.data.qvel))

@@ -59,7 +59,10 @@ class RobotSimConfig(ServiceConfig):
         default=None, metadata={"help": "override: point at the table at this image angle (not the ball)"})
     onset_s: float | None = field(default=None, metadata={"help": "override: gesture onset"})
     transport_s: float | None = field(default=None, metadata={"help": "override: transport duration"})
+    hold_s: float | None = field(default=None, metadata={"help": "override: hold, then retract (None: to the end)"})
     duration_s: float | None = field(default=None, metadata={"help": "override: trial length"})
+    ball_distance_px: float | None = field(default=None, metadata={"help": "override: ball's distance from centre"})
+    camera_noise_sigma: float | None = field(default=None, metadata={"help": "override: sensor noise (of 255)"})
     width: int = field(default=320, metadata={"help": "camera width in pixels"})
     height: int = field(default=240, metadata={"help": "camera height in pixels"})
     msaa_samples: int = field(default=0, metadata={"help": "offscreen multisampling (0: off, fastest)"})
@@ -88,7 +91,9 @@ class RobotSimConfig(ServiceConfig):
     def load(self):
         """The scenario with this config's overrides (raises ValueError on a bad one)."""
         over: dict[str, Any] = {"ball_angle_rad": self.ball_angle_rad, "onset_s": self.onset_s,
-                                "transport_s": self.transport_s, "duration_s": self.duration_s}
+                                "transport_s": self.transport_s, "duration_s": self.duration_s, "hold_s": self.hold_s,
+                                "ball_distance_px": self.ball_distance_px,
+                                "camera_noise_sigma": self.camera_noise_sigma}
         if self.pointed_angle_rad is not None:
             over["pointed_angle_rad"] = self.pointed_angle_rad
             base = load_scenario(self.scenario)
