@@ -41,6 +41,19 @@ class SaccadeEvent:
     landing: float
 
 
+def _smooth_length(n: int) -> int:
+    """The smallest 2·3·5-smooth FFT length >= n (pocketfft is fastest on those)."""
+    m = n
+    while True:
+        k = m
+        for p in (2, 3, 5):
+            while k % p == 0:
+                k //= p
+        if k == 1:
+            return m
+        m += 1
+
+
 class Engine:
     """A compiled model plus the state of a batch of trials (see the module docstring for the step)."""
 
@@ -151,7 +164,7 @@ class Engine:
         n = self.n
         half = max((k.size // 2 for _, _, k, _ in convs), default=0)
         half = max([half] + [g.size // 2 for _, g, _ in smoothed])
-        self.fft_len = L = 1 << math.ceil(math.log2(n + half + 1))
+        self.fft_len = L = _smooth_length(n + half + 1)
         sources: list[tuple[str, np.ndarray | None]] = []
         spectra: dict[tuple[int, str], np.ndarray] = {}
         for src, tgt, k, mask in convs:
@@ -179,6 +192,8 @@ class Engine:
             spec = np.fft.rfft(wrapped) * q * float(tau_steps[sl.start])
             key = (len(sources) - 1, name)
             spectra[key] = spec
+        cdtype = np.result_type(self.dtype, np.complex64)
+        spectra = {key: sp.astype(cdtype) for key, sp in spectra.items()}
         self.fft_sources = [(self.slices[s], None if m is None else m.astype(self.dtype))
                             for s, m in sources[: len(sources) - len(smoothed)]]
         targets = list(dict.fromkeys(t for _, t in spectra))
@@ -269,6 +284,11 @@ class Engine:
         r_col = self.slices[self.saccade.node].start
         s_sl = self.slices[self.saccade.motor]
         on, off = self.saccade.onset, self.saccade.offset
+        with np.errstate(over="ignore"):  # exp overflow at very negative β·u is a harmless output of 0
+            self._steps(n, new, r_col, s_sl, on, off)
+        return new
+
+    def _steps(self, n: int, new: list[SaccadeEvent], r_col: int, s_sl: slice, on: float, off: float) -> None:
         for _ in range(n):
             self.t += 1
             f = 1.0 / (1.0 + np.exp(-self.beta * self.u))
@@ -306,7 +326,6 @@ class Engine:
                         acc += spec[:, g] * sp
                     inp[:, tgt] += np.fft.irfft(acc, n=self.fft_len, axis=-1)[:, :ns]
             self.u += self.rate * (inp - self.u) + self.amp * xi
-        return new
 
     def _detect(self, start: np.ndarray, end: np.ndarray, fs: np.ndarray, new: list[SaccadeEvent]) -> None:
         for i in np.flatnonzero(start):
