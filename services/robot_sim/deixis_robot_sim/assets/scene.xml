@@ -11,7 +11,7 @@
     <global offwidth="1280" offheight="960"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.25 0.25 0.25" specular="0 0 0"/>
     <map znear="0.005" zfar="20"/>
-    <quality shadowsize="1024"/>
+    <quality shadowsize="1024" numslices="16" numstacks="8"/>
   </visual>
   <statistic extent="2" center="0.6 0 0.9"/>
 
