@@ -221,3 +221,20 @@ def test_labels_and_eye_jitter_are_seeded():
     assert runs[0] == runs[1] and runs[0] != runs[2] and max(map(abs, runs[0])) > 1e-4
     assert labels["actor_id"] == "paper" and labels["target_px"] is not None
     assert np.allclose(labels["fingertip_world"], sim.fingertip())
+
+
+def test_load_reuses_the_model_without_leaking_one_scenario_into_the_next():
+    from deixis_robot_sim.randomize import sample_actor, sample_gesture
+
+    rng = np.random.default_rng(4)
+    scns = [sample_gesture(rng, sample_actor(rng, f"a{i}"), family=f) for i, f in enumerate(("checker", "noise"))]
+    scns.append(Simulation("object").scenario)
+    reused = Simulation(scns[0], width=96, height=72)
+    for scn in scns:
+        reused.load(scn)
+        fresh = Simulation(scn, width=96, height=72)
+        for sim in (reused, fresh):
+            run_to(sim, 0.5)
+        assert np.array_equal(reused.render(), fresh.render()), scn.name
+        assert reused.truth() == fresh.truth()
+        fresh.close()

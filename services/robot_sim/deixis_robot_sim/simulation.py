@@ -8,7 +8,7 @@ Interface the team relies on (keep these names):
   sim.labels() -> dict                # more truth for datasets: actor, fingertip/wrist/elbow/target 3-D + px
   sim.eye_state() -> dict             # EyeState's fields except stamp
   sim.command_saccade(angle_rad) -> SaccadeResult   # accepted, or the reason: nan / out_of_range / too_frequent
-  sim.sim_time_s, sim.frame, sim.reset(seed=None), sim.close()
+  sim.sim_time_s, sim.frame, sim.reset(seed=None), sim.load(scenario, seed=None), sim.close()
 
 Why a class with no bus: the dataset builder renders thousands of gestures in worker processes, the tests
 check geometry directly, and the service is a thin loop around it. One Simulation belongs to one thread at a
@@ -67,6 +67,11 @@ class Simulation:
         self.reset(seed)
 
     # --- trial ---------------------------------------------------------------------------------------------
+    def load(self, scenario: Scenario | str | Path, seed: int | None = None) -> None:
+        """Switch to another scenario on the same model and renderer (about 20x cheaper than a new Simulation)."""
+        self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+        self.reset(seed)
+
     def reset(self, seed: int | None = None) -> None:
         """Back to t = 0 with the eyes at rest; `seed` None keeps the scenario's seed."""
         self.seed = int(self.scenario.seed if seed is None else seed)
@@ -127,13 +132,13 @@ class Simulation:
             self.model.vis.quality.offsamples = self.msaa_samples
             self._renderer = mujoco.Renderer(self.model, self.height, self.width)
             self._render_thread = me
-            flags = self._renderer.scene.flags
-            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(self.scenario.lighting.shadows)
-            flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-            flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
         elif self._render_thread != me:
             raise RuntimeError("Simulation.render() must stay in the thread of its first render "
                                "(MuJoCo's GL context belongs to that thread); make one Simulation per thread")
+        flags = self._renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(self.scenario.lighting.shadows)
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
         self._renderer.update_scene(self.data, camera=self._cam_id, scene_option=self._option)
         img = self._renderer.render()
         sigma = self.scenario.camera_noise_sigma
