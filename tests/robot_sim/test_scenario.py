@@ -125,3 +125,14 @@ def test_negative_examples_rest_and_empty_scenes():
     assert rest.truth()["phase"] == "rest" and rest.truth()["pointed_angle_rad"] is None
     empty = Simulation(sample_gesture(rng, actor, kind="none"))
     assert empty.truth()["phase"] == "none" and empty.truth()["fingertip_px"] is None
+
+
+@pytest.mark.parametrize("theta", [-3.0, -2.9, -0.25, -0.14])
+def test_a_finger_tipped_towards_the_camera_at_a_shallow_angle_still_has_a_target_in_view(theta):
+    scn = load_scenario("congruent", target="direction", pointed_angle_rad=theta, toward_camera_rad=0.7)
+    sim = Simulation(scn, width=160, height=120)
+    assert sim.rest_camera.project(sim.layout.target) is not None
+    while sim.sim_time_s < 0.6:
+        sim.advance(1 / 30)
+    got = sim.truth()["pointed_angle_rad"]
+    assert got is not None and abs(math.degrees(math.remainder(got - theta, 2 * math.pi))) < 3.0

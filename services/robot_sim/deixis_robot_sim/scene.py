@@ -154,7 +154,7 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
         th, b = scn.pointed_angle_rad, scn.toward_camera_rad
         in_plane = cam.rot @ np.array([math.cos(th), math.sin(th), 0.0])
         u = math.cos(b) * in_plane + math.sin(b) * unit(cam.pos - knuckle)
-        target = knuckle + (((TABLE_Z - knuckle[2]) / u[2]) if u[2] < -1e-3 else 0.5) * u
+        target = knuckle + _reach_along(cam, knuckle, u) * u
     roll = scn.actor.wrist_roll_rad
     hold = HandPose.make(knuckle, (target - knuckle) if target is not None else -cam.gaze, hs * roll)
     rest_knuckle = cam.hit_plane_z((c[0] - hs * scn.rest_px[0], c[1] + scn.rest_px[1]), TABLE_Z + 0.02)
@@ -171,6 +171,21 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
     idle_wrist = idle.knuckle - (a.palm_m + 0.04) * idle.direction
     idle_shoulder = reachable_shoulder(idle_base, [idle_wrist], a.upper_arm_m, a.forearm_m)
     return Layout(ball, target, rest, hold, shoulder, idle_shoulder, idle)
+
+
+def _reach_along(cam: Pinhole, knuckle: np.ndarray, u: np.ndarray, min_depth_m: float = 0.2) -> float:
+    """How far along the finger line the target lies: the table, unless that is behind (or at) the camera.
+
+    A finger tipped towards the camera at a shallow image angle meets the table plane behind the eye, where
+    the target has no image; then the target is the point of the line still `min_depth_m` in front of the
+    camera, which projects onto the same image line, so the pointed angle is unchanged.
+    """
+    s_table = (TABLE_Z - knuckle[2]) / u[2] if u[2] < -1e-3 else math.inf
+    depth_k = float(np.dot(knuckle - cam.pos, cam.gaze))
+    closing = float(np.dot(u, cam.gaze))
+    s_depth = (min_depth_m - depth_k) / closing if closing < -1e-6 else math.inf
+    s = min(s_table, s_depth)
+    return s if math.isfinite(s) and s > 0.02 else 0.5
 
 
 def clutter_positions(cam: Pinhole, scn: Scenario, layout: Layout, rng: np.random.Generator) -> list[np.ndarray]:
