@@ -238,3 +238,14 @@ def test_load_reuses_the_model_without_leaking_one_scenario_into_the_next():
         assert np.array_equal(reused.render(), fresh.render()), scn.name
         assert reused.truth() == fresh.truth()
         fresh.close()
+
+
+def test_a_frame_depends_on_its_time_not_on_how_the_trial_was_stepped():
+    scn = Simulation("congruent").scenario.replace(camera_noise_sigma=2.0)
+    a, b = Simulation(scn, width=96, height=72), Simulation(scn, width=96, height=72)
+    for _ in range(9):
+        a.advance(1 / FPS)
+    b.advance(4 / FPS)
+    b.advance(5 / FPS)
+    assert a.sim_time_s == pytest.approx(b.sim_time_s)
+    assert np.array_equal(a.render(), b.render())

@@ -105,7 +105,7 @@ class Simulation:
         steps = max(0, round((self._t - self.data.time) / ts))
         jitter = self.scenario.camera_jitter_rad
         if jitter > 0:
-            j = np.random.default_rng([self.seed, 2, self.frame]).normal(0.0, jitter, 2)
+            j = np.random.default_rng([self.seed, 2, self._tick()]).normal(0.0, jitter, 2)
             self.data.ctrl[:] = self._targets + np.array([j[1], j[0], j[0]])
         else:
             self.data.ctrl[:] = self._targets
@@ -113,6 +113,10 @@ class Simulation:
             mujoco.mj_step(self.model, self.data)
         self._pose_person()
         mujoco.mj_forward(self.model, self.data)
+
+    def _tick(self) -> int:
+        """The trial time in microseconds: keys the per-frame noise, so it depends on when, not on how stepped."""
+        return round(self._t * 1e6)
 
     def _pose_person(self) -> None:
         _, s = phase_at(self.scenario, self._t)
@@ -143,7 +147,7 @@ class Simulation:
         img = self._renderer.render()
         sigma = self.scenario.camera_noise_sigma
         if sigma > 0:
-            noise = np.random.default_rng([self.seed, 3, self.frame]).normal(0.0, sigma, img.shape)
+            noise = np.random.default_rng([self.seed, 3, self._tick()]).normal(0.0, sigma, img.shape)
             img = np.clip(img + noise, 0, 255).astype(np.uint8)
         return img
 
