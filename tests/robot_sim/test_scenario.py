@@ -136,3 +136,16 @@ def test_a_finger_tipped_towards_the_camera_at_a_shallow_angle_still_has_a_targe
         sim.advance(1 / 30)
     got = sim.truth()["pointed_angle_rad"]
     assert got is not None and abs(math.degrees(math.remainder(got - theta, 2 * math.pi))) < 3.0
+
+
+@pytest.mark.parametrize(("distractor", "body"), [("sway", "torso"), ("idle_hand", "idle_hand")])
+def test_distractor_motion_moves_something_else_while_the_hand_holds(distractor, body):
+    sim = Simulation(load_scenario("congruent", distractor=distractor, distractor_amp_m=0.05, distractor_hz=1.0))
+    seen = []
+    for t in (0.75, 1.0):
+        while sim.sim_time_s < t - 1e-9:
+            sim.advance(1 / 30)
+        assert sim.truth()["phase"] == "hold"
+        seen.append((sim.data.xpos[sim.model.body(body).id].copy(), sim.fingertip().copy()))
+    assert np.linalg.norm(seen[0][0] - seen[1][0]) > 0.02
+    assert np.allclose(seen[0][1], seen[1][1])

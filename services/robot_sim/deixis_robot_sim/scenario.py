@@ -23,6 +23,7 @@ HANDS = ("right", "left")
 SLEEVES = ("long", "short")
 BACKGROUNDS = ("plain", "checker", "gradient", "noise")
 BUILTIN = ("object", "congruent", "incongruent")
+DISTRACTORS = ("none", "sway", "idle_hand")
 
 RGB = tuple[float, float, float]
 
@@ -118,7 +119,8 @@ class Scenario:
     target: `ball` (point at the ball), `table` (at the table point seen at `pointed_angle_rad`,
     `target_distance_px` from the image centre), `direction` (a finger direction that projects to
     `pointed_angle_rad`, tipped `toward_camera_rad` out of the image plane; the target is where it meets the
-    table).
+    table). distractor: motion that is not the gesture (`sway` of the torso, the other hand sliding:
+    `idle_hand`), a sinusoid of `distractor_amp_m` at `distractor_hz`.
     """
 
     name: str = "custom"
@@ -143,6 +145,9 @@ class Scenario:
     rest_px: tuple[float, float] = (95.0, 40.0)
     camera_noise_sigma: float = 0.0
     camera_jitter_rad: float = 0.0
+    distractor: str = "none"
+    distractor_amp_m: float = 0.04
+    distractor_hz: float = 0.8
     actor: Actor = field(default_factory=Actor)
     lighting: Lighting = field(default_factory=Lighting)
     background: Background = field(default_factory=Background)
@@ -162,6 +167,10 @@ class Scenario:
                   "transport_s", "retract_s", "hand_depth_m")
         if self.onset_s < 0 or self.camera_noise_sigma < 0 or self.camera_jitter_rad < 0:
             raise ValueError("onset_s, camera_noise_sigma and camera_jitter_rad must be >= 0")
+        if self.distractor not in DISTRACTORS:
+            raise ValueError(f"distractor must be one of {DISTRACTORS}, got {self.distractor!r}")
+        if not (0 <= self.distractor_amp_m <= 0.15 and 0 <= self.distractor_hz <= 5):
+            raise ValueError("distractor_amp_m must be in [0, 0.15] m and distractor_hz in [0, 5]")
         if self.hold_s is not None and self.hold_s < 0:
             raise ValueError("hold_s must be >= 0 or None (hold to the end)")
         object.__setattr__(self, "ball_rgb", _rgb("ball_rgb", self.ball_rgb))

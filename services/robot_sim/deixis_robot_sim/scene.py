@@ -226,14 +226,25 @@ class Poser:
         if self.scn.gesture == "none":
             for b in PERSON:
                 self.put(data, b, HIDDEN)
-            return
-        mid = 0.5 * (layout.shoulder + layout.idle_shoulder)
-        self.put(data, "torso", mid + np.array([0.0, 0.0, -0.2]), np.eye(3))
-        self._arm(data, "idle", layout.idle_shoulder, layout.idle_hand, self.scn.actor.palm_m + 0.04, -self.side)
 
-    def hand(self, data: mujoco.MjData, layout: Layout, pose: HandPose) -> None:
-        if self.scn.gesture != "none":
-            self._arm(data, "point", layout.shoulder, pose, self.scn.actor.palm_m, self.side)
+    def person(self, data: mujoco.MjData, layout: Layout, pose: HandPose, t_s: float) -> None:
+        """Torso and both arms at time `t_s`: the pointing hand at `pose`, plus any distractor motion.
+
+        `sway`: the torso and both shoulders sway sideways; `idle_hand`: the other hand slides on the table.
+        Both are sinusoids of `distractor_amp_m` at `distractor_hz`, so they never stop while the gesture holds.
+        """
+        if self.scn.gesture == "none":
+            return
+        wave = self.scn.distractor_amp_m * math.sin(2.0 * math.pi * self.scn.distractor_hz * t_s)
+        sway = np.array([0.0, wave, 0.0]) if self.scn.distractor == "sway" else np.zeros(3)
+        idle = layout.idle_hand
+        if self.scn.distractor == "idle_hand":
+            back = 0.5 * self.scn.distractor_amp_m * math.sin(4.0 * math.pi * self.scn.distractor_hz * t_s)
+            idle = HandPose(idle.knuckle + np.array([back, wave, 0.0]), idle.direction, idle.back)
+        mid = 0.5 * (layout.shoulder + layout.idle_shoulder) + sway
+        self.put(data, "torso", mid + np.array([0.0, 0.0, -0.2]), np.eye(3))
+        self._arm(data, "idle", layout.idle_shoulder + sway, idle, self.scn.actor.palm_m + 0.04, -self.side)
+        self._arm(data, "point", layout.shoulder + sway, pose, self.scn.actor.palm_m, self.side)
 
     def _arm(self, data: mujoco.MjData, arm: str, shoulder: np.ndarray, pose: HandPose, palm_m: float,
              side: float) -> None:

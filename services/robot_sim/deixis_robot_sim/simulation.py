@@ -120,7 +120,7 @@ class Simulation:
 
     def _pose_person(self) -> None:
         _, s = phase_at(self.scenario, self._t)
-        self._poser.hand(self.data, self.layout, blend(self.layout.rest, self.layout.hold, s))
+        self._poser.person(self.data, self.layout, blend(self.layout.rest, self.layout.hold, s), self._t)
 
     # --- camera --------------------------------------------------------------------------------------------
     def camera(self) -> Pinhole:
