@@ -18,6 +18,6 @@ def small_set():
     from deixis_gesture_nets.dataset import DatasetConfig, make_dataset
 
     frames, meta = make_dataset(
-        DatasetConfig(actors=2, gestures_per_actor=4, negatives_per_actor=2, seed=HELD_OUT_SEED), progress=False
+        DatasetConfig(actors=3, gestures_per_actor=6, negatives_per_actor=2, seed=HELD_OUT_SEED), progress=False
     )
     return frames, meta

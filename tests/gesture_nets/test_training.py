@@ -8,11 +8,13 @@ from deixis_gesture_nets.training import TrainConfig, split_gestures, targets, t
 
 def test_small_set_has_every_phase_and_negatives(small_set) -> None:
     frames, meta = small_set
-    assert meta["clips"] == 12 and len(frames) == meta["frames"]
+    assert meta["clips"] == 24 and meta["config"]["seed"] == 987 and len(frames) == meta["frames"]
     assert frames.is_phase("transport").any() and frames.is_phase("hold").any()
     assert frames.is_phase("none").any() and frames.is_phase("rest").any()
     assert np.all(frames.angle_rad[frames.pointing] < 0)  # pointing down toward the table, y up
-    assert not frames.flow_valid[np.r_[0, np.flatnonzero(np.diff(frames.gesture)) + 1]].any()
+    assert frames.flow_valid.all()  # each kept frame is rendered after its previous one: real flow
+    has_hand = ~frames.is_phase("none")
+    assert np.isfinite(frames.motion_px[has_hand]).all() and np.isnan(frames.motion_px[~has_hand]).all()
 
 
 @pytest.mark.parametrize("kind", ["edge", "flow"])

@@ -44,3 +44,21 @@ def test_fold_to_lower_half_keeps_the_side() -> None:
     assert a[0] == -1.0
     assert -0.01 < a[1] < 0 and -math.pi < a[2] < -math.pi + 0.01
     assert np.all((a > -math.pi) & (a < 0))
+
+
+def test_mirrored_frames_mirror_the_code() -> None:
+    from deixis_gesture_nets.frames import Frames
+
+    n = 3
+    rng = np.random.default_rng(0)
+    f = Frames(edges=rng.random((n, 196), dtype=np.float32), flow=rng.random((n, 392), dtype=np.float32),
+               flow_valid=np.ones(n, bool), angle_rad=np.radians([-30.0, -90.0, -170.0]).astype(np.float32),
+               phase=np.full(n, 3), fingertip_px=np.array([[10.0, 5.0]] * n), motion_px=np.zeros(n),
+               actor=np.zeros(n), gesture=np.arange(n), family=np.zeros(n), t_frac=np.zeros(n))
+    m = f.mirrored()
+    assert np.allclose(np.degrees(m.angle_rad), [-150.0, -90.0, -10.0], atol=1e-4)
+    assert m.fingertip_px[0, 0] == 309.0
+    # receptive field (r=2, c=1) orientation 45 deg lands on (2, 5) orientation 135 deg; flow k=1 -> k=3
+    assert m.edges[0, (2 * 7 + 5) * 4 + 3] == f.edges[0, (2 * 7 + 1) * 4 + 1]
+    assert m.flow[0, (4 * 7 + 6) * 8 + 3] == f.flow[0, (4 * 7 + 0) * 8 + 1]
+    assert np.array_equal(m.mirrored().edges, f.edges) and np.array_equal(m.mirrored().flow, f.flow)

@@ -34,7 +34,10 @@ class FingertipBaseline:
         self.ridge = ridge
         self.coef: np.ndarray | None = None
 
-    def fit(self, frames: Frames) -> FingertipBaseline:
+    def fit(self, frames: Frames, mirror: bool = True) -> FingertipBaseline:
+        """Fit on the pointing frames (and their mirror images, as the networks get them)."""
+        if mirror:
+            frames = Frames.concat([frames, frames.mirrored()])
         rows = frames.pointing & np.all(np.isfinite(frames.fingertip_px), axis=1)
         if not rows.any():
             raise ValueError("fingertip baseline: no pointing frames with a fingertip")

@@ -25,10 +25,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d = sub.add_parser("make-dataset", help="render randomised pointing gestures and compute their features")
     d.add_argument("--out", default=DEFAULT_DATA, help="dataset path without suffix (.npz + .json)")
     d.add_argument("--actors", type=int, default=12, help="distinct actors")
-    d.add_argument("--gestures-per-actor", type=int, default=16, help="pointing gestures per actor")
+    d.add_argument("--gestures-per-actor", type=int, default=22, help="pointing gestures per actor")
     d.add_argument("--negatives-per-actor", type=int, default=2, help="no-hand and rest clips per actor")
     d.add_argument("--fps", type=float, default=30.0, help="camera frame rate of the clips")
-    d.add_argument("--max-frames", type=int, default=45, help="frames per clip at most")
+    d.add_argument("--transport-frames", type=int, default=5, help="transport frames kept per clip")
     d.add_argument("--workers", type=int, default=1, help="rendering processes")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -54,7 +54,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--schedule", choices=("early-stop", "paper"), default="early-stop",
                    help="early-stop (Adam, validation split by gesture) or paper (online SGD, lr 0.05)")
-    p.add_argument("--epochs", type=int, default=None, help="max epochs (default 400; paper 10000)")
+    p.add_argument("--epochs", type=int, default=None, help="max epochs (default 300; paper 10000)")
     p.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-3; paper 0.05)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -66,7 +66,7 @@ def _train_config(args: argparse.Namespace):
     if args.schedule == "paper":
         cfg = TrainConfig.paper(epochs=args.epochs or 10000, seed=args.seed)
     else:
-        cfg = TrainConfig(epochs=args.epochs or 400, seed=args.seed)
+        cfg = TrainConfig(epochs=args.epochs or 300, seed=args.seed)
     if args.lr is not None:
         from dataclasses import replace
 
@@ -87,8 +87,8 @@ def _make_dataset(args: argparse.Namespace) -> int:
 
     _setup(args.quiet)
     cfg = DatasetConfig(actors=args.actors, gestures_per_actor=args.gestures_per_actor,
-                        negatives_per_actor=args.negatives_per_actor, fps=args.fps, max_frames=args.max_frames,
-                        workers=args.workers, seed=args.seed)
+                        negatives_per_actor=args.negatives_per_actor, fps=args.fps,
+                        transport_frames=args.transport_frames, workers=args.workers, seed=args.seed)
     start = time.perf_counter()
     frames, meta = make_dataset(cfg, progress=not args.quiet)
     frames.save(Path(args.out), meta)

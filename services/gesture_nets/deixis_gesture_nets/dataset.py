@@ -4,14 +4,18 @@ Why it is built this way: one feature code path. Every frame goes through `deixi
 a `FlowTracker`, the very functions the features service runs live, at the live camera's frame rate (the flow
 search radius is in pixels per frame, so a dataset at another rate would teach another motion scale). Actors,
 angles and backgrounds come from `deixis_robot_sim.randomize`, which places the hand first and the target where
-the finger points, so labels are uniform and the hand stays in the fovea. Each clip renders its rest frames
-before onset, the whole transport and the first `hold_frames` of the hold (a still hand repeats itself, so
-more hold frames cost time and add little); `rest` and `none` clips (the hand at rest, nobody) are the
-negatives that teach silence. Every random draw comes from the dataset seed.
+the finger points, so labels are uniform and the hand stays in the fovea. `rest` and `none` clips (the hand at rest,
+nobody) are the negatives that teach silence. Every random draw comes from the dataset seed.
+
+Which frames: a clip's frames are near duplicates of each other, so what the networks learn from is the number
+of distinct gestures, not frames. Each clip keeps a few frames (a rest frame, transport frames spread over the
+reach, two early hold frames), and each kept frame is rendered after the frame before it, so it has real flow.
+That renders ~16 frames a clip instead of ~40 and buys 2.5 times the gestures for the same time.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -29,30 +33,40 @@ FAMILIES = ("plain", "checker", "gradient", "noise")  # robot_sim's background f
 
 @dataclass(frozen=True)
 class DatasetConfig:
-    """How many actors and gestures, at what frame rate and size; `families` the backgrounds drawn from."""
+    """How many actors and clips, which frames of each clip, at what frame rate and size.
+
+    `family_weights` are the draw probabilities of `families` (the last, the evaluation's held-out family,
+    is drawn less often so that holding it out costs little training data).
+    """
 
     actors: int = field(default=12, metadata={"help": "distinct actors"})
-    gestures_per_actor: int = field(default=16, metadata={"help": "pointing clips per actor"})
+    gestures_per_actor: int = field(default=22, metadata={"help": "pointing clips per actor"})
     negatives_per_actor: int = field(default=2, metadata={"help": "rest and no-person clips per actor"})
     fps: float = field(default=30.0, metadata={"help": "camera frame rate (the live camera's)"})
-    max_frames: int = field(default=45, metadata={"help": "frames per clip at most"})
-    rest_frames: int = field(default=3, metadata={"help": "rest frames kept before onset at most"})
-    hold_frames: int = field(default=6, metadata={"help": "hold frames kept per clip"})
-    negative_frames: int = field(default=12, metadata={"help": "frames of a negative clip"})
+    transport_frames: int = field(default=5, metadata={"help": "transport frames kept per clip"})
+    hold_frames: int = field(default=2, metadata={"help": "hold frames kept per clip"})
+    rest_frames: int = field(default=1, metadata={"help": "rest frames kept before onset"})
+    negative_frames: int = field(default=4, metadata={"help": "frames kept per negative clip"})
     width: int = 320
     height: int = 240
     families: tuple[str, ...] = FAMILIES
+    family_weights: tuple[float, ...] = (0.3, 0.3, 0.3, 0.1)
     workers: int = field(default=1, metadata={"help": "rendering processes"})
     seed: int = 0
 
     def __post_init__(self) -> None:
         if self.actors < 1 or self.gestures_per_actor < 0 or self.negatives_per_actor < 0:
             raise ValueError("actors >= 1, gestures_per_actor >= 0 and negatives_per_actor >= 0 are required")
-        if not (math.isfinite(self.fps) and self.fps > 0) or self.max_frames < 2 or self.workers < 1:
-            raise ValueError("fps > 0, max_frames >= 2 and workers >= 1 are required")
+        if not (math.isfinite(self.fps) and self.fps > 0) or self.workers < 1:
+            raise ValueError("fps > 0 and workers >= 1 are required")
+        if min(self.transport_frames, self.hold_frames, self.rest_frames, self.negative_frames) < 0:
+            raise ValueError("frame counts must be >= 0")
         unknown = set(self.families) - set(FAMILIES)
         if unknown or not self.families:
             raise ValueError(f"families must be drawn from {FAMILIES}, got {self.families}")
+        w = self.family_weights
+        if len(w) != len(self.families) or min(w) < 0 or not math.isclose(sum(w), 1.0, abs_tol=1e-6):
+            raise ValueError("family_weights must give one probability >= 0 per family, summing to 1")
 
 
 @dataclass(frozen=True)
@@ -74,24 +88,37 @@ def plan_clips(cfg: DatasetConfig) -> list[Clip]:
         rng = np.random.default_rng([cfg.seed, a])
         kinds = ["point"] * cfg.gestures_per_actor + [("rest", "none")[i % 2] for i in range(cfg.negatives_per_actor)]
         for kind in kinds:
-            family = cfg.families[int(rng.integers(len(cfg.families)))]
+            family = cfg.families[int(rng.choice(len(cfg.families), p=cfg.family_weights))]
             clips.append(Clip(a, gid, kind, family, int(rng.integers(0, 2**31 - 1))))
             gid += 1
     return clips
 
 
-def _window(scn: Any, cfg: DatasetConfig) -> tuple[float, int]:
-    """Start time and frame count of a clip: rest before onset, the transport, the first hold frames."""
+def kept_frames(scn: Any, cfg: DatasetConfig, rng: np.random.Generator) -> list[int]:
+    """Frame indices (t = n / fps) kept from a clip: rest before onset, spread transport frames, early hold.
+
+    Transport frames are drawn one per equal slice of the transport (stratified), so every stage of the reach
+    appears; the hold frames are consecutive from a random point of its first 0.3 s.
+    """
     dt = 1.0 / cfg.fps
+    last = max(1, int(scn.duration_s / dt) - 1)
     if scn.gesture != "point":
-        return 0.0, min(cfg.max_frames, cfg.negative_frames)
-    start = max(0.0, scn.onset_s - cfg.rest_frames * dt)
-    end = scn.onset_s + scn.transport_s + cfg.hold_frames * dt
-    return start, min(cfg.max_frames, math.ceil((end - start) / dt))
+        picks = rng.choice(np.arange(1, last + 1), size=min(cfg.negative_frames, last), replace=False)
+        return sorted(int(n) for n in picks)
+    on, end = scn.onset_s / dt, (scn.onset_s + scn.transport_s) / dt
+    out = [int(on) - 1 - i for i in range(cfg.rest_frames) if int(on) - 1 - i >= 1]
+    edges = np.linspace(on, end, cfg.transport_frames + 1)
+    out += [int(np.ceil(rng.uniform(lo, hi))) for lo, hi in itertools.pairwise(edges)]
+    h0 = int(np.ceil(end)) + int(rng.integers(0, max(1, int(0.3 / dt) - cfg.hold_frames)))
+    out += [h0 + i for i in range(cfg.hold_frames)]
+    return sorted({n for n in out if 1 <= n <= last})
 
 
 def render_clip(clip: Clip, cfg: DatasetConfig) -> Frames:
-    """Render one clip and compute its features with the features core; labels from the scene's truth."""
+    """Render the kept frames of a clip, each after its previous frame so that its flow is real.
+
+    Features come from the features core (the live service's functions); labels from the scene's truth.
+    """
     from deixis_features.edges import edge_features
     from deixis_features.flow import FlowTracker
     from deixis_features.params import FeatureParams
@@ -109,38 +136,48 @@ def render_clip(clip: Clip, cfg: DatasetConfig) -> Frames:
             break
     else:
         raise RuntimeError(f"clip {clip}: no drawable target in {MAX_REDRAWS} draws")
+    keep = kept_frames(scn, cfg, rng)
+    renders = sorted(set(keep) | {n - 1 for n in keep})
     params = FeatureParams()
     tracker = FlowTracker(params)
-    start, count = _window(scn, cfg)
     dt = 1.0 / cfg.fps
-    if start > 0:
-        sim.advance(start)
-    rows: dict[str, list[Any]] = {k: [] for k in ("edges", "flow", "valid", "angle", "phase", "tip", "t_frac")}
+    rows: dict[str, list[Any]] = {k: [] for k in ("edges", "flow", "valid", "angle", "phase", "tip", "motion",
+                                                  "t_frac")}
+    prev_tip: tuple[int, Any] = (-2, None)
+    now = 0
     try:
-        for i in range(count):
-            if i:
-                sim.advance(dt)
+        for n in renders:
+            if n > now:
+                sim.advance((n - now) * dt)
+                now = n
             rgb = sim.render()
             truth = sim.truth()
-            flow = tracker.update(rgb, i)
-            rows["edges"].append(edge_features(rgb, params))
-            rows["flow"].append(flow if flow is not None else np.zeros(392, np.float32))
-            rows["valid"].append(flow is not None)
-            angle = truth["pointed_angle_rad"]
-            rows["angle"].append(np.nan if angle is None else angle)
-            rows["phase"].append(PHASE_CODE[truth["phase"]])
+            flow = tracker.update(rgb, n)
             tip = truth["fingertip_px"]
-            rows["tip"].append((np.nan, np.nan) if tip is None else tip)
-            rows["t_frac"].append(_t_frac(scn, sim.sim_time_s, truth["phase"]))
+            if n in keep:
+                rows["edges"].append(edge_features(rgb, params))
+                rows["flow"].append(flow if flow is not None else np.zeros(392, np.float32))
+                rows["valid"].append(flow is not None)
+                angle = truth["pointed_angle_rad"]
+                rows["angle"].append(np.nan if angle is None else angle)
+                rows["phase"].append(PHASE_CODE[truth["phase"]])
+                rows["tip"].append((np.nan, np.nan) if tip is None else tip)
+                moved = np.nan
+                if prev_tip[0] == n - 1 and tip is not None and prev_tip[1] is not None:
+                    moved = math.hypot(tip[0] - prev_tip[1][0], tip[1] - prev_tip[1][1])
+                rows["motion"].append(moved)
+                rows["t_frac"].append(_t_frac(scn, n * dt, truth["phase"]))
+            prev_tip = (n, tip)
     finally:
         sim.close()
-    tip = np.asarray(rows["tip"], dtype=np.float32)
-    motion = np.full(count, np.nan, dtype=np.float32)
-    motion[1:] = np.hypot(*(tip[1:] - tip[:-1]).T)
+    count = len(rows["edges"])
     return Frames(
-        edges=np.asarray(rows["edges"], dtype=np.float32), flow=np.asarray(rows["flow"], dtype=np.float32),
+        edges=np.asarray(rows["edges"], dtype=np.float32).reshape(count, 196),
+        flow=np.asarray(rows["flow"], dtype=np.float32).reshape(count, 392),
         flow_valid=np.asarray(rows["valid"], dtype=bool), angle_rad=np.asarray(rows["angle"], dtype=np.float32),
-        phase=np.asarray(rows["phase"], dtype=np.int8), fingertip_px=tip, motion_px=motion,
+        phase=np.asarray(rows["phase"], dtype=np.int8),
+        fingertip_px=np.asarray(rows["tip"], dtype=np.float32).reshape(count, 2),
+        motion_px=np.asarray(rows["motion"], dtype=np.float32),
         actor=np.full(count, clip.actor, dtype=np.int32), gesture=np.full(count, clip.gesture, dtype=np.int32),
         family=np.full(count, FAMILIES.index(clip.family), dtype=np.int8),
         t_frac=np.asarray(rows["t_frac"], dtype=np.float32),

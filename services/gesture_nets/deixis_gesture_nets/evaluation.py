@@ -72,7 +72,7 @@ def actor_folds(frames: Frames, cfg: SplitConfig) -> list[np.ndarray]:
 def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, cfg: SplitConfig,
           control: Pointer | None = None) -> dict[str, Any]:
     """Every figure of one held-out set: edge, flow, baseline and control, per phase."""
-    e_ang, _e_str = pointer.edge_readout(frames.edges)
+    e_ang, e_str = pointer.edge_readout(frames.edges)
     f_ang, f_str = pointer.flow_readout(frames.flow)
     f_ang = np.where(frames.flow_valid, f_ang, np.nan)
     hold = frames.is_phase("hold") & frames.pointing
@@ -81,7 +81,13 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
     moving = transport & frames.flow_valid & (np.nan_to_num(frames.motion_px) >= cfg.motion_px)
     rest = frames.is_phase("rest", "none") & frames.flow_valid
     g = frames.gesture
+    th = pointer.thresholds
+    said = (e_str >= th.edge_min_strength) | (frames.flow_valid & (f_str >= th.flow_min_strength))
+    pct = lambda rows: float(100.0 * said[rows].mean()) if rows.any() else float("nan")  # noqa: E731
     out: dict[str, Any] = {
+        "detect": {"none_said_gesture_pct": pct(frames.is_phase("none")),
+                   "rest_said_gesture_pct": pct(frames.is_phase("rest")),
+                   "hold_said_gesture_pct": pct(hold), "transport_said_gesture_pct": pct(transport)},
         "edge": {"hold": summary(e_ang[hold], frames.angle_rad[hold], g[hold]),
                  "transport": summary(e_ang[transport], frames.angle_rad[transport], g[transport]),
                  "transport_late": summary(e_ang[late], frames.angle_rad[late], g[late])},
@@ -103,14 +109,17 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
     return out
 
 
-def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False) -> Pointer:
-    """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames."""
+def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.95) -> Pointer:
+    """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames.
+
+    The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest).
+    """
     edge = train(frames, "edge", cfg, progress=progress).net
     flow = train(frames, "flow", cfg, progress=progress).net
     quiet = frames.is_phase("none", "rest")
     e_str = decode(predict(edge, frames.edges[quiet]))[1]
     f_str = decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1]
-    thresholds = Thresholds(edge_min_strength=calibrate(e_str), flow_min_strength=calibrate(f_str))
+    thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=calibrate(f_str, quantile))
     return Pointer(edge, flow, thresholds)
 
 

@@ -72,6 +72,25 @@ class Frames:
             raise ValueError("Frames.concat needs at least one part")
         return Frames(**{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Frames)})
 
+    def mirrored(self, width_px: int = 320) -> Frames:
+        """The same frames seen in a mirror (x -> -x): a left-handed actor in a mirrored room, same labels' logic.
+
+        Feature layouts are deixis_features': edges (r*7 + c)*4 + o with o in 0, 45, 90, 135 deg (y up), flow
+        (r*7 + c)*8 + k with direction k*45 deg. A mirror swaps columns c <-> 6 - c, orientations 45 <-> 135,
+        flow directions k -> 4 - k (mod 8), and angles theta -> pi - theta. The fovea is centred, so a column of
+        receptive fields maps onto a column. Gesture and actor ids are kept: a mirrored copy of a gesture must
+        land on the same side of every split as the gesture.
+        """
+        n = len(self)
+        edges = self.edges.reshape(n, 7, 7, 4)[:, :, ::-1, :][..., [0, 3, 2, 1]].reshape(n, 196)
+        flow = self.flow.reshape(n, 7, 7, 8)[:, :, ::-1, :][..., [(4 - k) % 8 for k in range(8)]].reshape(n, 392)
+        angle = np.arctan2(np.sin(np.pi - self.angle_rad), np.cos(np.pi - self.angle_rad)).astype(np.float32)
+        tip = self.fingertip_px.copy()
+        tip[:, 0] = (width_px - 1) - tip[:, 0]
+        kept = {f.name: getattr(self, f.name) for f in fields(self)}
+        return Frames(**{**kept, "edges": np.ascontiguousarray(edges), "flow": np.ascontiguousarray(flow),
+                         "angle_rad": angle, "fingertip_px": tip})
+
     def save(self, path: Path, config: dict[str, Any]) -> None:
         """`<path>.npz` with the arrays and `<path>.json` with the config that made them."""
         path = Path(path)

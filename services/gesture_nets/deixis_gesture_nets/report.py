@@ -83,6 +83,10 @@ def table(result: dict[str, Any]) -> str:
             lines.append(f"{net:<10}{phase:<16}" + "".join(f"{v:>12.1f}" for v in vals))
         ratio = fold_mean(result, s, ("flow", "rest_over_moving_strength"))[0]
         lines.append(f"flow strength at rest / while moving: {ratio:.3f}")
+        det = {k: fold_mean(result, s, ("detect", k))[0] for k in
+               ("none_said_gesture_pct", "rest_said_gesture_pct", "hold_said_gesture_pct",
+                "transport_said_gesture_pct")}
+        lines.append("'gesture' said on: " + ", ".join(f"{k.split('_')[0]} {v:.0f} %" for k, v in det.items()))
     lines.append("== targets (held-out actors, fold mean; worst fold in brackets)")
     for t in check_targets(result):
         mark = "MET " if t["met"] else "MISS"

@@ -5,6 +5,9 @@ per-sample updates, shuffled each epoch, no momentum, error 1/2 sum (t - y)^2) o
 videos, a regime that overfits. The default instead holds out whole gestures as a validation set, trains with
 Adam on mini-batches and keeps the weights of the best validation epoch.
 
+Mirror images (`Frames.mirrored`) double the gestures for free: a mirrored pointing gesture is a valid one,
+by a left-handed actor in a mirrored room, and its copy always sits on the same side of the validation split.
+
 Which frames teach what (see `targets`): both nets learn the rectified cosine code of the truth angle on
 pointing frames; frames where nobody points (no hand, rest) teach silence (all-zero outputs), so strength can
 tell "no gesture". The flow net's target is also scaled by how much the hand moved, so a still hand (rest, hold)
@@ -35,12 +38,14 @@ class TrainConfig:
 
     schedule: str = field(default="early-stop", metadata={"help": "early-stop | paper"})
     lr: float = field(default=3e-3, metadata={"help": "learning rate (the paper: 0.05 with online SGD)"})
-    epochs: int = field(default=400, metadata={"help": "max epochs (paper: 10000)"})
-    batch_size: int = field(default=32, metadata={"help": "mini-batch size (paper schedule: 1)"})
-    patience: int = field(default=30, metadata={"help": "epochs without validation gain before stopping"})
+    epochs: int = field(default=300, metadata={"help": "max epochs (paper: 10000)"})
+    batch_size: int = field(default=64, metadata={"help": "mini-batch size (paper schedule: 1)"})
+    patience: int = field(default=20, metadata={"help": "epochs without validation gain before stopping"})
     val_fraction: float = field(default=0.2, metadata={"help": "share of training gestures held for validation"})
     weight_decay: float = field(default=1e-5, metadata={"help": "L2 penalty of the default schedule"})
     full_motion_px: float = field(default=4.0, metadata={"help": "flow target reaches full length at this speed"})
+    edge_from_frac: float = field(default=0.0, metadata={"help": "edge net skips this first share of a reach"})
+    mirror: bool = field(default=True, metadata={"help": "add every frame's mirror image (x -> -x) to training"})
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -54,7 +59,8 @@ class TrainConfig:
         return TrainConfig(schedule="paper", lr=0.05, epochs=epochs, batch_size=1, weight_decay=0.0, seed=seed)
 
 
-def targets(frames: Frames, kind: str, full_motion_px: float = 4.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def targets(frames: Frames, kind: str, full_motion_px: float = 4.0,
+            edge_from_frac: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(inputs, targets (N,8), used-row mask) for the `kind` net. Retract frames are never used.
 
     Edge: pointing frames -> code(angle); no-hand and rest frames -> zeros. Flow: only frames with valid flow;
@@ -65,7 +71,8 @@ def targets(frames: Frames, kind: str, full_motion_px: float = 4.0) -> tuple[np.
     code = np.zeros((len(frames), 8), dtype=np.float32)
     code[pointing] = encode(frames.angle_rad[pointing])
     if kind == "edge":
-        used = pointing | quiet
+        early = frames.is_phase("transport") & (frames.t_frac < edge_from_frac)
+        used = (pointing & ~early) | quiet
         return frames.edges[used], code[used], used
     if kind == "flow":
         transport = frames.is_phase("transport") & pointing
@@ -103,7 +110,9 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
     """Train a fresh `kind` net on `frames`; validation gestures are drawn from `frames` itself."""
     cfg = cfg or TrainConfig()
     torch.manual_seed(cfg.seed)
-    x_all, t_all, used = targets(frames, kind, cfg.full_motion_px)
+    if cfg.mirror:
+        frames = Frames.concat([frames, frames.mirrored()])
+    x_all, t_all, used = targets(frames, kind, cfg.full_motion_px, cfg.edge_from_frac)
     if len(x_all) < 2:
         raise ValueError(f"not enough usable frames to train the {kind} net ({len(x_all)})")
     val = split_gestures(frames.gesture[used], cfg.val_fraction, cfg.seed)

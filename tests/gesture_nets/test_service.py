@@ -1,0 +1,81 @@
+"""The service shell on a real loopback Zenoh router: one PointingEstimate per frame, paired by seq."""
+
+import numpy as np
+import pytest
+
+from deixis_features.edges import edge_features
+from deixis_features.flow import FlowTracker
+from deixis_gesture_nets.service import GestureNetsConfig, GestureNetsService
+from deixis_proto import EDGES, FLOW, POINTING, EdgeFeatures, FlowFeatures, Stamp
+from deixis_robot_sim.simulation import Simulation
+from deixis_runtime.testing import Recorder, loopback, running, wait_for
+
+
+def rendered_features(scenario: str, frames: int, start_s: float = 0.0) -> list[tuple]:
+    sim = Simulation(scenario, seed=0)
+    tracker = FlowTracker()
+    out = []
+    try:
+        if start_s:
+            sim.advance(start_s)
+        for i in range(frames):
+            if i:
+                sim.advance(1 / 30)
+            rgb = sim.render()
+            out.append((edge_features(rgb), tracker.update(rgb, i)))
+    finally:
+        sim.close()
+    return out
+
+
+def publish(edges_pub, flow_pub, seq: int, edges, flow, flow_first: bool) -> None:
+    stamp = Stamp(seq=seq, sim_time_s=seq / 30)
+    e = EdgeFeatures(stamp=stamp, values=edges.tolist())
+    f = FlowFeatures(stamp=stamp, valid=flow is not None, values=[] if flow is None else flow.tolist())
+    for pub, msg in ((flow_pub, f), (edges_pub, e)) if flow_first else ((edges_pub, e), (flow_pub, f)):
+        pub.put(msg)
+
+
+def run_frames(features: list[tuple], **overrides):
+    with loopback() as net:
+        feats = net.bus("features")
+        edges_pub, flow_pub = feats.publisher(EDGES), feats.publisher(FLOW)
+        rec = Recorder(net.bus("recorder"), POINTING)
+        with running(GestureNetsService, net.bus("gesture_nets"), **overrides) as svc:
+            wait_for(lambda: edges_pub.matched and flow_pub.matched, 5, what="gesture_nets subscribed")
+            for seq, (e, f) in enumerate(features):
+                publish(edges_pub, flow_pub, seq, e, f, flow_first=bool(seq % 2))
+            rec.wait(len(features), timeout_s=10)
+            feats.session.put(feats.key(EDGES), b"\x93not a message")  # malformed: rejected, counted
+            wait_for(lambda: svc.bus.counters.get(feats.key(EDGES), "rejected") == 1, 5, what="rejection")
+            sentinel = len(features)
+            publish(edges_pub, flow_pub, sentinel, *features[-1], flow_first=False)
+            msgs = rec.wait(len(features) + 1, timeout_s=10)
+    return msgs
+
+
+def test_pointing_congruent_frames_answered_once_each() -> None:
+    feats = rendered_features("congruent", 12, start_s=0.5)  # the hand holds at the ball (-120 deg)
+    msgs = run_frames(feats)
+    seqs = sorted(m.stamp.seq for m in msgs)
+    assert seqs == list(range(len(feats) + 1))  # every frame exactly once, the sentinel after the bad payload
+    by_seq = {m.stamp.seq: m for m in msgs}
+    first = by_seq[0]
+    assert first.flow_angle_rad is None and first.flow_strength == 0.0  # FLOW valid=False: no flow estimate
+    held = [by_seq[s] for s in range(1, len(feats))]
+    assert all(m.gesture for m in held)
+    err = [abs(np.degrees(m.edge_angle_rad) + 120.0) for m in held]
+    assert np.median(err) < 30.0, err
+    assert all(-np.pi < m.edge_angle_rad < 0 for m in held)
+
+
+def test_object_scenario_gives_no_gesture() -> None:
+    msgs = run_frames(rendered_features("object", 6))
+    assert all(not m.gesture and m.edge_angle_rad is None and m.flow_angle_rad is None for m in msgs)
+
+
+def test_config_rejects_bad_values() -> None:
+    with pytest.raises(ValueError, match="pair_wait_s"):
+        GestureNetsConfig(pair_wait_s=0)
+    with pytest.raises(ValueError, match="edge_min_strength"):
+        GestureNetsConfig(edge_min_strength=-1.0)

@@ -1,0 +1,57 @@
+"""The shipped weights on a held-out set generated here (new actors, angles, scenes): a floor, and silence.
+
+The floor is looser than the README's cross-validated figures (a dozen gestures is a small sample); it fails
+if the weights are missing, stale against the features, or no better than a constant guess (~45 deg).
+"""
+
+import numpy as np
+import pytest
+
+from deixis_gesture_nets.metrics import summary
+from deixis_gesture_nets.pointer import WEIGHTS_DIR, Pointer
+
+
+@pytest.fixture(scope="module")
+def pointer() -> Pointer:
+    return Pointer.load()
+
+
+def test_shipped_weights_carry_their_config_and_metrics(pointer) -> None:
+    assert (WEIGHTS_DIR / "metrics.json").is_file()
+    assert {"train", "dataset", "thresholds"} <= set(pointer.meta)
+    assert pointer.thresholds.edge_min_strength > 0 and pointer.thresholds.flow_min_strength > 0
+
+
+def test_shipped_edge_net_meets_a_floor_on_held_out_hold_frames(pointer, small_set) -> None:
+    frames, _ = small_set
+    hold = frames.is_phase("hold") & frames.pointing
+    angle, _ = pointer.edge_readout(frames.edges[hold])
+    s = summary(angle, frames.angle_rad[hold])
+    assert s["median_deg"] < 25.0 and s["side_pct"] > 80.0, s
+
+
+def test_shipped_flow_net_points_while_moving_and_stays_low_at_rest(pointer, small_set) -> None:
+    frames, _ = small_set
+    moving = frames.is_phase("transport") & frames.pointing & frames.flow_valid & (frames.motion_px >= 2.0)
+    angle, strength = pointer.flow_readout(frames.flow[moving])
+    s = summary(angle, frames.angle_rad[moving])
+    assert s["median_deg"] < 40.0, s
+    rest = frames.is_phase("rest", "none") & frames.flow_valid
+    _, rest_strength = pointer.flow_readout(frames.flow[rest])
+    assert rest_strength.mean() < 0.5 * strength.mean()
+
+
+def test_frames_without_a_hand_give_no_pointing(pointer, small_set) -> None:
+    frames, _ = small_set
+    nobody = np.flatnonzero(frames.is_phase("none"))
+    assert len(nobody) > 0
+    said = [pointer.estimate(frames.edges[i], frames.flow[i] if frames.flow_valid[i] else None) for i in nobody]
+    assert np.mean([e["gesture"] for e in said]) <= 0.1
+    assert all(e["edge_angle_rad"] is None for e in said if not e["gesture"])
+
+
+def test_estimate_rejects_bad_features(pointer) -> None:
+    with pytest.raises(ValueError, match="196"):
+        pointer.estimate(np.zeros(195), None)
+    with pytest.raises(ValueError, match="finite"):
+        pointer.estimate(np.full(196, np.nan), None)
