@@ -15,11 +15,22 @@ from deixis_runtime import Bus, BusConfig, Router
 from deixis_runtime.logsetup import setup_logging
 from deixis_runtime.testing import free_port
 
-from .launcher import ProcessLauncher, ServiceFailed
+from .launcher import ProcessLauncher, ServiceFailed, wait_live
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, SCENARIOS
 from .runner import ExperimentConfig, Run, order_ok, table, to_jsonable
 
 log = logging.getLogger("deixis.experiment")
+VIEWER_URL = "http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy"
+
+
+def _wait_for_interrupt() -> None:
+    import signal
+    import threading
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    stop.wait()
 
 
 def parse_settings(items: list[str]) -> dict[str, dict[str, Any]]:
@@ -63,7 +74,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         return 2
     out = Path(args.out) if args.out else None
     cfg = ExperimentConfig(scenarios=scenarios, trials=args.trials, seed=args.seed, ball_angle_rad=ball,
-                           point_angle_rad=point, duration_s=args.duration_s, out=out, settings=settings)
+                           point_angle_rad=point, duration_s=args.duration_s, out=out, viewer=args.viewer,
+                           settings=settings)
     if out:
         out.mkdir(parents=True, exist_ok=True)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -75,9 +87,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     try:
         run = Run(cfg, launcher, bus)
         run.start_stages()
+        if cfg.viewer == "serve":
+            wait_live(bus, ["viewer"], 60, launcher)
+            sys.stderr.write(f"live viewer: {VIEWER_URL}\n")
         for name in scenarios:
             log.info("scenario %s: %d trial(s), seed %d", name, cfg.trials, cfg.seed)
             results.append(run.scenario(name))
+        if cfg.viewer == "serve":
+            sys.stderr.write(f"done; the viewer stays up at {VIEWER_URL} until Ctrl-C\n")
+            _wait_for_interrupt()
     except ServiceFailed as e:
         sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
         return 1
@@ -112,6 +130,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--out", default=None, help="folder for summary.json, Figure-2 PNGs, records and logs")
     p.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE",
                    help="a service setting, e.g. --set fields.model=paper (repeatable)")
+    p.add_argument("--viewer", choices=("off", "save", "serve"), default="save",
+                   help="save: record the run to OUT/deixis.rrd (open with `rerun`); serve: live web viewer on "
+                        "port 9090; off: none")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--log-level", default="WARNING")
     p.set_defaults(func=cmd_experiment)

@@ -41,6 +41,7 @@ class ExperimentConfig:
     duration_s: float = 2.0
     out: Path | None = None
     model: str = "paper"
+    viewer: str = "save"
     settings: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
@@ -50,6 +51,16 @@ def scenario_settings(cfg: ExperimentConfig, scenario: str) -> dict[str, Any]:
     if scenario == "incongruent":
         s["pointed_angle_rad"] = cfg.point_angle_rad
     return {**s, **cfg.settings.get("robot_sim", {})}
+
+
+def viewer_settings(cfg: ExperimentConfig) -> dict[str, Any] | None:
+    """`off`: no viewer; `save`: a recording in out/deixis.rrd (open it with `rerun`); `serve`: the live web viewer."""
+    if cfg.viewer == "off" or (cfg.viewer == "save" and cfg.out is None):
+        return None
+    s: dict[str, Any] = {"serve": cfg.viewer == "serve"}
+    if cfg.out is not None:
+        s["save_path"] = str(cfg.out / "deixis.rrd")
+    return {**s, **cfg.settings.get("viewer", {})}
 
 
 def fields_settings(cfg: ExperimentConfig, record_dir: Path | None) -> dict[str, Any]:
@@ -71,6 +82,9 @@ class Run:
     def start_stages(self) -> None:
         for name in STAGES:
             self.launcher.start(name, self.cfg.settings.get(name, {}))
+        viewer = viewer_settings(self.cfg)
+        if viewer is not None:
+            self.launcher.start("viewer", viewer)
 
     def scenario(self, name: str) -> dict[str, Any]:
         cfg = self.cfg
