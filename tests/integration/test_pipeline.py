@@ -18,7 +18,7 @@ from deixis_runtime.testing import loopback
 def run_in_process(tmp: Path, scenarios: tuple[str, ...], seed: int, duration_s: float = 1.6) -> list[dict]:
     with loopback() as net:
         launcher = ThreadLauncher(net)
-        cfg = ExperimentConfig(scenarios=scenarios, trials=1, seed=seed, duration_s=duration_s, out=tmp)
+        cfg = ExperimentConfig(scenarios=scenarios, trials=1, seed=seed, duration_s=duration_s, out=tmp, viewer="off")
         try:
             run = Run(cfg, launcher, net.bus("experiment"))
             run.start_stages()
