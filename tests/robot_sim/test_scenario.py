@@ -49,6 +49,8 @@ def test_overrides_and_files(tmp_path):
         ({"actor.handedness": "both"}, "handedness"),
         ({"transport_s": -1.0}, "transport_s"),
         ({"background.family": "marble"}, "family"),
+        ({"hand_shape": "fist"}, "hand_shape"),
+        ({"distractor": "dog"}, "distractor"),
     ],
 )
 def test_bad_scenarios_fail_with_the_key_named(changes, match):
@@ -149,3 +151,15 @@ def test_distractor_motion_moves_something_else_while_the_hand_holds(distractor,
         seen.append((sim.data.xpos[sim.model.body(body).id].copy(), sim.fingertip().copy()))
     assert np.linalg.norm(seen[0][0] - seen[1][0]) > 0.02
     assert np.allclose(seen[0][1], seen[1][1])
+
+
+def test_hand_shapes_change_the_hand_but_the_label_stays_the_target():
+    tips = {}
+    for shape in ("index", "whole", "bent"):
+        sim = Simulation(load_scenario("incongruent", hand_shape=shape), width=160, height=120)
+        while sim.sim_time_s < 0.6:
+            sim.advance(1 / 30)
+        tips[shape] = sim.fingertip()
+        assert sim.truth()["pointed_angle_rad"] is not None
+    assert np.allclose(tips["index"], tips["whole"])
+    assert 0.005 < np.linalg.norm(tips["index"] - tips["bent"]) < 0.03

@@ -94,7 +94,7 @@ def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain"
     kind: `point` (a gesture), `rest` (the hand lies at rest throughout) or `none` (nobody: an empty scene),
     the last two for negative examples. The pointed angle is `angle_rad` or uniform over `angle_band` minus
     `exclude_bands`; speed (transport 0.4-1.5 s), onset, hold, retract, the ball's place, lighting, clutter,
-    sensor noise (sigma 1-3 of 255), eye jitter and distractor motion (half of the gestures: a swaying torso
+    sensor noise (sigma 1-3 of 255), eye jitter, hand shape and distractor motion (half of the gestures: a swaying torso
     or the other hand sliding) vary per gesture.
     """
     if kind not in KINDS:
@@ -141,6 +141,7 @@ def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain"
         rest_px=(round(float(rng.uniform(88.0, 110.0)), 2), round(float(rng.uniform(10.0, 35.0)), 2)),
         camera_noise_sigma=round(float(rng.uniform(1.0, 3.0)), 3),
         camera_jitter_rad=round(math.radians(float(rng.uniform(0.0, 0.3))), 6),
+        hand_shape=str(rng.choice(["index", "index", "index", "whole", "bent"])),
         distractor=str(rng.choice(["none", "none", "sway", "idle_hand"])),
         distractor_amp_m=round(float(rng.uniform(0.02, 0.06)), 4),
         distractor_hz=round(float(rng.uniform(0.4, 1.5)), 4),

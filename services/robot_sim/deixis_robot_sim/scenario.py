@@ -24,6 +24,7 @@ SLEEVES = ("long", "short")
 BACKGROUNDS = ("plain", "checker", "gradient", "noise")
 BUILTIN = ("object", "congruent", "incongruent")
 DISTRACTORS = ("none", "sway", "idle_hand")
+HAND_SHAPES = ("index", "whole", "bent")
 
 RGB = tuple[float, float, float]
 
@@ -120,7 +121,8 @@ class Scenario:
     `target_distance_px` from the image centre), `direction` (a finger direction that projects to
     `pointed_angle_rad`, tipped `toward_camera_rad` out of the image plane; the target is where it meets the
     table). distractor: motion that is not the gesture (`sway` of the torso, the other hand sliding:
-    `idle_hand`), a sinusoid of `distractor_amp_m` at `distractor_hz`.
+    `idle_hand`), a sinusoid of `distractor_amp_m` at `distractor_hz`. hand_shape: `index` (extended index
+    finger), `whole` (all fingers extended), `bent` (the index tip curled 15 degrees).
     """
 
     name: str = "custom"
@@ -145,6 +147,7 @@ class Scenario:
     rest_px: tuple[float, float] = (95.0, 40.0)
     camera_noise_sigma: float = 0.0
     camera_jitter_rad: float = 0.0
+    hand_shape: str = "index"
     distractor: str = "none"
     distractor_amp_m: float = 0.04
     distractor_hz: float = 0.8
@@ -167,6 +170,8 @@ class Scenario:
                   "transport_s", "retract_s", "hand_depth_m")
         if self.onset_s < 0 or self.camera_noise_sigma < 0 or self.camera_jitter_rad < 0:
             raise ValueError("onset_s, camera_noise_sigma and camera_jitter_rad must be >= 0")
+        if self.hand_shape not in HAND_SHAPES:
+            raise ValueError(f"hand_shape must be one of {HAND_SHAPES}, got {self.hand_shape!r}")
         if self.distractor not in DISTRACTORS:
             raise ValueError(f"distractor must be one of {DISTRACTORS}, got {self.distractor!r}")
         if not (0 <= self.distractor_amp_m <= 0.15 and 0 <= self.distractor_hz <= 5):

@@ -98,8 +98,19 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
         _resize(model, f"{arm}_fore", (0.032 * th, a.forearm_m / 2), (0, 0, 0))
     r = 0.0095 * th
     _resize(model, "point_palm", (a.palm_m / 2, 0.04 * th, 0.018 * th), (a.palm_m / 2, -hs * 0.03 * th, 0))
-    _resize(model, "point_index", (r, (a.finger_m - r) / 2), (a.palm_m + (a.finger_m - r) / 2, 0, 0))
-    _resize(model, "point_fist", (0.017 * th, 0.024 * th), (a.palm_m + 0.008, -hs * 0.032 * th, -0.01 * th))
+    bend = math.radians(15.0) if scn.hand_shape == "bent" else 0.0  # the index tip curls 15 degrees down
+    half = (a.finger_m - r) / 2
+    _resize(model, "point_index", (r, half), (a.palm_m + half * math.cos(bend), 0, -half * math.sin(bend)))
+    qi = np.zeros(4)
+    mujoco.mju_euler2Quat(qi, np.array([0.0, math.pi / 2 + bend, 0.0]), "xyz")
+    model.geom_quat[model.geom("point_index").id] = qi
+    fist = model.geom("point_fist").id
+    if scn.hand_shape == "whole":  # the other fingers extended beside the index: a whole-hand point
+        _resize(model, "point_fist", (0.014 * th, 0.3 * a.finger_m), (a.palm_m + 0.3 * a.finger_m, -hs * 0.028 * th, 0))
+        model.geom_quat[fist] = qi
+    else:
+        _resize(model, "point_fist", (0.017 * th, 0.024 * th), (a.palm_m + 0.008, -hs * 0.032 * th, -0.01 * th))
+        model.geom_quat[fist] = (math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0)
     _resize(model, "point_thumb", (0.0105 * th, 0.016), (0.72 * a.palm_m, hs * 0.004 * th, -0.02 * th))
     q = np.zeros(4)
     mujoco.mju_euler2Quat(q, np.array([0.0, math.pi / 2, 0.0]), "xyz")

@@ -160,10 +160,9 @@ class Simulation:
     # --- read back -----------------------------------------------------------------------------------------
     def fingertip(self) -> np.ndarray:
         """World position of the index fingertip now."""
-        a = self.scenario.actor
-        hand = self.model.body("point_hand").id
-        x = self.data.xmat[hand].reshape(3, 3)[:, 0]
-        return self.data.xpos[hand] + (a.palm_m + a.finger_m) * x
+        g = self.model.geom("point_index").id
+        r, half = self.model.geom_size[g][:2]
+        return self.data.geom_xpos[g] + (half + r) * self.data.geom_xmat[g].reshape(3, 3)[:, 2]
 
     def truth(self) -> dict[str, Any]:
         """SceneTruth's fields (no stamp): image angles around the current image centre, y up."""
