@@ -29,7 +29,7 @@ from .trial import run_protocol
 TARGETS = {"object": 551.0, "congruent": 284.0, "incongruent": 807.0}
 FREE = {  # name: (low, high)
     "c_pa": (1.0, 6.0), "tau_r": (4.0, 40.0), "a_pointing": (1.5, 5.0), "c_rr_exc": (2.0, 14.0),
-    "c_ra_exc": (1.0, 12.0), "c_ra_gi": (0.01, 0.4), "sigma_ra_exc": (2.0, 12.0),
+    "c_ra_exc": (1.0, 40.0), "c_ra_gi": (0.005, 0.4), "sigma_ra_exc": (2.0, 50.0),
 }
 
 
