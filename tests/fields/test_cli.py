@@ -1,0 +1,45 @@
+"""`deixis fields simulate` and `deixis bench fields` through the real CLI entry point."""
+
+import json
+
+import pytest
+
+from deixis_fields.bench import bench
+from deixis_runtime.cli import main
+
+
+def test_simulate_iowa_none_json(capsys):
+    assert main(["fields", "simulate", "--model", "iowa", "--age", "7", "--protocol", "none", "--trials", "12",
+                 "--seed", "3", "--json", "--no-progress"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("onset_median", "onset_mean", "rt_mean", "accuracy", "trials"):
+        assert key in out
+    assert out["trials"] == 12 and out["accuracy"] == 1.0
+    assert 100 <= out["rt_mean"] <= 600  # offset − 600 + 75: the target saccade of a 7-month-old
+
+
+def test_simulate_text_and_plot(tmp_path, capsys):
+    png = tmp_path / "fig2.png"
+    assert main(["fields", "simulate", "--model", "paper", "--protocol", "incongruent", "--trials", "6",
+                 "--plot", str(png), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "onset" in text and "won by the target" in text
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("argv,msg", [
+    (["--model", "iowa", "--protocol", "sideways"], "unknown protocol"),
+    (["--model", "iowa"], "--protocol is required"),
+    (["--model", "nosuchmodel", "--protocol", "none"], "cannot read"),
+    (["--model", "iowa", "--protocol", "none", "--set", "c_xyz=1"], "c_xyz"),
+    (["--model", "iowa", "--protocol", "none", "--age", "12"], "unknown variant"),
+])
+def test_simulate_rejects_bad_arguments_clearly(capsys, argv, msg):
+    assert main(["fields", "simulate", *argv, "--trials", "2", "--no-progress"]) == 2
+    assert msg in capsys.readouterr().err
+
+
+def test_bench_reports_its_figures():
+    out = bench(["--steps", "20", "--batch", "8", "--batch-steps", "16", "--repeats", "1"])
+    assert out["float64"]["single_steps_per_s"] > 0 and out["float32"]["batch_trial_steps_per_s"] > 0
+    assert out["bounds"]["rng_bound_trial_steps_per_s"] > 0 and out["state_size_D"] == 1207
