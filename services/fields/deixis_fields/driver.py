@@ -13,6 +13,9 @@ Rules:
   message for a frame already processed is dropped (and counted).
 * New trial: a frame whose `seq` is 0 after the first frame, or whose seq or step goes backwards, resets the
   model to step 0 at rest with noise `default_rng([seed, trial])`, the trial counter counting from 0.
+* A jump in sim time of more than `max_gap_steps` between frames is not integrated in full: the model
+  integrates the last `max_gap_steps` steps before the frame (the earlier ones are counted as skipped), so a
+  bad stamp cannot hang the service.
 * Inputs: the object named `object_name` (else the first) gives the perception input, an empty list none;
   `gesture=False` gives no pointing input, else each network's angle that is not None (strength 1, or the
   message's strengths when `use_strengths`).
@@ -63,11 +66,14 @@ class FrameDriver:
 
     def __init__(self, model: ModelSpec, protocols: ProtocolSpec, seed: int = 0, input_timeout_s: float = 0.5,
                  activation_every_steps: int = 0, record_path: str = "", use_strengths: bool = False,
-                 object_name: str = "ball", clock: Callable[[], float] = time.monotonic) -> None:
+                 object_name: str = "ball", clock: Callable[[], float] = time.monotonic,
+                 max_gap_steps: int = 5000) -> None:
         self.trial = LiveTrial(model, protocols, seed=seed, trial=0)
         self.seed, self.timeout_s, self.every = seed, input_timeout_s, activation_every_steps
         self.record_path, self.use_strengths, self.object_name, self.clock = record_path, use_strengths, \
             object_name, clock
+        self.max_gap_steps = max_gap_steps
+        self.skipped_steps = 0
         self.trial_no = 0
         self.last_seq: int | None = None
         self.pending: dict[int, _Pending] = {}
@@ -121,6 +127,9 @@ class FrameDriver:
             self.last_seq = p.stamp.seq
             out = FrameOutput(p.stamp, self.trial_no, step, new_trial=new_trial,
                               timed_out=p.objects is None or p.pointing is None)
+            if step - self.trial.step > self.max_gap_steps:  # a jump in sim time: integrate a bounded part
+                self.skipped_steps += step - self.trial.step - self.max_gap_steps
+                self.trial.engine.t = step - self.max_gap_steps
             start = self.trial.step
             if step > start:
                 held = self.trial.inputs()

@@ -51,6 +51,8 @@ class FieldsConfig(ServiceConfig):
     use_strengths: bool = field(default=False, metadata={
         "help": "scale each pointing Gaussian by the network's strength (default: 1, as calibrated)"})
     object_name: str = field(default="ball", metadata={"help": "the object whose angle is the visual input"})
+    max_gap_steps: int = field(default=5000, metadata={
+        "help": "a jump in sim time beyond this many steps is skipped, not integrated"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -58,6 +60,8 @@ class FieldsConfig(ServiceConfig):
             raise ValueError("input_timeout_s must be > 0")
         if self.activation_every_steps < 0:
             raise ValueError("activation_every_steps must be >= 0")
+        if self.max_gap_steps < 1:
+            raise ValueError("max_gap_steps must be >= 1")
 
 
 class FieldsService(Service):
@@ -73,7 +77,8 @@ class FieldsService(Service):
         protocols = ProtocolSpec.load(cfg.protocol_file or (
             model.source.replace(".toml", ".protocol.toml") if model.source.endswith(".toml") else cfg.model))
         self.driver = FrameDriver(model, protocols, cfg.seed, cfg.input_timeout_s, cfg.activation_every_steps,
-                                  cfg.record_path, cfg.use_strengths, cfg.object_name)
+                                  cfg.record_path, cfg.use_strengths, cfg.object_name,
+                                  max_gap_steps=cfg.max_gap_steps)
         self.wake = threading.Event()
         self.frames = 0
         self.saccades = 0
@@ -142,5 +147,5 @@ class FieldsService(Service):
         base = super().info()
         base.update(frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
                     trial=self.driver.trial_no, model_step=self.driver.trial.step,
-                    late_inputs_dropped=self.driver.dropped)
+                    late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps)
         return base

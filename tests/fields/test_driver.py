@@ -1,0 +1,83 @@
+"""The service's integration rules without a bus: holding, timeouts, new trials, bad stamps."""
+
+import math
+
+from deixis_fields.driver import FrameDriver
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import ModelSpec
+from deixis_proto import DetectedObject, Objects, PointingEstimate, Stamp
+
+BALL = -2 * math.pi / 3
+
+
+class Clock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def msgs(seq, t=None, gesture=False):
+    stamp = Stamp(seq=seq, sim_time_s=seq / 30 if t is None else t)
+    return (Objects(stamp=stamp, objects=[DetectedObject("cup", 0.0, (0, 0), 5.0),
+                                           DetectedObject("ball", BALL, (0, 0), 9.0)]),
+            PointingEstimate(stamp=stamp, gesture=gesture, edge_angle_rad=-0.5 if gesture else None))
+
+
+def driver(**kw):
+    return FrameDriver(ModelSpec.load("paper"), ProtocolSpec.load("paper"), **kw)
+
+
+def test_inputs_act_on_the_steps_after_their_frame_and_are_held():
+    d = driver()
+    for m in msgs(0):
+        d.offer(m)
+    (p,) = d.ready()
+    out = d.process(p)
+    assert out.model_step == 0 and d.trial.inputs()["object"][0] == BALL  # the ball, not the first object
+    obj, point = msgs(1, gesture=True)
+    d.offer(point)
+    assert d.ready() == []  # waits for the objects of frame 1
+    d.offer(obj)
+    out = d.process(d.ready()[0])
+    assert out.model_step == 33 and d.trial.inputs()["edge"] == (-0.5, 1.0) and d.trial.inputs()["flow"] is None
+
+
+def test_a_missing_input_times_out_with_the_held_value():
+    clock = Clock()
+    d = driver(clock=clock, input_timeout_s=0.2)
+    for m in msgs(0, gesture=True):
+        d.offer(m)
+    d.process(d.ready()[0])
+    d.offer(msgs(1)[0])  # objects only; the gesture stage is silent
+    assert d.ready() == []
+    clock.now = 0.25
+    out = d.process(d.ready()[0])
+    assert out.timed_out and d.trial.inputs()["edge"] == (-0.5, 1.0)  # held from frame 0
+
+
+def test_new_trial_on_seq_zero_and_on_time_going_backwards_and_late_messages_dropped():
+    d = driver(seed=4)
+    for seq in range(3):
+        for m in msgs(seq):
+            d.offer(m)
+        d.process(d.ready()[0])
+    d.offer(msgs(2)[1])  # late duplicate of a processed frame
+    assert d.dropped == 1 and d.ready() == []
+    for m in msgs(0):
+        d.offer(m)
+    out = d.process(d.ready()[0])
+    assert out.new_trial and out.trial == 1 and out.model_step == 0
+    assert d.trial.engine.trial_ids[0] == 1 and d.trial.seed == 4
+
+
+def test_a_jump_in_sim_time_is_bounded():
+    d = driver(max_gap_steps=100)
+    for m in msgs(0):
+        d.offer(m)
+    d.process(d.ready()[0])
+    for m in msgs(1, t=1e6):
+        d.offer(m)
+    out = d.process(d.ready()[0])
+    assert out.model_step == 10**9 and d.skipped_steps == 10**9 - 100
