@@ -249,3 +249,19 @@ def test_a_frame_depends_on_its_time_not_on_how_the_trial_was_stepped():
     b.advance(5 / FPS)
     assert a.sim_time_s == pytest.approx(b.sim_time_s)
     assert np.array_equal(a.render(), b.render())
+
+
+def test_one_scenario_is_the_same_scene_at_any_resolution():
+    small, large = Simulation("incongruent", 320, 240), Simulation("incongruent", 640, 480)
+    for sim in (small, large):
+        run_to(sim, 0.6)
+    ts, tl = small.truth(), large.truth()
+    assert tl["ball_angle_rad"] == pytest.approx(ts["ball_angle_rad"], abs=1e-9)
+    assert tl["pointed_angle_rad"] == pytest.approx(ts["pointed_angle_rad"], abs=1e-6)
+    for key in ("ball_px", "fingertip_px"):
+        off_s = np.subtract(ts[key], small.camera().centre_px)
+        off_l = np.subtract(tl[key], large.camera().centre_px)
+        assert np.allclose(off_l, 2 * off_s, atol=1e-6)
+    assert large.command_saccade(tl["ball_angle_rad"]).accepted
+    run_to(large, 1.0)
+    assert large.truth()["gaze_to_ball_deg"] < 5.0

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+REF_HEIGHT = 240.0
+
 
 @dataclass(frozen=True)
 class Pinhole:
@@ -35,6 +37,12 @@ class Pinhole:
     @property
     def focal_px(self) -> float:
         return (self.height / 2.0) / math.tan(math.radians(self.fovy_deg) / 2.0)
+
+    @property
+    def ref_scale(self) -> float:
+        """Pixels of this image per reference pixel: scenario and motor distances are written for a 240-px-high
+        image (the paper's 320x240) and scale with the height, so a scene looks the same at any resolution."""
+        return self.height / REF_HEIGHT
 
     @property
     def centre_px(self) -> tuple[float, float]:

@@ -20,7 +20,8 @@ REASONS = ("nan", "out_of_range", "too_frequent")
 
 @dataclass(frozen=True)
 class MotorConfig:
-    """Settings of the motor control; radii in pixels of the current image, times in sim seconds."""
+    """Settings of the motor control; the radius in reference pixels (of a 240-px-high image, scaled with the
+    image height), times in sim seconds."""
 
     semicircle_radius_px: float = 80.0
     min_interval_s: float = 0.2

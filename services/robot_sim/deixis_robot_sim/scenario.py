@@ -114,6 +114,9 @@ class Background:
 class Scenario:
     """One trial's scene and gesture. Times in seconds from the trial's start (frame 0 is t = 0).
 
+    Distances in pixels (`*_px`) are reference pixels of a 240-px-high image (the paper's 320x240); they scale
+    with the rendered height, so one scenario is the same scene at any resolution.
+
     gesture: `none` (nobody there: the ball only), `rest` (the hand lies on the table all along: a negative
     example), `point` (rest until `onset_s`, minimum-jerk transport for `transport_s`, hold for `hold_s`
     (None: to the end), then retract for `retract_s`).

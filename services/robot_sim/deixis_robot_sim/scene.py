@@ -22,6 +22,7 @@ from .gesture import HandPose, elbow, hand_frame, reachable_shoulder, segment_fr
 from .scenario import Scenario
 
 TABLE_Z = 0.75
+TABLE_X, TABLE_HALF_Y = (0.13, 0.93), 0.70  # the table top's extent (assets/scene.xml)
 HIDDEN = np.array([0.0, 0.0, -5.0])
 SHOULDER = np.array([1.03, 0.19, 1.17])
 CAMERA = "left_eye"
@@ -150,16 +151,18 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
 
 def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
     """Place the ball, the target and the hand's poses in the rest camera's view (see module docstring)."""
-    c = cam.centre_px
-    ball = cam.hit_plane_z(px_at_angle(c, scn.ball_angle_rad, scn.ball_distance_px), TABLE_Z + scn.ball_radius_m)
+    c, k = cam.centre_px, cam.ref_scale
+    ball = _on_table(cam, px_at_angle(c, scn.ball_angle_rad, k * scn.ball_distance_px), TABLE_Z + scn.ball_radius_m,
+                     "ball_angle_rad / ball_distance_px (the ball)")
     hs = 1.0 if scn.actor.handedness == "right" else -1.0  # the person's right is +y, the image's left
-    knuckle = cam.pos + scn.hand_depth_m * cam.ray((c[0] + scn.hand_px[0], c[1] + scn.hand_px[1]))
+    knuckle = cam.pos + scn.hand_depth_m * cam.ray((c[0] + k * scn.hand_px[0], c[1] + k * scn.hand_px[1]))
     target: np.ndarray | None
     if scn.target == "ball":
         target = ball
     elif scn.target == "table":
         assert scn.pointed_angle_rad is not None
-        target = cam.hit_plane_z(px_at_angle(c, scn.pointed_angle_rad, scn.target_distance_px), TABLE_Z)
+        target = _on_table(cam, px_at_angle(c, scn.pointed_angle_rad, k * scn.target_distance_px), TABLE_Z,
+                           "pointed_angle_rad / target_distance_px (the target)")
     else:
         assert scn.pointed_angle_rad is not None
         th, b = scn.pointed_angle_rad, scn.toward_camera_rad
@@ -168,9 +171,11 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
         target = knuckle + _reach_along(cam, knuckle, u) * u
     roll = scn.actor.wrist_roll_rad
     hold = HandPose.make(knuckle, (target - knuckle) if target is not None else -cam.gaze, hs * roll)
-    rest_knuckle = cam.hit_plane_z((c[0] - hs * scn.rest_px[0], c[1] + scn.rest_px[1]), TABLE_Z + 0.02)
+    rest_knuckle = _on_table(cam, (c[0] - hs * k * scn.rest_px[0], c[1] + k * scn.rest_px[1]), TABLE_Z + 0.02,
+                             "rest_px (the resting hand)")
     rest = HandPose.make(rest_knuckle, np.array([-1.0, -0.35 * hs, -0.08]))
-    idle_knuckle = cam.hit_plane_z((c[0] + hs * (scn.rest_px[0] + 20), c[1] + scn.rest_px[1] - 5), TABLE_Z + 0.025)
+    idle_px = (c[0] + hs * k * (scn.rest_px[0] + 20), c[1] + k * (scn.rest_px[1] - 5))
+    idle_knuckle = _on_table(cam, idle_px, TABLE_Z + 0.025, "rest_px (the other hand)")
     idle = HandPose.make(idle_knuckle, np.array([-1.0, 0.3 * hs, -0.05]))
 
     a = scn.actor
@@ -182,6 +187,17 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
     idle_wrist = idle.knuckle - (a.palm_m + 0.04) * idle.direction
     idle_shoulder = reachable_shoulder(idle_base, [idle_wrist], a.upper_arm_m, a.forearm_m)
     return Layout(ball, target, rest, hold, shoulder, idle_shoulder, idle)
+
+
+def _on_table(cam: Pinhole, px: tuple[float, float], z: float, what: str) -> np.ndarray:
+    """The table point seen at `px` (at height `z`), or a ValueError naming the setting that misses the table."""
+    try:
+        p = cam.hit_plane_z(px, z)
+    except ValueError:
+        p = None
+    if p is None or not (TABLE_X[0] <= p[0] <= TABLE_X[1] and abs(p[1]) <= TABLE_HALF_Y):
+        raise ValueError(f"{what} puts it at pixel ({px[0]:.0f}, {px[1]:.0f}), which does not show the table top")
+    return p
 
 
 def _reach_along(cam: Pinhole, knuckle: np.ndarray, u: np.ndarray, min_depth_m: float = 0.2) -> float:
@@ -206,7 +222,8 @@ def clutter_positions(cam: Pinhole, scn: Scenario, layout: Layout, rng: np.rando
     for _ in range(200):
         if len(out) >= scn.background.clutter:
             break
-        px = px_at_angle(cam.centre_px, rng.uniform(-math.pi + 0.15, -0.15), rng.uniform(60.0, 115.0))
+        px = px_at_angle(cam.centre_px, rng.uniform(-math.pi + 0.15, -0.15),
+                         cam.ref_scale * rng.uniform(60.0, 115.0))
         p = cam.hit_plane_z(px, TABLE_Z + 0.03)
         if all(np.linalg.norm((p - q)[:2]) > 0.1 for q in keep_clear + out):
             out.append(p)

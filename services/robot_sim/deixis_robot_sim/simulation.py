@@ -230,7 +230,7 @@ class Simulation:
         if reason is not None:
             return self.motor.reject(angle_rad, reason)
         cam = self.camera()
-        px = px_at_angle(cam.centre_px, float(angle_rad), self.motor.config.semicircle_radius_px)
+        px = px_at_angle(cam.centre_px, float(angle_rad), cam.ref_scale * self.motor.config.semicircle_radius_px)
         ray = cam.ray(px)
         geom = np.array([-1], dtype=np.int32)
         dist = mujoco.mj_ray(self.model, self.data, cam.pos, ray, SCENE_GROUPS, 1, -1, geom)
