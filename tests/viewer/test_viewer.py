@@ -66,7 +66,7 @@ def _feed(net, viewer) -> None:
         cam.put(CameraFrame(stamp=stamp, width=320, height=240, encoding="rgb8", data=img.tobytes()))
         bump = -5 + 9 * np.exp(-((x + 2.09) ** 2) / 0.05) * min(1.0, i / 20)
         act.put(FieldActivation(stamp=stamp, step=i * 33, x_min_rad=-math.pi, x_max_rad=0.0, samples=301,
-                                fields={n: bump for n in ("perception", "pointing", "attention", "saccade")},
+                                fields={n: bump for n in ("p", "ptr", "a", "s")},
                                 nodes={"r": -5 + i / 8, "x": 1.0, "g": -2.0}))
         pt.put(PointingEstimate(stamp=stamp, gesture=True, edge_angle_rad=-2.0, edge_strength=0.8,
                                 flow_angle_rad=-2.2, flow_strength=0.5))

@@ -41,7 +41,8 @@ from deixis_runtime import Service, ServiceConfig
 
 from .scene import History, angle_arrow, edge_maps, flow_vectors, rf_centres
 
-FIELD_ORDER = ("perception", "pointing", "attention", "saccade")
+# the fields service's element names (services/fields/deixis_fields/models/paper.toml) and their titles
+FIELD_TITLES = {"p": "perception field", "ptr": "pointing field", "a": "attention field", "s": "saccade motor field"}
 
 
 @dataclass(frozen=True)
@@ -69,7 +70,7 @@ class ViewerConfig(ServiceConfig):
 
 
 def blueprint() -> rrb.Blueprint:
-    fields = [rrb.TensorView(origin=f"fields/{n}/spacetime", name=n) for n in FIELD_ORDER]
+    fields = [rrb.TensorView(origin=f"fields/{n}/spacetime", name=t) for n, t in FIELD_TITLES.items()]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
