@@ -86,6 +86,24 @@ def search(model: ModelSpec, protocols: ProtocolSpec, iterations: int, trials: i
     return best
 
 
+def report(model: ModelSpec, protocols: ProtocolSpec, trials: int, seed: int) -> dict[str, dict]:
+    """Validation on fresh noise: per scenario, onset median with its 95% CI, quartiles, shares won."""
+    from .summary import summarize
+
+    out = {}
+    for name in (*TARGETS, "pointing_only"):
+        res = run_protocol(model, protocols, name, trials, seed)
+        s = summarize(res, protocols.condition(name).scoring)
+        o = s["onset"]
+        out[name] = {"target": TARGETS.get(name), "median": o["median"], "ci95": o["median_ci95"],
+                     "q25": o["q25"], "q75": o["q75"], "mean": o["mean"], "saccades": s["saccades"],
+                     "trials": s["trials"], "accuracy": s["accuracy"],
+                     "share_won_by_ball": s.get("share_won_by_target"),
+                     "onset_when_ball_wins": s.get("onset_when_target_wins", {}).get("median"),
+                     "onset_when_pointed_wins": s.get("onset_when_competitor_wins", {}).get("median")}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=40)
@@ -95,11 +113,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step", type=float, default=0.2)
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="start point overrides")
     ap.add_argument("--log", default="calibration.jsonl")
+    ap.add_argument("--report", action="store_true", help="only validate the (overridden) model and print JSON")
     args = ap.parse_args(argv)
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     for item in args.set:
         name, _, value = item.partition("=")
         model.set_param(name, float(value))
+    if args.report:
+        print(json.dumps(report(model, protocols, args.trials, args.seed), indent=1))
+        return 0
     best = search(model, protocols, args.iterations, args.trials, args.seed, Path(args.log), args.step,
                   args.rng_seed)
     print(json.dumps(best))
