@@ -113,12 +113,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--step", type=float, default=0.2)
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="start point overrides")
     ap.add_argument("--log", default="calibration.jsonl")
+    ap.add_argument("--free", action="append", default=[], metavar="NAME:LO:HI",
+                    help="also fit this parameter within [LO, HI]")
     ap.add_argument("--report", action="store_true", help="only validate the (overridden) model and print JSON")
     args = ap.parse_args(argv)
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     for item in args.set:
         name, _, value = item.partition("=")
         model.set_param(name, float(value))
+    for item in args.free:
+        name, lo, hi = item.split(":")
+        if name not in model.params():
+            raise SystemExit(f"--free: unknown parameter {name!r}")
+        FREE[name] = (float(lo), float(hi))
     if args.report:
         print(json.dumps(report(model, protocols, args.trials, args.seed), indent=1))
         return 0
