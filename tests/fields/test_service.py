@@ -98,3 +98,17 @@ def test_params_get_and_set_over_the_bus(capsys):
         assert "no_such" in capsys.readouterr().out
         assert main(["fields", "params", "get", "--connect", net.endpoint]) == 0
         assert json.loads(capsys.readouterr().out)["params"]["c_pa"] == 3.25
+
+
+def test_a_bad_model_is_a_config_error_naming_it():
+    from deixis_fields.service import FieldsConfig
+
+    with pytest.raises(ValueError, match="unknown variant"):
+        FieldsConfig(model="iowa", variant="12")
+    assert FieldsService.main(["--model", "no_such_model"]) == 2
+
+
+def test_the_iowa_model_runs_in_the_service_too():
+    with loopback() as net, running(FieldsService, net.bus("fields"), model="iowa", variant="5") as svc:
+        drive(net, 3)
+        assert svc.driver.trial.model.variant == "5" and svc.driver.trial.step == 67

@@ -62,6 +62,13 @@ class FieldsConfig(ServiceConfig):
             raise ValueError("activation_every_steps must be >= 0")
         if self.max_gap_steps < 1:
             raise ValueError("max_gap_steps must be >= 1")
+        self.load()  # a bad model or protocol file is a config error, named, before anything starts
+
+    def load(self) -> tuple[ModelSpec, ProtocolSpec]:
+        """The model and its protocol file, validated (SpecError is a ValueError naming the key)."""
+        model = ModelSpec.load(self.model, variant=self.variant or None)
+        default = model.source.replace(".toml", ".protocol.toml") if model.source.endswith(".toml") else self.model
+        return model, ProtocolSpec.load(self.protocol_file or default)
 
 
 class FieldsService(Service):
@@ -73,9 +80,10 @@ class FieldsService(Service):
 
     def setup(self) -> None:
         cfg = self.config
-        model = ModelSpec.load(cfg.model, variant=cfg.variant or None)
-        protocols = ProtocolSpec.load(cfg.protocol_file or (
-            model.source.replace(".toml", ".protocol.toml") if model.source.endswith(".toml") else cfg.model))
+        model, protocols = cfg.load()
+        missing = [k for k in ("object", "edge", "flow") if k not in model.resolve()["inputs"]]
+        if missing:
+            self.log.warning("model %s has no input(s) %s: those messages are ignored", model.name, missing)
         self.driver = FrameDriver(model, protocols, cfg.seed, cfg.input_timeout_s, cfg.activation_every_steps,
                                   cfg.record_path, cfg.use_strengths, cfg.object_name,
                                   max_gap_steps=cfg.max_gap_steps)
@@ -102,8 +110,10 @@ class FieldsService(Service):
             for frame in self.driver.ready():
                 try:
                     self._publish(self.driver.process(frame))
-                except Exception:
+                except Exception:  # never stall lock-step: the frame is acknowledged at the current step
                     self.log.exception("frame %d could not be integrated; skipped", frame.stamp.seq)
+                    self.ack_out.put(StepAck(stamp=frame.stamp, service="fields",
+                                             model_step=self.driver.trial.step))
 
     def _publish(self, out: FrameOutput) -> None:
         self.frames += 1

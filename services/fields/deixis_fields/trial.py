@@ -130,6 +130,11 @@ class LiveTrial:
         self._set("edge", edge, edge_strength, apply=False)
         self._set("flow", flow, flow_strength)
 
+    @property
+    def live_inputs(self) -> list[str]:
+        """The live inputs this model has (a model without e.g. `edge` ignores that input)."""
+        return [k for k in LIVE_INPUTS if k in self.engine.inputs_spec]
+
     def _set(self, name: str, position: float | None, strength: float, apply: bool = True) -> None:
         if position is not None and not np.isfinite(position):
             raise ValueError(f"{name}: position must be finite, got {position!r}")
@@ -138,7 +143,8 @@ class LiveTrial:
             self._apply()
 
     def _apply(self) -> None:
-        live = [s for s in self._live.values() if s is not None]
+        known = self.engine.inputs_spec
+        live = [s for s in self._live.values() if s is not None and s.input in known]
         self.engine.set_stimuli(self.background + live)
 
     def inputs(self) -> dict[str, tuple[float, float] | None]:
