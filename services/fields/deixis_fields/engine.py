@@ -1,15 +1,15 @@
 """The dynamic field engine: fields and nodes of a model file, integrated over a batch of trials at once.
 
 Why this shape: the IOWA appendix's complaints about COSIVINA (implicit update order, one Python dispatch per
-element, no batch axis) are answered by compiling the model into a handful of dense arrays. All elements live
-in one state vector of D = Σ sizes per trial, so each step is a few whole-array operations:
+element, no batch axis) are answered by compiling the model into a handful of arrays. All elements live in one
+state vector of D = Σ sizes per trial (fields first, then nodes), so each step is a few whole-array operations:
 
 1. outputs f = σ(β·u) for every element at once;
 2. the saccade detector reads f(r) and f(s) (before integrating, as in IOWA);
-3. inputs: h + timed stimuli (gated off during a saccade where declared) + one matrix product per field
-   source (kernel couplings with their foveal mask and global term, field → node sums, all folded into it)
-   + one product for every node source (node → field patterns, node → node weights);
-4. states: u += Δt/τ·(−u + inputs) + q·√Δt·(G_σq ∗ ξ).
+3. inputs: h + timed stimuli (gated off during a saccade where declared) + node → field patterns and
+   node → node weights (one product) + global terms and field → node sums (one product of the fields'
+   summed outputs) + every kernel coupling and the field noise, by zero-padded FFT (spectra.py);
+4. states: u += Δt/τ·(−u + inputs) + q·√Δt·ξ for nodes (field noise, smoothed, came in step 3).
 
 Noise comes from one numpy Generator per trial, seeded `default_rng([seed, trial])` and drawn in chunks of a
 fixed number of steps, so trial k of a batch sees exactly the noise of trial k run alone: a batch is a loop.
@@ -26,6 +26,7 @@ import numpy as np
 from . import kernels
 from .protocol import Saccade, Stimulus
 from .spec import ModelSpec, SpecError
+from .spectra import compile_spectra
 
 NOISE_CHUNK_STEPS = 8
 
@@ -39,19 +40,6 @@ class SaccadeEvent:
     offset: int | None
     amplitude: float | None
     landing: float
-
-
-def _smooth_length(n: int) -> int:
-    """The smallest 2·3·5-smooth FFT length >= n (pocketfft is fastest on those)."""
-    m = n
-    while True:
-        k = m
-        for p in (2, 3, 5):
-            while k % p == 0:
-                k //= p
-        if k == 1:
-            return m
-        m += 1
 
 
 class Engine:
@@ -145,60 +133,13 @@ class Engine:
         self.node_w = node_w.astype(self.dtype)
         self.sum_w = sums.astype(self.dtype)
         self.convs = convs
-        self._compile_fft(convs, smoothed, tau / dt)
+        sp = compile_spectra(convs, smoothed, tau / dt, self.slices, n, self.dtype)
+        self.fft_len, self.fft_sources, self.fft_noise, self.fft_targets = sp.length, sp.sources, sp.noise, \
+            sp.targets
         self.sacc_x = self.coords.astype(self.dtype)
         self.sacc_units = kernels.offsets(n).astype(self.dtype) * self.saccade.gain
         if getattr(self, "stimuli", None) is not None:
             self.set_stimuli(self.stimuli)
-
-    def _compile_fft(self, convs: list[tuple[str, str, np.ndarray, np.ndarray | None]],
-                     smoothed: list[tuple[str, np.ndarray, float]], tau_steps: np.ndarray) -> None:
-        """Kernel couplings and noise smoothing as spectra: linear convolution by zero-padded FFT.
-
-        Sources are (field, mask) pairs, so a masked projection (a -> s through the foveal mask) is its own
-        source. Smoothed field noise is a source too: white ξ of that field, its kernel G_σq scaled by
-        q·√Δt·τ/Δt, so that Δt/τ·(… + (τ/Δt)·q√Δt·G∗ξ) adds exactly q·√Δt·(G∗ξ) outside the 1/τ factor.
-        Every target field gets one inverse transform of the sum of its sources' products. L >= n + support
-        keeps the circular transform a linear, zero-padded convolution.
-        """
-        n = self.n
-        half = max((k.size // 2 for _, _, k, _ in convs), default=0)
-        half = max([half] + [g.size // 2 for _, g, _ in smoothed])
-        self.fft_len = L = _smooth_length(n + half + 1)
-        sources: list[tuple[str, np.ndarray | None]] = []
-        spectra: dict[tuple[int, str], np.ndarray] = {}
-        for src, tgt, k, mask in convs:
-            g = next((i for i, (s2, m2) in enumerate(sources) if s2 == src and (
-                m2 is mask or (m2 is not None and mask is not None and np.array_equal(m2, mask)))), None)
-            if g is None:
-                sources.append((src, mask))
-                g = len(sources) - 1
-            wrapped = np.zeros(L)
-            h = k.size // 2
-            wrapped[: h + 1] = k[h:]
-            if h:
-                wrapped[-h:] = k[:h]
-            spec = np.fft.rfft(wrapped)
-            spectra[(g, tgt)] = spectra[(g, tgt)] + spec if (g, tgt) in spectra else spec
-        self.fft_noise = []
-        for name, g, q in smoothed:
-            sources.append((name, None))
-            sl = self.slices[name]
-            self.fft_noise.append(sl)
-            h = g.size // 2
-            wrapped = np.zeros(L)
-            wrapped[: h + 1] = g[h:]
-            wrapped[-h:] = g[:h]
-            spec = np.fft.rfft(wrapped) * q * float(tau_steps[sl.start])
-            key = (len(sources) - 1, name)
-            spectra[key] = spec
-        cdtype = np.result_type(self.dtype, np.complex64)
-        spectra = {key: sp.astype(cdtype) for key, sp in spectra.items()}
-        self.fft_sources = [(self.slices[s], None if m is None else m.astype(self.dtype))
-                            for s, m in sources[: len(sources) - len(smoothed)]]
-        targets = list(dict.fromkeys(t for _, t in spectra))
-        self.fft_targets = [(self.slices[t], [(g, sp) for (g, t2), sp in spectra.items() if t2 == t])
-                            for t in targets]
 
     def set_param(self, name: str, value: float) -> None:
         """Change one named parameter live: the spec re-resolves, coefficients recompile, state stays."""
