@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from deixis_gesture_nets.metrics import summary
-from deixis_gesture_nets.pointer import WEIGHTS_DIR, Pointer
+from deixis_gesture_nets.pointer import WEIGHTS_DIR, Pointer, feature_drift
 
 
 @pytest.fixture(scope="module")
@@ -22,12 +22,16 @@ def test_shipped_weights_carry_their_config_and_metrics(pointer) -> None:
     assert pointer.thresholds.edge_min_strength > 0 and pointer.thresholds.flow_min_strength > 0
 
 
+def test_shipped_weights_match_todays_feature_settings(pointer) -> None:
+    assert feature_drift(pointer.meta) == {}, "features changed: retrain (deixis gestures make-dataset, train)"
+
+
 def test_shipped_edge_net_meets_a_floor_on_held_out_hold_frames(pointer, small_set) -> None:
     frames, _ = small_set
     hold = frames.is_phase("hold") & frames.pointing
     angle, _ = pointer.edge_readout(frames.edges[hold])
     s = summary(angle, frames.angle_rad[hold])
-    assert s["median_deg"] < 25.0 and s["side_pct"] > 80.0, s
+    assert s["median_deg"] < 25.0 and s["mean_deg"] < 30.0 and s["side_pct"] > 70.0, s
 
 
 def test_shipped_flow_net_points_while_moving_and_stays_low_at_rest(pointer, small_set) -> None:

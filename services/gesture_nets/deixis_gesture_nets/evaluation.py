@@ -89,6 +89,7 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
                    "rest_said_gesture_pct": pct(frames.is_phase("rest")),
                    "hold_said_gesture_pct": pct(hold), "transport_said_gesture_pct": pct(transport)},
         "edge": {"hold": summary(e_ang[hold], frames.angle_rad[hold], g[hold]),
+                 "hold_said": summary(e_ang[hold & said], frames.angle_rad[hold & said], g[hold & said]),
                  "transport": summary(e_ang[transport], frames.angle_rad[transport], g[transport]),
                  "transport_late": summary(e_ang[late], frames.angle_rad[late], g[late])},
         "flow": {"transport": summary(f_ang[transport], frames.angle_rad[transport], g[transport]),
@@ -109,7 +110,7 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
     return out
 
 
-def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.95) -> Pointer:
+def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.99) -> Pointer:
     """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames.
 
     The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest).

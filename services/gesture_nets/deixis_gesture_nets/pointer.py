@@ -11,6 +11,7 @@ scenario the pointing field gets no input. The flow angle is reported only when 
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ from .training import predict
 from .tuning import decode, to_lower_half
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -63,6 +65,9 @@ class Pointer:
         meta_path = folder / "pointer.json"
         meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
         thresholds = Thresholds(**meta.get("thresholds", {}))
+        drift = feature_drift(meta)
+        if drift:
+            log.warning("weights %s were trained on other feature settings than today's defaults: %s", folder, drift)
         return cls(edge_net, flow_net, thresholds, meta)
 
     def save(self, path: Path | str, meta: dict[str, Any]) -> None:
@@ -103,6 +108,15 @@ class Pointer:
             "flow_angle_rad": float(to_lower_half(f_angle)) if gesture and flow_on else None,
             "flow_strength": f_strength,
         }
+
+
+def feature_drift(meta: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
+    """{setting: (trained with, default now)} where the weights' feature settings differ from FeatureParams()."""
+    from deixis_features.params import FeatureParams
+
+    trained = meta.get("dataset", {}).get("feature_params", {})
+    now = asdict(FeatureParams())
+    return {k: (trained.get(k), v) for k, v in now.items() if k in trained and trained[k] != v}
 
 
 def _rows(x: np.ndarray, width: int, name: str) -> np.ndarray:

@@ -24,7 +24,7 @@ TARGETS = (
     ("flow rest/moving strength < 0.25", ("flow", "rest_over_moving_strength"), "<", 0.25),
 )
 ROWS = (
-    ("edge", "hold"), ("edge", "transport"), ("edge", "transport_late"),
+    ("edge", "hold"), ("edge", "hold_said"), ("edge", "transport"), ("edge", "transport_late"),
     ("flow", "transport"), ("flow", "moving"), ("flow", "hold"),
     ("fingertip", "hold"), ("fingertip", "transport"), ("fingertip", "moving"),
     ("shuffled", "edge_hold"), ("shuffled", "flow_moving"),
