@@ -79,3 +79,19 @@ def test_config_rejects_bad_values() -> None:
         GestureNetsConfig(pair_wait_s=0)
     with pytest.raises(ValueError, match="edge_min_strength"):
         GestureNetsConfig(edge_min_strength=-1.0)
+
+
+def test_params_query_reads_and_sets_thresholds() -> None:
+    from deixis_proto import params_key
+
+    with loopback() as net:
+        client = net.bus("client")
+        with running(GestureNetsService, net.bus("gesture_nets"), edge_min_strength=0.5) as svc:
+            key = params_key("gesture_nets", client.prefix)
+            [got] = wait_for(lambda: client.query(key, {}), 5, what="params reply")
+            assert got["edge_min_strength"] == 0.5
+            [got] = client.query(key, {"flow_min_strength": 0.2})
+            assert got["flow_min_strength"] == 0.2 and svc.pointer.thresholds.flow_min_strength == 0.2
+            [bad] = client.query(key, {"edge_min_strength": -1})
+            assert "error" in bad and svc.pointer.thresholds.edge_min_strength == 0.5
+            assert svc.info()["answered"] == 0

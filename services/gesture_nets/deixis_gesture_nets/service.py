@@ -89,6 +89,13 @@ class GestureNetsService(Service):
         self.pointer.thresholds = Thresholds(**values)
         return {**values, "answered": self.answered, "edges_only": self.pairer.edges_only}
 
+    def info(self) -> dict[str, Any]:
+        """`deixis status`: frames answered, answered without flow, halves dropped, the thresholds."""
+        t = self.pointer.thresholds
+        return {**super().info(), "answered": self.answered, "edges_only": self.pairer.edges_only,
+                "unpaired_flow": self.pairer.unpaired_flow, "edge_min_strength": t.edge_min_strength,
+                "flow_min_strength": t.flow_min_strength}
+
     def run(self) -> None:
         while not self.stopping.is_set():
             try:
