@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 DEFAULT_DATA = "data/gestures/default"
 DEFAULT_WEIGHTS = "data/gestures/weights"
 
@@ -25,6 +27,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d = sub.add_parser("make-dataset", help="render randomised pointing gestures and compute their features")
     d.add_argument("--out", default=DEFAULT_DATA, help="dataset path without suffix (.npz + .json)")
     d.add_argument("--actors", type=int, default=12, help="distinct actors")
+    d.add_argument("--first-actor", type=int, default=0, help="id of the first actor (build a dataset in parts)")
     d.add_argument("--gestures-per-actor", type=int, default=22, help="pointing gestures per actor")
     d.add_argument("--negatives-per-actor", type=int, default=2, help="no-hand and rest clips per actor")
     d.add_argument("--fps", type=float, default=30.0, help="camera frame rate of the clips")
@@ -35,13 +38,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.set_defaults(func=_make_dataset)
 
     t = sub.add_parser("train", help="train the edge-NN and the flow-NN on a dataset and write weights")
-    t.add_argument("--data", default=DEFAULT_DATA)
+    t.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
     t.add_argument("--out", default=DEFAULT_WEIGHTS, help="weights folder (edge.pt, flow.pt, pointer.json)")
     _train_args(t)
     t.set_defaults(func=_train)
 
     e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
-    e.add_argument("--data", default=DEFAULT_DATA)
+    e.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
     e.add_argument("--folds", type=int, default=3)
     e.add_argument("--no-controls", action="store_true", help="skip the shuffled-label control")
     e.add_argument("--weights", default=None, help="score these weights on the whole dataset (no training)")
@@ -81,12 +84,24 @@ def _setup(quiet: bool) -> None:
     logging.basicConfig(level=logging.WARNING if quiet else logging.INFO, format="%(message)s")
 
 
+def _load(paths: list[str]):
+    """One dataset or several parts (e.g. actors 0-39 and 40-79), concatenated; configs listed in order."""
+    from .frames import Frames
+
+    loaded = [Frames.load(Path(p)) for p in paths]
+    ids = [set(np.unique(f.gesture).tolist()) for f, _ in loaded]
+    if sum(len(i) for i in ids) != len(set().union(*ids)):
+        raise SystemExit(f"datasets {paths} share gesture ids: build parts with --first-actor")
+    frames = Frames.concat([f for f, _ in loaded])
+    return frames, (loaded[0][1] if len(loaded) == 1 else {"parts": [c for _, c in loaded], "paths": paths})
+
+
 def _make_dataset(args: argparse.Namespace) -> int:
     os.environ.setdefault("MUJOCO_GL", "egl")
     from .dataset import DatasetConfig, make_dataset
 
     _setup(args.quiet)
-    cfg = DatasetConfig(actors=args.actors, gestures_per_actor=args.gestures_per_actor,
+    cfg = DatasetConfig(actors=args.actors, first_actor=args.first_actor, gestures_per_actor=args.gestures_per_actor,
                         negatives_per_actor=args.negatives_per_actor, fps=args.fps,
                         transport_frames=args.transport_frames, workers=args.workers, seed=args.seed)
     start = time.perf_counter()
@@ -99,10 +114,9 @@ def _make_dataset(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from .evaluation import fit_pointer
-    from .frames import Frames
 
     _setup(args.quiet)
-    frames, data_cfg = Frames.load(Path(args.data))
+    frames, data_cfg = _load(args.data)
     cfg = _train_config(args)
     start = time.perf_counter()
     pointer = fit_pointer(frames, cfg, progress=not args.quiet)
@@ -118,12 +132,11 @@ def _train(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
     from .evaluation import SplitConfig, cross_validate, score
-    from .frames import Frames
     from .pointer import Pointer
     from .report import check_targets, table
 
     _setup(args.quiet)
-    frames, _ = Frames.load(Path(args.data))
+    frames, _ = _load(args.data)
     start = time.perf_counter()
     if args.weights:
         result = {"weights": args.weights, "all": score(Pointer.load(args.weights), frames, None, SplitConfig())}

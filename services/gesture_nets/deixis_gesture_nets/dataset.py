@@ -40,6 +40,7 @@ class DatasetConfig:
     """
 
     actors: int = field(default=12, metadata={"help": "distinct actors"})
+    first_actor: int = field(default=0, metadata={"help": "id of the first actor (extend a dataset in parts)"})
     gestures_per_actor: int = field(default=22, metadata={"help": "pointing clips per actor"})
     negatives_per_actor: int = field(default=2, metadata={"help": "rest and no-person clips per actor"})
     fps: float = field(default=30.0, metadata={"help": "camera frame rate (the live camera's)"})
@@ -55,7 +56,7 @@ class DatasetConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.actors < 1 or self.gestures_per_actor < 0 or self.negatives_per_actor < 0:
+        if self.actors < 1 or self.first_actor < 0 or self.gestures_per_actor < 0 or self.negatives_per_actor < 0:
             raise ValueError("actors >= 1, gestures_per_actor >= 0 and negatives_per_actor >= 0 are required")
         if not (math.isfinite(self.fps) and self.fps > 0) or self.workers < 1:
             raise ValueError("fps > 0 and workers >= 1 are required")
@@ -81,10 +82,15 @@ class Clip:
 
 
 def plan_clips(cfg: DatasetConfig) -> list[Clip]:
-    """Every clip of the dataset; an actor's clips are drawn from its own stream, so actors are independent."""
+    """Every clip of the dataset; an actor's clips are drawn from its own stream, so actors are independent.
+
+    Gesture ids are actor * clips-per-actor + index, so actors 40..79 made with `first_actor=40` are exactly
+    the clips an 80-actor dataset would hold for them: a dataset can be built in parts and concatenated.
+    """
     clips = []
-    gid = 0
-    for a in range(cfg.actors):
+    per_actor = cfg.gestures_per_actor + cfg.negatives_per_actor
+    for a in range(cfg.first_actor, cfg.first_actor + cfg.actors):
+        gid = a * per_actor
         rng = np.random.default_rng([cfg.seed, a])
         kinds = ["point"] * cfg.gestures_per_actor + [("rest", "none")[i % 2] for i in range(cfg.negatives_per_actor)]
         for kind in kinds:

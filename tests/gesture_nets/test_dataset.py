@@ -1,0 +1,41 @@
+"""Which clips and frames a dataset holds: seeded, extendable in parts, frames spread over the reach."""
+
+import numpy as np
+import pytest
+
+from deixis_gesture_nets.dataset import DatasetConfig, kept_frames, plan_clips
+from deixis_robot_sim.randomize import sample_actor, sample_gesture
+
+
+def test_a_dataset_built_in_parts_equals_one_built_at_once() -> None:
+    whole = plan_clips(DatasetConfig(actors=4, gestures_per_actor=3, negatives_per_actor=2))
+    part = plan_clips(DatasetConfig(actors=2, first_actor=2, gestures_per_actor=3, negatives_per_actor=2))
+    assert whole[10:] == part
+    assert len({c.gesture for c in whole}) == len(whole)
+    assert plan_clips(DatasetConfig(actors=2, seed=1)) != plan_clips(DatasetConfig(actors=2, seed=2))
+
+
+def test_held_out_family_is_drawn_less_often() -> None:
+    clips = plan_clips(DatasetConfig(actors=20, gestures_per_actor=20))
+    share = np.mean([c.family == "noise" for c in clips])
+    assert 0.05 < share < 0.16
+
+
+def test_kept_frames_cover_rest_transport_and_hold() -> None:
+    cfg = DatasetConfig()
+    actor = sample_actor(np.random.default_rng(0), "a")
+    scn = sample_gesture(np.random.default_rng(1), actor, "plain")
+    frames = kept_frames(scn, cfg, np.random.default_rng(2))
+    dt = 1 / cfg.fps
+    t = np.array(frames) * dt
+    transport = (t > scn.onset_s) & (t <= scn.onset_s + scn.transport_s)
+    assert transport.sum() >= cfg.transport_frames - 1
+    assert (t > scn.onset_s + scn.transport_s).sum() == cfg.hold_frames
+    assert frames == sorted(set(frames)) and min(frames) >= 1  # each kept frame has a previous one to flow from
+
+
+def test_bad_dataset_config_raises() -> None:
+    with pytest.raises(ValueError, match="families"):
+        DatasetConfig(families=("marble",))
+    with pytest.raises(ValueError, match="family_weights"):
+        DatasetConfig(family_weights=(0.5, 0.5, 0.5, 0.5))
