@@ -39,6 +39,7 @@ class ExperimentConfig:
     ball_angle_rad: float = BALL_ANGLE_RAD
     point_angle_rad: float = INCONGRUENT_POINT_RAD
     duration_s: float = 2.0
+    settle_s: float = 0.4
     out: Path | None = None
     model: str = "paper"
     viewer: str = "save"
@@ -47,7 +48,8 @@ class ExperimentConfig:
 
 def scenario_settings(cfg: ExperimentConfig, scenario: str) -> dict[str, Any]:
     s: dict[str, Any] = {"scenario": scenario, "clock": "lockstep", "trials": cfg.trials, "seed": cfg.seed,
-                         "ball_angle_rad": cfg.ball_angle_rad, "duration_s": cfg.duration_s}
+                         "ball_angle_rad": cfg.ball_angle_rad, "duration_s": cfg.duration_s,
+                         "end_after_saccade_s": cfg.settle_s}
     if scenario == "incongruent":
         s["pointed_angle_rad"] = cfg.point_angle_rad
     return {**s, **cfg.settings.get("robot_sim", {})}

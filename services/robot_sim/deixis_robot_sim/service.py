@@ -72,6 +72,8 @@ class RobotSimConfig(ServiceConfig):
     ack_service: str = field(default="fields", metadata={"help": "whose StepAck counts ('' for any)"})
     max_frames: int = field(default=0, metadata={"help": "frames per trial (0: from the duration)"})
     trials: int = field(default=0, metadata={"help": "trials to run, then stop (0: loop forever)"})
+    end_after_saccade_s: float | None = field(
+        default=None, metadata={"help": "end a trial this long after its first saccade (None: run the whole trial)"})
     semicircle_radius_px: float = field(default=80.0, metadata={"help": "motor control: semicircle radius"})
     min_saccade_interval_s: float = field(default=0.2, metadata={"help": "reject saccades sooner than this"})
 
@@ -85,6 +87,9 @@ class RobotSimConfig(ServiceConfig):
                 raise ValueError(f"{name} must be > 0, got {v!r}")
         if self.max_frames < 0 or self.trials < 0:
             raise ValueError("max_frames and trials must be >= 0")
+        if self.end_after_saccade_s is not None and not (math.isfinite(self.end_after_saccade_s)
+                                                         and self.end_after_saccade_s >= 0):
+            raise ValueError(f"end_after_saccade_s must be >= 0, got {self.end_after_saccade_s!r}")
         MotorConfig(self.semicircle_radius_px, self.min_saccade_interval_s)
         self.load()
 
@@ -120,6 +125,7 @@ class RobotSimService(Service):
         self._acked = -1
         self._ack_cond = threading.Condition()
         self._sim: Simulation | None = None
+        self._saccade_frame: int | None = None
         self.cam_out = self.bus.publisher(CAMERA)
         self.gaze_out = self.bus.publisher(GAZE)
         self.truth_out = self.bus.publisher(TRUTH)
@@ -188,8 +194,14 @@ class RobotSimService(Service):
         self.log.info("trial %d: %s, seed %d, %d frames, %s clock", self.trial, self.scenario.name, seed,
                       n_frames, cfg.clock)
         start = time.monotonic()
+        self._saccade_frame = None
         for n in range(n_frames):
             if self.stopping.is_set():
+                return
+            if self._saccade_frame is not None and cfg.end_after_saccade_s is not None and \
+                    n > self._saccade_frame + round(cfg.end_after_saccade_s * cfg.fps):
+                self.log.info("trial %d ends %.2f s after its first saccade (frame %d)", self.trial,
+                              cfg.end_after_saccade_s, self._saccade_frame)
                 return
             if cfg.clock == "realtime":
                 delay = start + n / cfg.fps - time.monotonic()
@@ -243,6 +255,8 @@ class RobotSimService(Service):
                 self.log.info("dropped a saccade stamped seq %d: not of this trial", cmd.stamp.seq)
                 continue
             result = sim.command_saccade(cmd.angle_rad)
+            if result.accepted and self._saccade_frame is None:
+                self._saccade_frame = self.seq
             if result.accepted:
                 self.log.info("saccade to %.3f rad at t=%.3f s (frame %d, onset step %d)", cmd.angle_rad,
                               sim.sim_time_s, self.seq, cmd.onset_step)
