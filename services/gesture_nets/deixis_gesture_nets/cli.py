@@ -58,7 +58,7 @@ def _train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--schedule", choices=("early-stop", "paper"), default="early-stop",
                    help="early-stop (Adam, validation split by gesture) or paper (online SGD, lr 0.05)")
     p.add_argument("--epochs", type=int, default=None, help="max epochs (default 300; paper 10000)")
-    p.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-3; paper 0.05)")
+    p.add_argument("--lr", type=float, default=None, help="learning rate (default 1e-3; paper 0.05)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -40,14 +40,14 @@ class TrainConfig:
     """How to train one network. `schedule` is "early-stop" (default) or "paper" (online SGD, fixed epochs)."""
 
     schedule: str = field(default="early-stop", metadata={"help": "early-stop | paper"})
-    lr: float = field(default=3e-3, metadata={"help": "learning rate (the paper: 0.05 with online SGD)"})
+    lr: float = field(default=1e-3, metadata={"help": "learning rate (the paper: 0.05 with online SGD)"})
     epochs: int = field(default=300, metadata={"help": "max epochs (paper: 10000)"})
     batch_size: int = field(default=64, metadata={"help": "mini-batch size (paper schedule: 1)"})
-    patience: int = field(default=20, metadata={"help": "epochs without validation gain before stopping"})
+    patience: int = field(default=40, metadata={"help": "epochs without validation gain before stopping"})
     val_fraction: float = field(default=0.2, metadata={"help": "share of training gestures held for validation"})
     weight_decay: float = field(default=1e-5, metadata={"help": "L2 penalty of the default schedule"})
     full_motion_px: float = field(default=8.0, metadata={"help": "flow target reaches full length at this speed"})
-    edge_from_frac: float = field(default=0.0, metadata={"help": "edge net skips this first share of a reach"})
+    edge_from_frac: float = field(default=1 / 3, metadata={"help": "edge net skips this first share of a reach"})
     mirror: bool = field(default=True, metadata={"help": "add every frame's mirror image (x -> -x) to training"})
     seed: int = 0
 
@@ -63,10 +63,11 @@ class TrainConfig:
 
 
 def targets(frames: Frames, kind: str, full_motion_px: float = 8.0,
-            edge_from_frac: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            edge_from_frac: float = 1 / 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(inputs, targets (N,8), used-row mask) for the `kind` net. Retract frames are never used.
 
-    Edge: pointing frames -> code(angle); no-hand and rest frames -> zeros. Flow: only frames with valid flow;
+    Edge: pointing frames -> code(angle), except the first `edge_from_frac` of a reach (the hand lifting shows
+    little direction); no-hand and rest frames -> zeros. Flow: only frames with valid flow;
     transport frames -> code(angle) * min(1, motion/full_motion_px); rest, hold and no-hand frames -> zeros.
     """
     pointing = frames.pointing
