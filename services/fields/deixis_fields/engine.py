@@ -107,6 +107,7 @@ class Engine:
                 amp[sl] = q  # nodes, and fields with unsmoothed noise: q·√Δt·ξ added directly
         self.rate = (dt / tau).astype(self.dtype)
         self.h, self.beta, self.amp = h.astype(self.dtype), beta.astype(self.dtype), amp.astype(self.dtype)
+        self.noisy_cols = np.flatnonzero(amp)  # nodes (and unsmoothed fields): noise added in the update
         convs: list[tuple[str, str, np.ndarray, np.ndarray | None]] = []
         sums = np.zeros((len(self.fields), D))  # Σ f(field) -> global terms and field -> node sums
         node_w = np.zeros((len(self.nodes), D))
@@ -202,6 +203,8 @@ class Engine:
             (supp if c.get("suppress_in_saccade", False) else fixed)[sl] += pat
         self.ext_fixed = (self.h + fixed).astype(self.dtype)
         self.ext_supp = supp.astype(self.dtype) if supp.any() else None
+        nz = np.flatnonzero(supp)
+        self.supp_cols = slice(int(nz[0]), int(nz[-1]) + 1) if nz.size else slice(0, 0)
 
     def outputs(self) -> np.ndarray:
         """σ(β·u) for every element of every trial, shape (batch, D)."""
@@ -244,8 +247,9 @@ class Engine:
                 inp = f[:, self.node_idx] @ self.node_w + self.ext_fixed
             else:
                 inp = np.tile(self.ext_fixed, (self.batch, 1))
-            if self.ext_supp is not None:
-                inp += (~self.in_sacc)[:, None] * self.ext_supp
+            if self.ext_supp is not None and not self.in_sacc.all():
+                cols = self.supp_cols
+                inp[:, cols] += (~self.in_sacc)[:, None] * self.ext_supp[cols]
             nf = len(self.fields)
             if nf:
                 inp += f[:, : nf * self.n].reshape(-1, nf, self.n).sum(axis=2) @ self.sum_w
@@ -255,7 +259,10 @@ class Engine:
             self._k += 1
             if self.fft_targets:
                 B, ns, G = self.batch, self.n, len(self.fft_sources)
-                x = np.zeros((B, G + len(self.fft_noise), self.fft_len), self.dtype)
+                shape = (B, G + len(self.fft_noise), self.fft_len)
+                if getattr(self, "_fft_buf", None) is None or self._fft_buf.shape != shape:
+                    self._fft_buf = np.zeros(shape, self.dtype)  # the padding stays zero between steps
+                x = self._fft_buf
                 for g, (src, mask) in enumerate(self.fft_sources):
                     x[:, g, :ns] = f[:, src] if mask is None else f[:, src] * mask
                 for j, sl in enumerate(self.fft_noise):
@@ -266,7 +273,11 @@ class Engine:
                     for g, sp in parts[1:]:
                         acc += spec[:, g] * sp
                     inp[:, tgt] += np.fft.irfft(acc, n=self.fft_len, axis=-1)[:, :ns]
-            self.u += self.rate * (inp - self.u) + self.amp * xi
+            inp -= self.u
+            inp *= self.rate
+            self.u += inp
+            if self.noisy_cols.size:
+                self.u[:, self.noisy_cols] += self.amp[self.noisy_cols] * xi[:, self.noisy_cols]
 
     def _detect(self, start: np.ndarray, end: np.ndarray, fs: np.ndarray, new: list[SaccadeEvent]) -> None:
         for i in np.flatnonzero(start):
