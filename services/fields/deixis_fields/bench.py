@@ -53,7 +53,8 @@ def bench(argv: list[str]) -> dict[str, Any]:
     eng = Engine(model, [0])
     out: dict[str, Any] = {"model": model.name, "state_size_D": eng.D, "fft_length": eng.fft_len,
                            "batch": args.batch, "cpu_count": os.cpu_count(),
-                           "load_average_1min": round(os.getloadavg()[0], 2)}
+                           "load_average_1min": round(os.getloadavg()[0], 2),
+                           "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(unset)")}
     for name, dtype in (("float64", np.float64), ("float32", np.float32)):
         single = _rate(model, 1, args.steps, dtype, args.repeats)
         batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats - 1)) * args.batch
