@@ -43,3 +43,30 @@ def test_bench_reports_its_figures():
     out = bench(["--steps", "20", "--batch", "8", "--batch-steps", "16", "--repeats", "1"])
     assert out["float64"]["single_steps_per_s"] > 0 and out["float32"]["batch_trial_steps_per_s"] > 0
     assert out["bounds"]["rng_bound_trial_steps_per_s"] > 0 and out["state_size_D"] == 1207
+
+
+def test_simulate_replays_recorded_inputs(tmp_path, capsys):
+    import math
+
+    from deixis_fields.protocol import ProtocolSpec
+    from deixis_fields.record import InputRecord
+    from deixis_fields.spec import ModelSpec
+    from deixis_fields.trial import LiveTrial
+
+    live = LiveTrial(ModelSpec.load("paper"), ProtocolSpec.load("paper"), seed=9, trial=2)
+    rec = InputRecord("paper", 9, 2)
+    onset = None
+    for frame in range(40):
+        start = live.step
+        events = live.advance(round((frame + 1) / 30 * 1000) - start) if frame else []
+        rec.add(start, live.step, live.inputs() if frame else {})
+        onset = onset or next((e.onset for e in events), None)
+        live.set_object(-2 * math.pi / 3)
+        live.set_pointing(-2 * math.pi / 3 if frame >= 3 else None, -2 * math.pi / 3 if 3 <= frame < 15 else None)
+    path = tmp_path / "rec.json"
+    rec.write(path)
+    assert main(["fields", "simulate", "--model", "paper", "--inputs", str(path), "--seed", "9", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert onset is not None and out["onset_step"] == onset and out["trial"] == 2
+    assert main(["fields", "simulate", "--model", "paper", "--inputs", str(path), "--seed", "10", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["onset_step"] != onset  # another seed, another trial

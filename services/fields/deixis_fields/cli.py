@@ -80,7 +80,7 @@ def _replay(args: argparse.Namespace, model: ModelSpec, protocols: ProtocolSpec)
     from .record import replay
 
     events, last, data = replay(args.inputs, model, protocols, seed=args.seed if args.seed_given else None)
-    first = next((e for e in events if e.offset is None or e.onset >= 0), None)
+    first = events[0] if events else None
     out = {"inputs": args.inputs, "model": model.name, "seed": args.seed if args.seed_given else data["seed"],
            "trial": data["trial"], "steps": last, "onset_step": first.onset if first else None,
            "landing": first.landing if first else None,
