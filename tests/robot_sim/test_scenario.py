@@ -71,7 +71,7 @@ def test_minimum_jerk_profile_and_phases():
     assert all(b >= a for a, b in itertools.pairwise(xs))
     eps = 1e-4
     assert (min_jerk(eps) - min_jerk(0)) / eps < 1e-3  # starts and ends at rest
-    s = load_scenario("congruent", hold_s=0.5)
+    s = load_scenario("congruent", hold_s=0.5, onset_s=0.1, transport_s=0.4)
     assert [phase_at(s, t)[0] for t in (0.05, 0.3, 0.7, 1.1, 1.5)] == ["rest", "transport", "hold", "retract", "rest"]
 
 

@@ -16,6 +16,7 @@ import pytest
 
 from deixis_proto import EyeState, SceneTruth, Stamp
 from deixis_robot_sim.camera import angle_between_deg
+from deixis_robot_sim.scenario import load_scenario
 from deixis_robot_sim.scene import load_model
 from deixis_robot_sim.simulation import Simulation
 
@@ -91,7 +92,7 @@ def test_the_rendered_ball_is_where_the_truth_says_and_in_the_lower_half_from_fr
 
 
 def test_gesture_timeline_rest_transport_hold_and_the_hand_ends_in_the_fovea():
-    sim = Simulation("congruent")
+    sim = Simulation(load_scenario("congruent", onset_s=0.1, transport_s=0.4))
     c = np.array(sim.camera().centre_px)
     assert sim.truth()["phase"] == "rest"
     rest_tip = np.array(sim.truth()["fingertip_px"])
@@ -105,6 +106,17 @@ def test_gesture_timeline_rest_transport_hold_and_the_hand_ends_in_the_fovea():
     tip = np.array(truth["fingertip_px"])
     assert np.all(np.abs(tip - c) < 84), f"fingertip {tip} must be inside the central 168x168 fovea"
     assert Simulation("object").truth()["phase"] == "none"
+
+
+@pytest.mark.parametrize("name", ["congruent", "incongruent"])
+def test_the_paper_scenarios_reach_from_the_first_frame_and_hold_from_0_3_s(name):
+    sim = Simulation(name)
+    start = np.array(sim.truth()["fingertip_px"])
+    run_to(sim, 0.15)
+    assert sim.truth()["phase"] == "transport"
+    assert np.linalg.norm(np.array(sim.truth()["fingertip_px"]) - start) > 10, "the hand moves in the first frames"
+    run_to(sim, 0.35)
+    assert sim.truth()["phase"] == "hold"
 
 
 @pytest.mark.parametrize("name", ["congruent", "incongruent"])
