@@ -9,7 +9,7 @@ import sys
 from typing import Any
 
 from . import registry
-from .config import BusConfig, ConfigError
+from .config import BusConfig, ConfigError, flatten
 from .logsetup import setup_logging
 from .session import BusUnreachable
 
@@ -72,19 +72,9 @@ def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        for k, v in _flatten(result).items():
-            print(f"{k:<48} {v}")
+        for k, v in flatten(result).items():
+            print(f"{k:<48} {round(v, 4) if isinstance(v, float) else v}")
     return 0
-
-
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[prefix + k] = round(v, 4) if isinstance(v, float) else v
-    return out
 
 
 def parser() -> argparse.ArgumentParser:

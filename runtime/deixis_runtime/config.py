@@ -162,11 +162,12 @@ def _read_file(path: str, section: str | None) -> dict[str, Any]:
     return data
 
 
-def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested tables as dotted keys: {"bus": {"mode": "peer"}} -> {"bus.mode": "peer"}."""
     out: dict[str, Any] = {}
     for k, v in d.items():
         if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
+            out.update(flatten(v, f"{prefix}{k}."))
         else:
             out[prefix + k] = v
     return out
@@ -238,7 +239,7 @@ def load_config(cls: type[C], argv: list[str] | None, service: str, env: dict[st
     known = {name: tp for name, tp, _ in flat_fields(cls)}
     config_file = args.pop("config", None) or env.get(f"DEIXIS_{service.upper()}_CONFIG")
     if config_file:
-        for k, v in _flatten(_read_file(config_file, service)).items():
+        for k, v in flatten(_read_file(config_file, service)).items():
             if k not in known:
                 raise ConfigError(
                     f"config file {config_file}: unknown key {k!r} (known: {', '.join(sorted(known))})"

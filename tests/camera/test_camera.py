@@ -10,11 +10,11 @@ import cv2
 import numpy as np
 import pytest
 
-from deixis_camera.frames import frame_to_rgb
 from deixis_camera.service import CameraConfig, CameraService
 from deixis_camera.source import VideoSource, parse_source
 from deixis_proto import CAMERA
 from deixis_runtime.config import ConfigError, load_config
+from deixis_runtime.frames import frame_to_rgb
 from deixis_runtime.testing import Recorder, loopback, running, wait_for
 
 

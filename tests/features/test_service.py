@@ -8,10 +8,10 @@ import logging
 import cv2
 import numpy as np
 
-from deixis_camera.frames import rgb_to_frame
 from deixis_features import FeatureParams, FlowTracker, edge_features
 from deixis_features.service import FeaturesConfig, FeaturesService
 from deixis_proto import CAMERA, EDGES, FLOW, CameraFrame, Stamp
+from deixis_runtime.frames import rgb_to_frame
 from deixis_runtime.testing import Recorder, loopback, running, wait_for
 
 W, H = 320, 240

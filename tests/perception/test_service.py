@@ -10,10 +10,10 @@ import cv2
 import numpy as np
 import pytest
 
-from deixis_camera.frames import rgb_to_frame
 from deixis_perception.service import PerceptionConfig, PerceptionService
 from deixis_proto import CAMERA, OBJECTS, Stamp
 from deixis_runtime.config import ConfigError, load_config
+from deixis_runtime.frames import rgb_to_frame
 from deixis_runtime.testing import Recorder, loopback, running, wait_for
 
 W, H = 320, 240

@@ -1,5 +1,1 @@
-"""deixis_camera: camera frames from a real video file, webcam or stream, and the frame <-> numpy helpers."""
-
-from .frames import FrameRejected, frame_to_rgb, rgb_to_frame
-
-__all__ = ["FrameRejected", "frame_to_rgb", "rgb_to_frame"]
+"""deixis_camera: CAMERA frames from a real video file, webcam or stream URL, in place of robot_sim's camera."""

@@ -19,8 +19,8 @@ from typing import Any
 
 from deixis_proto import CAMERA, Stamp
 from deixis_runtime import Service, ServiceConfig
+from deixis_runtime.frames import CHANNELS, rgb_to_frame
 
-from .frames import CHANNELS, rgb_to_frame
 from .source import VideoSource, parse_source
 
 DEFAULT_FILE_FPS = 30.0

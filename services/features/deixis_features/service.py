@@ -13,11 +13,12 @@ no feature of it exists; the service goes on with the next frame. Only this modu
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
-from deixis_camera.frames import FrameRejected, frame_to_rgb
-from deixis_proto import CAMERA, EDGES, FLOW, CameraFrame, EdgeFeatures, FlowFeatures
-from deixis_runtime import Service, ServiceConfig
+import numpy as np
+
+from deixis_proto import EDGES, FLOW, CameraFrame, EdgeFeatures, FlowFeatures
+from deixis_runtime import ServiceConfig
+from deixis_runtime.frame_service import FrameService
 
 from .edges import edge_features
 from .flow import FlowTracker
@@ -64,7 +65,7 @@ class FeaturesConfig(ServiceConfig):
         return FeatureParams.from_mapping(self)
 
 
-class FeaturesService(Service):
+class FeaturesService(FrameService):
     """CAMERA -> EDGES + FLOW, one of each per accepted frame, stamped with the frame's stamp."""
 
     name = "features"
@@ -72,38 +73,21 @@ class FeaturesService(Service):
     config: FeaturesConfig
 
     def setup(self) -> None:
+        super().setup()
         self.params = self.config.params
         self.tracker = FlowTracker(self.params)
         self.edges_out = self.bus.publisher(EDGES)
         self.flow_out = self.bus.publisher(FLOW)
-        self.frames = self.bus.mailbox(CAMERA)
-        self.camera_key = self.bus.key(CAMERA)
-        self.processed = 0
-        self.rejected = 0
 
-    def run(self) -> None:
-        while not self.stopping.is_set():
-            frame = self.frames.get(timeout_s=0.1)
-            if frame is None:
-                continue
-            try:
-                self.handle(frame)
-            except Exception:  # a bug on one frame must not take the service down
-                self.bus.counters.add(self.camera_key, "errors")
-                self.log.exception("frame %d failed; going on", frame.stamp.seq)
-                self.tracker.reset()
-
-    def handle(self, frame: CameraFrame) -> None:
-        """Answer one frame: edges and flow (or "no flow"), or a counted, logged rejection."""
+    def accepts(self) -> tuple[int | None, int | None, tuple[str, ...]]:
         cfg = self.config
-        try:
-            rgb = frame_to_rgb(frame, cfg.width_px, cfg.height_px, cfg.encodings)
-        except FrameRejected as e:
-            self.rejected += 1
-            self.bus.counters.add(self.camera_key, "rejected")
-            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"rejected: {e}")
-            self.tracker.reset()
-            return
+        return cfg.width_px, cfg.height_px, cfg.encodings
+
+    def on_skip(self, frame: CameraFrame) -> None:
+        self.tracker.reset()  # the next frame's flow would span the skipped one
+
+    def answer(self, frame: CameraFrame, rgb: np.ndarray) -> None:
+        """Edges, and flow or an explicit "no flow" (first frame, after a gap)."""
         edges = edge_features(rgb, self.params)
         flow = self.tracker.update(rgb, frame.stamp.seq)
         self.edges_out.put(EdgeFeatures(stamp=frame.stamp, values=edges.tolist()))
@@ -111,7 +95,3 @@ class FeaturesService(Service):
             self.flow_out.put(FlowFeatures(stamp=frame.stamp, valid=False))
         else:
             self.flow_out.put(FlowFeatures(stamp=frame.stamp, valid=True, values=flow.tolist()))
-        self.processed += 1
-
-    def info(self) -> dict[str, Any]:
-        return {**super().info(), "frames_processed": self.processed, "frames_rejected": self.rejected}

@@ -10,11 +10,12 @@ knows the bus.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
-from deixis_camera.frames import FrameRejected, frame_to_rgb
-from deixis_proto import CAMERA, OBJECTS, CameraFrame, Objects
-from deixis_runtime import Service, ServiceConfig
+import numpy as np
+
+from deixis_proto import OBJECTS, CameraFrame, Objects
+from deixis_runtime import ServiceConfig
+from deixis_runtime.frame_service import FrameService
 
 from .detector import PerceptionParams, detect_objects
 
@@ -51,7 +52,7 @@ class PerceptionConfig(ServiceConfig):
                                 min_area_px=self.min_area_px, max_blobs=self.max_blobs)
 
 
-class PerceptionService(Service):
+class PerceptionService(FrameService):
     """CAMERA -> OBJECTS, one per accepted frame, stamped with the frame's stamp."""
 
     name = "perception"
@@ -59,36 +60,14 @@ class PerceptionService(Service):
     config: PerceptionConfig
 
     def setup(self) -> None:
+        super().setup()
         self.params = self.config.params
         self.out = self.bus.publisher(OBJECTS)
-        self.frames = self.bus.mailbox(CAMERA)
-        self.camera_key = self.bus.key(CAMERA)
-        self.processed = 0
-        self.rejected = 0
 
-    def run(self) -> None:
-        while not self.stopping.is_set():
-            frame = self.frames.get(timeout_s=0.1)
-            if frame is None:
-                continue
-            try:
-                self.handle(frame)
-            except Exception:  # a bug on one frame must not take the service down
-                self.bus.counters.add(self.camera_key, "errors")
-                self.log.exception("frame %d failed; going on", frame.stamp.seq)
-
-    def handle(self, frame: CameraFrame) -> None:
-        """Answer one frame with the objects seen in it, or count and log its rejection."""
+    def accepts(self) -> tuple[int | None, int | None, tuple[str, ...]]:
         cfg = self.config
-        try:
-            rgb = frame_to_rgb(frame, cfg.width_px or None, cfg.height_px or None, cfg.encodings)
-        except FrameRejected as e:
-            self.rejected += 1
-            self.bus.counters.add(self.camera_key, "rejected")
-            self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"rejected: {e}")
-            return
-        self.out.put(Objects(stamp=frame.stamp, objects=detect_objects(rgb, self.params)))
-        self.processed += 1
+        return cfg.width_px or None, cfg.height_px or None, cfg.encodings
 
-    def info(self) -> dict[str, Any]:
-        return {**super().info(), "frames_processed": self.processed, "frames_rejected": self.rejected}
+    def answer(self, frame: CameraFrame, rgb: np.ndarray) -> None:
+        """The objects seen in one frame (an empty list: nothing seen)."""
+        self.out.put(Objects(stamp=frame.stamp, objects=detect_objects(rgb, self.params)))

@@ -38,6 +38,7 @@ from deixis_proto import (
     SceneTruth,
 )
 from deixis_runtime import Service, ServiceConfig
+from deixis_runtime.frames import FrameRejected, frame_to_rgb
 
 from .scene import History, angle_arrow, edge_maps, flow_vectors, rf_centres
 
@@ -164,11 +165,12 @@ class ViewerService(Service):
         if f.stamp.sim_time_s - self.last_image_t < 1.0 / self.config.camera_rate_hz and f.stamp.seq:
             return
         self.last_image_t = f.stamp.sim_time_s
+        try:
+            img = frame_to_rgb(f, encodings=("rgb8", "bgr8", "mono8"))
+        except FrameRejected as e:
+            self.bus.rejections.warning("viewer:frame", f"camera frame not shown: {e}")
+            return
         self._time(f)
-        channels = 1 if f.encoding == "mono8" else 3
-        img = np.frombuffer(f.data, np.uint8).reshape(f.height, f.width, channels)
-        if f.encoding == "bgr8":
-            img = img[..., ::-1]
         self.size = (f.width, f.height)
         self.rec.log("camera/image", rr.Image(img))
 

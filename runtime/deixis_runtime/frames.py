@@ -1,7 +1,7 @@
 """Camera frames as numpy images and back: the one place that knows how `CameraFrame.data` lays out pixels.
 
-Why here: the camera service builds frames and every image consumer (perception, features, the dataset
-builder) unpacks them; one pair of functions keeps row order, channel order and the size checks identical on
+Why in the runtime: the camera service builds frames and every image consumer (perception, features, the
+viewer) unpacks them; one pair of functions keeps row order, channel order and the size checks identical on
 both sides. A frame a consumer cannot use raises `FrameRejected` with the reason, so its service can log it,
 count it and go on.
 """
