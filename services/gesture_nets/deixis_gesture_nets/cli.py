@@ -35,13 +35,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.add_argument("--workers", type=int, default=1, help="rendering processes")
     d.add_argument("--seed", type=int, default=0)
     d.add_argument("--quiet", action="store_true", help="no progress bar")
-    d.set_defaults(func=_make_dataset)
+    d.set_defaults(func=_clean(_make_dataset))
 
     t = sub.add_parser("train", help="train the edge-NN and the flow-NN on a dataset and write weights")
     t.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
     t.add_argument("--out", default=DEFAULT_WEIGHTS, help="weights folder (edge.pt, flow.pt, pointer.json)")
     _train_args(t)
-    t.set_defaults(func=_train)
+    t.set_defaults(func=_clean(_train))
 
     e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
     e.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
@@ -51,7 +51,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--save", default=None, help="also write the figures to this JSON file")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     _train_args(e)
-    e.set_defaults(func=_evaluate)
+    e.set_defaults(func=_clean(_evaluate))
+
+
+def _clean(fn):
+    """Bad input (a missing dataset, a bad setting) ends with one line on stderr and exit status 2."""
+
+    def run(args: argparse.Namespace) -> int:
+        try:
+            return fn(args)
+        except (FileNotFoundError, ValueError) as e:
+            sys.stderr.write(f"deixis gestures {args.gestures_command}: {e}\n")
+            return 2
+
+    return run
 
 
 def _train_args(p: argparse.ArgumentParser) -> None:

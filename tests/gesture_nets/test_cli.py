@@ -1,0 +1,25 @@
+"""`deixis gestures make-dataset | train | evaluate` end to end on a tiny set, and clean errors."""
+
+import json
+
+from deixis_runtime.cli import main
+
+
+def test_make_train_evaluate(tmp_path, capsys) -> None:
+    data, weights = tmp_path / "d", tmp_path / "w"
+    assert main(["gestures", "make-dataset", "--out", str(data), "--actors", "1", "--gestures-per-actor", "3",
+                 "--negatives-per-actor", "2", "--seed", "5", "--quiet"]) == 0
+    config = json.loads(data.with_suffix(".json").read_text())
+    assert config["config"]["seed"] == 5 and config["clips"] == 5
+    assert main(["gestures", "train", "--data", str(data), "--out", str(weights), "--epochs", "5", "--quiet"]) == 0
+    meta = json.loads((weights / "pointer.json").read_text())
+    assert meta["train"]["epochs"] == 5 and meta["dataset"]["config"]["seed"] == 5
+    capsys.readouterr()
+    assert main(["gestures", "evaluate", "--data", str(data), "--weights", str(weights), "--json", "--quiet"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["all"]["edge"]["hold"]["frames"] > 0
+
+
+def test_missing_dataset_is_one_clear_line(tmp_path, capsys) -> None:
+    assert main(["gestures", "train", "--data", str(tmp_path / "none"), "--quiet"]) == 2
+    assert "make-dataset" in capsys.readouterr().err
