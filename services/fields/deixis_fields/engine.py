@@ -24,11 +24,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernels
+from .noise import NoiseBlocks
 from .protocol import Saccade, Stimulus
 from .spec import ModelSpec, SpecError
-from .spectra import compile_spectra
+from .spectra import KernelCouplings, compile_spectra, noise_spectra
 
-NOISE_CHUNK_STEPS = 8
+NOISE_CHUNK_STEPS = 8  # the smallest noise block (noise.py draws larger blocks for small batches)
+ROWS = 128  # trials integrated together: a chunk's working set stays in cache (a batch is a loop over chunks)
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,7 @@ class Engine:
         dt, D, n = self.dt, self.D, self.n
         self.inputs_spec = res["inputs"]
         tau, h, beta, amp = (np.zeros(D) for _ in range(4))
-        smoothed: list[tuple[str, np.ndarray, float]] = []  # field, σ_q kernel, q·√Δt
+        smoothed: list[tuple[str, np.ndarray]] = []  # field, σ_q kernel
         for name, el in res["elements"].items():
             sl = self.slices[name]
             if el["tau"] <= 0:
@@ -102,12 +104,14 @@ class Engine:
             q = el.get("noise", 0.0) * math.sqrt(dt)
             sigma = el.get("noise_sigma", 0.0) if el["kind"] == "field" else 0.0
             if sigma > 0 and q:
-                smoothed.append((name, kernels.gauss_normalized(sigma, kernels.support_of(sigma)), q))
-            else:
-                amp[sl] = q  # nodes, and fields with unsmoothed noise: q·√Δt·ξ added directly
+                smoothed.append((name, kernels.gauss_normalized(sigma, kernels.support_of(sigma))))
+            amp[sl] = q  # every step adds q·√Δt·ξ (nodes, unsmoothed fields) or q·√Δt·(G ∗ ξ)
         self.rate = (dt / tau).astype(self.dtype)
         self.h, self.beta, self.amp = h.astype(self.dtype), beta.astype(self.dtype), amp.astype(self.dtype)
-        self.noisy_cols = np.flatnonzero(amp)  # nodes (and unsmoothed fields): noise added in the update
+        self.neg_beta = (-beta).astype(self.dtype)
+        self.noise_length, self.noise_smooth = noise_spectra(smoothed, self.slices, n, self.dtype)
+        if getattr(self, "noise", None) is not None:
+            self.noise.configure(self.amp, self.noise_smooth, self.noise_length)
         convs: list[tuple[str, str, np.ndarray, np.ndarray | None]] = []
         sums = np.zeros((len(self.fields), D))  # Σ f(field) -> global terms and field -> node sums
         node_w = np.zeros((len(self.nodes), D))
@@ -133,10 +137,16 @@ class Engine:
                 node_w[self.nodes.index(src), self.slices[tgt]] += c["weight"]
         self.node_w = node_w.astype(self.dtype)
         self.sum_w = sums.astype(self.dtype)
+        # one product for both: pool = [Σ f of each field | f of each node], then pool @ [sum_w; node_w]
+        nf = len(self.fields)
+        pool = np.zeros((D, nf + len(self.nodes)))
+        for i in range(nf):
+            pool[self.slices[self.fields[i]], i] = 1.0
+        pool[self.node_idx, nf + np.arange(len(self.nodes))] = 1.0
+        self.pool, self.pool_w = pool.astype(self.dtype), np.vstack([sums, node_w]).astype(self.dtype)
         self.convs = convs
-        sp = compile_spectra(convs, smoothed, tau / dt, self.slices, n, self.dtype)
-        self.fft_len, self.fft_sources, self.fft_noise, self.fft_targets = sp.length, sp.sources, sp.noise, \
-            sp.targets
+        sp = compile_spectra(convs, self.slices, n, self.dtype)
+        self.fft_len, self.kernel_couplings = sp.length, KernelCouplings(sp, n, self.dtype)
         self.sacc_x = self.coords.astype(self.dtype)
         self.sacc_units = kernels.offsets(n).astype(self.dtype) * self.saccade.gain
         if getattr(self, "stimuli", None) is not None:
@@ -162,17 +172,17 @@ class Engine:
         self.landing = np.full(B, np.nan)
         self.events: list[SaccadeEvent] = []
         self._pending: dict[int, tuple[int, float]] = {}
-        self._noise = np.zeros((B, NOISE_CHUNK_STEPS, self.D), self.dtype)
-        self._k = NOISE_CHUNK_STEPS
+        self.noise = NoiseBlocks(self.rngs, self.D, self.dtype)
+        self.noise.configure(self.amp, self.noise_smooth, self.noise_length)
         self.set_stimuli([])
 
     def select(self, keep: np.ndarray) -> None:
         """Keep only the trials at `keep` (row indices); used to drop finished trials from a batch."""
         keep = np.asarray(keep, dtype=np.intp)
-        for name in ("u", "in_sacc", "done", "integ", "onset", "offset", "amplitude", "landing", "_noise",
-                     "trial_ids"):
+        for name in ("u", "in_sacc", "done", "integ", "onset", "offset", "amplitude", "landing", "trial_ids"):
             setattr(self, name, getattr(self, name)[keep])
         self.rngs = [self.rngs[i] for i in keep]
+        self.noise.select(keep)
         if self.ext_supp is not None and self.ext_supp.ndim == 2:
             self.ext_supp = self.ext_supp[keep]
 
@@ -214,89 +224,87 @@ class Engine:
         """One trial's activations by element name (fields: arrays of `samples`; nodes: 1-element arrays)."""
         return {name: self.u[row, sl].copy() for name, sl in self.slices.items()}
 
-    def _refill(self) -> None:
-        """Draw the next chunk of white noise, per trial from its own generator (smoothing is spectral)."""
-        C = NOISE_CHUNK_STEPS
-        for i, rng in enumerate(self.rngs):
-            self._noise[i] = rng.standard_normal((C, self.D), dtype=self.dtype)
-        self._k = 0
-
     # ---------------------------------------------------------------- dynamics
     def step(self, n: int = 1) -> list[SaccadeEvent]:
-        """Advance every trial by n steps; returns the saccades that ended (or, at onset, began) meanwhile."""
-        new: list[SaccadeEvent] = []
+        """Advance every trial by n steps; returns the saccades that ended (or, at onset, began) meanwhile.
+
+        The batch is integrated in chunks of ROWS trials, each for as many steps as the current noise block
+        lasts; events are put back in time order (step, onsets before offsets, row) afterwards.
+        """
+        tagged: list[tuple[int, int, int, SaccadeEvent]] = []
+        with np.errstate(over="ignore"):  # exp overflow at very negative β·u is a harmless output of 0
+            while n > 0:
+                if self.noise.remaining == 0:
+                    self.noise.refill()
+                m = min(n, self.noise.remaining)
+                for lo in range(0, self.batch, ROWS):
+                    self._steps(lo, min(self.batch, lo + ROWS), m, tagged)
+                self.noise.k += m
+                self.t += m
+                n -= m
+        tagged.sort(key=lambda e: e[:3])
+        new = [e[3] for e in tagged]
+        self.events += [e for e in new if e.offset is not None]
+        return new
+
+    def _steps(self, lo: int, hi: int, m: int, tagged: list) -> None:
+        """m steps of the trials in rows lo:hi (views of the batch state: every update is in place)."""
         r_col = self.slices[self.saccade.node].start
         s_sl = self.slices[self.saccade.motor]
         on, off = self.saccade.onset, self.saccade.offset
-        with np.errstate(over="ignore"):  # exp overflow at very negative β·u is a harmless output of 0
-            self._steps(n, new, r_col, s_sl, on, off)
-        return new
-
-    def _steps(self, n: int, new: list[SaccadeEvent], r_col: int, s_sl: slice, on: float, off: float) -> None:
-        for _ in range(n):
-            self.t += 1
-            f = 1.0 / (1.0 + np.exp(-self.beta * self.u))
+        u, in_sacc, done, integ = self.u[lo:hi], self.in_sacc[lo:hi], self.done[lo:hi], self.integ[lo:hi]
+        block = self.noise.block[lo:hi]
+        k0, B = self.noise.k, hi - lo
+        f = np.empty((B, self.D), self.dtype)
+        inp = np.empty((B, self.D), self.dtype)
+        any_sacc = bool(in_sacc.any())
+        supp, cols = self.ext_supp, self.supp_cols
+        for j in range(m):
+            np.multiply(u, self.neg_beta, out=f)
+            np.exp(f, out=f)
+            f += 1.0
+            np.reciprocal(f, out=f)
             r = f[:, r_col]
             fs = f[:, s_sl]
-            start = (r >= on) & ~self.in_sacc & ~self.done
-            end = (r < off) & self.in_sacc
-            if start.any() or end.any():
-                self._detect(start, end, fs, new)
-            self.integ += fs @ self.sacc_units
-            if self.nodes:
-                inp = f[:, self.node_idx] @ self.node_w + self.ext_fixed
-            else:
-                inp = np.tile(self.ext_fixed, (self.batch, 1))
-            if self.ext_supp is not None and not self.in_sacc.all():
-                cols = self.supp_cols
-                inp[:, cols] += (~self.in_sacc)[:, None] * self.ext_supp[cols]
-            nf = len(self.fields)
-            if nf:
-                inp += f[:, : nf * self.n].reshape(-1, nf, self.n).sum(axis=2) @ self.sum_w
-            if self._k >= NOISE_CHUNK_STEPS:
-                self._refill()
-            xi = self._noise[:, self._k]
-            self._k += 1
-            if self.fft_targets:
-                B, ns, G = self.batch, self.n, len(self.fft_sources)
-                shape = (B, G + len(self.fft_noise), self.fft_len)
-                if getattr(self, "_fft_buf", None) is None or self._fft_buf.shape != shape:
-                    self._fft_buf = np.zeros(shape, self.dtype)  # the padding stays zero between steps
-                x = self._fft_buf
-                for g, (src, mask) in enumerate(self.fft_sources):
-                    x[:, g, :ns] = f[:, src] if mask is None else f[:, src] * mask
-                for j, sl in enumerate(self.fft_noise):
-                    x[:, G + j, :ns] = xi[:, sl]
-                spec = np.fft.rfft(x, axis=-1)
-                for tgt, parts in self.fft_targets:
-                    acc = spec[:, parts[0][0]] * parts[0][1]
-                    for g, sp in parts[1:]:
-                        acc += spec[:, g] * sp
-                    inp[:, tgt] += np.fft.irfft(acc, n=self.fft_len, axis=-1)[:, :ns]
-            inp -= self.u
+            if any_sacc or r.max() >= on:
+                start = (r >= on) & ~in_sacc & ~done
+                end = (r < off) & in_sacc
+                if start.any() or end.any():
+                    self._detect(lo, self.t + j + 1, start, end, fs, in_sacc, done, integ, tagged)
+                any_sacc = bool(in_sacc.any())
+            integ += fs @ self.sacc_units
+            np.matmul(f @ self.pool, self.pool_w, out=inp)
+            inp += self.ext_fixed
+            if supp is not None:
+                if not any_sacc:
+                    inp[:, cols] += supp[cols]
+                elif not in_sacc.all():
+                    inp[:, cols] += (~in_sacc)[:, None] * supp[cols]
+            self.kernel_couplings.add_to(f, inp)
+            inp -= u
             inp *= self.rate
-            self.u += inp
-            if self.noisy_cols.size:
-                self.u[:, self.noisy_cols] += self.amp[self.noisy_cols] * xi[:, self.noisy_cols]
+            inp += block[:, k0 + j]
+            u += inp
 
-    def _detect(self, start: np.ndarray, end: np.ndarray, fs: np.ndarray, new: list[SaccadeEvent]) -> None:
+    def _detect(self, lo: int, t: int, start: np.ndarray, end: np.ndarray, fs: np.ndarray, in_sacc: np.ndarray,
+                done: np.ndarray, integ: np.ndarray, tagged: list) -> None:
+        """Onsets (landing = centroid of f(s)) and offsets (amplitude = the integrator) of rows lo + i."""
         for i in np.flatnonzero(start):
-            total = fs[i].sum()
+            row, total = lo + i, fs[i].sum()
             land = float(fs[i] @ self.sacc_x / total) if total > 0 else float("nan")
-            self._pending[int(self.trial_ids[i])] = (self.t, land)
-            if self.onset[i] < 0:
-                self.onset[i], self.landing[i] = self.t, land
-            new.append(SaccadeEvent(int(self.trial_ids[i]), self.t, None, None, land))
-        self.in_sacc |= start
+            self._pending[int(self.trial_ids[row])] = (t, land)
+            if self.onset[row] < 0:
+                self.onset[row], self.landing[row] = t, land
+            tagged.append((t, 0, row, SaccadeEvent(int(self.trial_ids[row]), t, None, None, land)))
+        in_sacc |= start
         for i in np.flatnonzero(end):
-            trial = int(self.trial_ids[i])
+            row = lo + i
+            trial = int(self.trial_ids[row])
             t_on, land = self._pending.pop(trial, (-1, float("nan")))
-            if self.offset[i] < 0:
-                self.offset[i], self.amplitude[i] = self.t, float(self.integ[i])
-            ev = SaccadeEvent(trial, t_on, self.t, float(self.integ[i]), land)
-            self.events.append(ev)
-            new.append(ev)
-            self.integ[i] = 0.0
-        self.in_sacc &= ~end
+            if self.offset[row] < 0:
+                self.offset[row], self.amplitude[row] = t, float(integ[i])
+            tagged.append((t, 1, row, SaccadeEvent(trial, t_on, t, float(integ[i]), land)))
+            integ[i] = 0.0
+        in_sacc &= ~end
         if self.first_saccade:
-            self.done |= end
+            done |= end

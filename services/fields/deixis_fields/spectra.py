@@ -7,8 +7,8 @@ support, the circular transform of zero-padded signals is the linear, non-circul
 model (tests compare a step with explicit convolution matrices).
 
 Sources are (field, mask) pairs, so a masked projection (a -> s through the foveal mask) is its own source.
-Smoothed field noise is a source too: white ξ of that field with its kernel G_σq scaled by q·√Δt·τ/Δt, so
-that the Euler step Δt/τ·(… + (τ/Δt)·q√Δt·G∗ξ) adds exactly q·√Δt·(G∗ξ), outside the 1/τ factor.
+The noise smoothing G_σq ∗ ξ has its own, shorter transform (σ_q = 2 needs n + 9 samples, not n + 201): it is
+applied to whole blocks of pre-drawn noise (noise.py), outside the per-step work.
 """
 
 from __future__ import annotations
@@ -22,12 +22,63 @@ Conv = tuple[str, str, np.ndarray, "np.ndarray | None"]  # source, target, kerne
 
 @dataclass
 class Spectra:
-    """What one step needs: the transform length, the sources, the noisy fields, each target's products."""
+    """What one step needs: the transform length, the sources, each target's products."""
 
     length: int
     sources: list[tuple[slice, np.ndarray | None]]
-    noise: list[slice]
     targets: list[tuple[slice, list[tuple[int, np.ndarray]]]]
+
+
+class KernelCouplings:
+    """Every kernel coupling of a model as one step: gather sources, one rfft, spectral products, one irfft.
+
+    Why this shape: per step the Python calls, not the flops, dominate a single trial, so the sources are
+    gathered with one precomputed index (and one mask product), all transforms are single batched calls, and a
+    small batch forms every target's spectrum in one broadcast product; a large batch instead multiplies only
+    the non-zero (source, target) pairs, which is less memory traffic.
+    """
+
+    SMALL_BATCH = 8
+
+    def __init__(self, sp: Spectra, n: int, dtype: type) -> None:
+        self.n, self.length = n, sp.length
+        self.idx = np.array([np.arange(sl.start, sl.start + n) for sl, _ in sp.sources], dtype=np.intp)
+        masks = [np.ones(n) if m is None else m for _, m in sp.sources]
+        self.mask = np.array(masks, dtype=dtype) if any(m is not None for _, m in sp.sources) else None
+        self.targets = sp.targets
+        starts = [sl.start for sl, _ in sp.targets]
+        self.block = slice(0, len(starts) * n) if starts == [k * n for k in range(len(starts))] else None
+        cdtype = np.result_type(dtype, np.complex64)
+        F = sp.length // 2 + 1
+        self.dense = np.zeros((len(sp.sources), len(sp.targets), F), cdtype)
+        for t, (_, parts) in enumerate(sp.targets):
+            for g, spec in parts:
+                self.dense[g, t] += spec
+
+    def add_to(self, f: np.ndarray, inp: np.ndarray) -> None:
+        """inp[:, target] += Σ_source K ∗ (mask · f[:, source]) for every kernel coupling (rows are trials)."""
+        if not self.targets:
+            return
+        n, L, B = self.n, self.length, f.shape[0]
+        x = f[:, self.idx]
+        if self.mask is not None:
+            x *= self.mask
+        spec = np.fft.rfft(x, n=L, axis=-1)
+        if B <= self.SMALL_BATCH:
+            acc = (spec[:, :, None, :] * self.dense).sum(axis=1)
+        else:
+            acc = np.empty((B, len(self.targets), spec.shape[-1]), spec.dtype)
+            for t, (_, parts) in enumerate(self.targets):
+                out = acc[:, t]
+                np.multiply(spec[:, parts[0][0]], parts[0][1], out=out)
+                for g, sp in parts[1:]:
+                    out += spec[:, g] * sp
+        y = np.fft.irfft(acc, n=L, axis=-1)
+        if self.block is not None:
+            inp[:, self.block].reshape(B, -1, n)[...] += y[:, :, :n]
+        else:
+            for t, (sl, _) in enumerate(self.targets):
+                inp[:, sl] += y[:, t, :n]
 
 
 def smooth_length(n: int) -> int:
@@ -53,10 +104,9 @@ def _wrapped_spectrum(kernel: np.ndarray, length: int) -> np.ndarray:
     return np.fft.rfft(wrapped)
 
 
-def compile_spectra(convs: list[Conv], smoothed: list[tuple[str, np.ndarray, float]], tau_steps: np.ndarray,
-                    slices: dict[str, slice], n: int, dtype: type) -> Spectra:
-    """Group kernel couplings by source and target; add the noise sources; cast to the engine's dtype."""
-    half = max([k.size // 2 for _, _, k, _ in convs] + [g.size // 2 for _, g, _ in smoothed] + [0])
+def compile_spectra(convs: list[Conv], slices: dict[str, slice], n: int, dtype: type) -> Spectra:
+    """Group kernel couplings by source and target; cast to the engine's dtype."""
+    half = max([k.size // 2 for _, _, k, _ in convs] + [0])
     length = smooth_length(n + half + 1)
     sources: list[tuple[str, np.ndarray | None]] = []
     spectra: dict[tuple[int, str], np.ndarray] = {}
@@ -68,17 +118,19 @@ def compile_spectra(convs: list[Conv], smoothed: list[tuple[str, np.ndarray, flo
             g = len(sources) - 1
         spec = _wrapped_spectrum(k, length)
         spectra[(g, tgt)] = spectra[(g, tgt)] + spec if (g, tgt) in spectra else spec
-    n_conv = len(sources)
-    noise = []
-    for name, g, q in smoothed:
-        sl = slices[name]
-        noise.append(sl)
-        spectra[(n_conv + len(noise) - 1, name)] = _wrapped_spectrum(g, length) * q * float(tau_steps[sl.start])
     cdtype = np.result_type(dtype, np.complex64)
     targets = list(dict.fromkeys(t for _, t in spectra))
     return Spectra(
         length=length,
         sources=[(slices[s], None if m is None else m.astype(dtype)) for s, m in sources],
-        noise=noise,
         targets=[(slices[t], [(g, sp.astype(cdtype)) for (g, t2), sp in spectra.items() if t2 == t])
                  for t in targets])
+
+
+def noise_spectra(smoothed: list[tuple[str, np.ndarray]], slices: dict[str, slice], n: int,
+                  dtype: type) -> tuple[int, list[tuple[slice, np.ndarray]]]:
+    """The noise smoothing G_σq per smoothed field: its own (short) transform length and each kernel's rfft."""
+    half = max([g.size // 2 for _, g in smoothed] + [0])
+    length = smooth_length(n + half + 1)
+    cdtype = np.result_type(dtype, np.complex64)
+    return length, [(slices[name], _wrapped_spectrum(g, length).astype(cdtype)) for name, g in smoothed]
