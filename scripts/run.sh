@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Set up, then run the main job: the paper's three scenarios through the whole pipeline (every service its own
 # process, a real Zenoh router, lock-step), printed beside the paper's reaction times; results land in out/.
-# Extra arguments go to `deixis experiment`, e.g. `scripts/run.sh --trials 20`.
+# Ten noisy trials per scenario by default (medians with 95 % CIs; the paper showed one run each). Extra
+# arguments go to `deixis experiment` and win, e.g. `scripts/run.sh --trials 1 --seed 3`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 export MUJOCO_GL=${MUJOCO_GL:-egl}
-exec .venv/bin/deixis experiment --out out "$@"
+exec .venv/bin/deixis experiment --out out --trials 10 "$@"
