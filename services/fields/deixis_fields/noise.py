@@ -17,6 +17,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
+DERIVE_TRIAL_STEPS = 128  # trial-steps drawn and smoothed together (cache-sized)
 BLOCK_TRIAL_STEPS = 4096  # trial-steps per block: the block (B × C × D doubles) stays a few tens of MB
 MAX_BLOCK_STEPS = 256
 _POOL: ThreadPoolExecutor | None = None
@@ -46,7 +47,8 @@ class NoiseBlocks:
         self._next: tuple[np.ndarray, np.ndarray] | None = None
         self._future: Future | None = None
         self.amp = np.zeros(D, dtype)
-        self.smooth: list[tuple[slice, np.ndarray]] = []  # field slice, rfft of its σ_q kernel (centre at 0)
+        self.white = np.arange(D)
+        self.smooth: list[tuple[slice, np.ndarray, int]] = []  # run of fields, spectra × q, field size
         self.length = 0
 
     def _wait(self) -> None:
@@ -55,9 +57,25 @@ class NoiseBlocks:
             self._future = None
 
     def configure(self, amp: np.ndarray, smooth: list[tuple[slice, np.ndarray]], length: int) -> None:
-        """New amplitudes and smoothing kernels (compile / live change): re-derive the unused steps."""
+        """New amplitudes and smoothing kernels (compile / live change): re-derive the unused steps.
+
+        `smooth` is (field slice, rfft of its σ_q kernel) per smoothed field; runs of adjacent fields become
+        one transform with the amplitude folded into each field's spectrum.
+        """
         self._wait()
-        self.amp, self.smooth, self.length = amp.astype(self.dtype), smooth, length
+        self.amp, self.length = amp.astype(self.dtype), length
+        white = np.ones(self.D, bool)
+        runs: list[tuple[slice, list[np.ndarray], int]] = []
+        for sl, spec in smooth:
+            white[sl] = False
+            n = sl.stop - sl.start
+            scaled = spec * self.amp[sl.start]
+            if runs and runs[-1][0].stop == sl.start and runs[-1][2] == n:
+                runs[-1] = (slice(runs[-1][0].start, sl.stop), [*runs[-1][1], scaled], n)
+            else:
+                runs.append((sl, [scaled], n))
+        self.white = np.flatnonzero(white)
+        self.smooth = [(sl, np.array(specs), n) for sl, specs, n in runs]
         if self.k < self.C:
             self._derive(self.raw, self.block, self.k)
         if self._next is not None:
@@ -89,18 +107,24 @@ class NoiseBlocks:
             self._future = _pool().submit(self._fill, *self._next)
 
     def _fill(self, raw: np.ndarray, block: np.ndarray) -> None:
-        """Draw C steps of every trial from its own generator (in order: the stream is the per-step one)."""
-        for i, rng in enumerate(self.rngs):
-            rng.standard_normal((self.C, self.D), dtype=self.dtype, out=raw[i])
-        self._derive(raw, block, 0)
+        """Draw C steps of every trial from its own generator (in order: the stream is the per-step one).
+
+        Trials go in groups of about DERIVE_TRIAL_STEPS trial-steps, drawn and smoothed at once, so that a
+        group's raw and smoothed noise stay in cache between the draw and the transform.
+        """
+        g = max(1, DERIVE_TRIAL_STEPS // self.C)
+        for lo in range(0, len(self.rngs), g):
+            hi = min(len(self.rngs), lo + g)
+            for i in range(lo, hi):
+                self.rngs[i].standard_normal((self.C, self.D), dtype=self.dtype, out=raw[i])
+            self._derive(raw[lo:hi], block[lo:hi], 0)
 
     def _derive(self, raw: np.ndarray, block: np.ndarray, k0: int) -> None:
-        """block[:, k0:] = amp · (G ∗ raw) for smoothed fields, amp · raw elsewhere."""
+        """block[:, k0:] = q·√Δt · (G ∗ raw) for smoothed fields, q·√Δt · raw elsewhere."""
         raw, out = raw[:, k0:], block[:, k0:]
-        np.multiply(raw, self.amp, out=out)
+        out[..., self.white] = raw[..., self.white] * self.amp[self.white]  # (fancy index: not an out=)
         L = self.length
-        for sl, spec in self.smooth:
-            x = raw[..., sl]
-            n = x.shape[-1]
-            y = np.fft.irfft(np.fft.rfft(x, n=L, axis=-1) * spec, n=L, axis=-1)[..., :n]
-            np.multiply(y, self.amp[sl], out=out[..., sl])
+        for sl, spec, n in self.smooth:  # runs of fields: spec is (fields, L//2+1), scaled by each field's q
+            x = raw[..., sl].reshape(*raw.shape[:-1], -1, n)
+            y = np.fft.irfft(np.fft.rfft(x, n=L, axis=-1) * spec, n=L, axis=-1)
+            out[..., sl].reshape(x.shape)[...] = y[..., :n]

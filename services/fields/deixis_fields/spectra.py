@@ -17,6 +17,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+try:  # pocketfft's ufuncs, as numpy.fft calls them (zero-padding to the output length; no Python wrapper)
+    from numpy.fft import _pocketfft_umath as _pfu
+
+    def _rfft(x: np.ndarray, out: np.ndarray) -> None:
+        """out = rfft(x zero-padded to the even length 2·(out.shape[-1] − 1)) along the last axis."""
+        _pfu.rfft_n_even(x, 1.0, axes=[(-1,), (), (-1,)], out=out)
+
+    def _irfft(a: np.ndarray, out: np.ndarray) -> None:
+        """out = irfft(a, n=out.shape[-1]) along the last axis (backward normalization, 1/n)."""
+        _pfu.irfft(a, 1.0 / out.shape[-1], axes=[(-1,), (), (-1,)], out=out)
+except ImportError:  # pragma: no cover - another numpy layout: the public, slower wrapper
+    def _rfft(x: np.ndarray, out: np.ndarray) -> None:
+        out[...] = np.fft.rfft(x, n=2 * (out.shape[-1] - 1), axis=-1)
+
+    def _irfft(a: np.ndarray, out: np.ndarray) -> None:
+        out[...] = np.fft.irfft(a, n=out.shape[-1], axis=-1)
+
 Conv = tuple[str, str, np.ndarray, "np.ndarray | None"]  # source, target, kernel, source mask
 
 
@@ -32,48 +49,65 @@ class Spectra:
 class KernelCouplings:
     """Every kernel coupling of a model as one step: gather sources, one rfft, spectral products, one irfft.
 
-    Why this shape: per step the Python calls, not the flops, dominate a single trial, so the sources are
-    gathered with one precomputed index (and one mask product), all transforms are single batched calls, and a
-    small batch forms every target's spectrum in one broadcast product; a large batch instead multiplies only
-    the non-zero (source, target) pairs, which is less memory traffic.
+    Why this shape: per step the Python calls, not the flops, dominate a single trial, so the unmasked sources
+    (fields in state order) are gathered with one copy and each masked one with one product into a reused
+    buffer, the transforms are pocketfft's own ufuncs writing into reused buffers (numpy.fft's wrapper costs
+    about 5 µs per call, as much as the transform of a trial's five rows), and every target's spectrum is
+    formed in one broadcast product and one sum.
     """
 
-    SMALL_BATCH = 8
-
     def __init__(self, sp: Spectra, n: int, dtype: type) -> None:
-        self.n, self.length = n, sp.length
-        self.idx = np.array([np.arange(sl.start, sl.start + n) for sl, _ in sp.sources], dtype=np.intp)
-        masks = [np.ones(n) if m is None else m for _, m in sp.sources]
-        self.mask = np.array(masks, dtype=dtype) if any(m is not None for _, m in sp.sources) else None
-        self.targets = sp.targets
-        starts = [sl.start for sl, _ in sp.targets]
-        self.block = slice(0, len(starts) * n) if starts == [k * n for k in range(len(starts))] else None
-        cdtype = np.result_type(dtype, np.complex64)
+        self.n, self.length, self.dtype = n, sp.length, dtype
+        self.cdtype = np.result_type(dtype, np.complex64)
+        order = sorted(range(len(sp.sources)), key=lambda g: (sp.sources[g][1] is not None, sp.sources[g][0].start))
+        plain = [g for g in order if sp.sources[g][1] is None]
+        self.plain = [sp.sources[g][0] for g in plain]
+        s0 = self.plain[0].start if plain else 0
+        contiguous = [sl.start for sl in self.plain] == [s0 + k * n for k in range(len(plain))]
+        self.plain_block = slice(s0, s0 + len(plain) * n) if contiguous else None
+        self.n_plain = len(plain)
+        self.masked = [(sp.sources[g][0], sp.sources[g][1].astype(dtype)) for g in order[len(plain):]]
+        rank = {g: i for i, g in enumerate(order)}  # spectra rows follow `order`
+        self.targets = [(sl, [(rank[g], spec) for g, spec in parts]) for sl, parts in sp.targets]
+        tstarts = [sl.start for sl, _ in sp.targets]
+        self.block = slice(0, len(tstarts) * n) if tstarts == [k * n for k in range(len(tstarts))] else None
         F = sp.length // 2 + 1
-        self.dense = np.zeros((len(sp.sources), len(sp.targets), F), cdtype)
-        for t, (_, parts) in enumerate(sp.targets):
+        self.dense = np.zeros((len(order), len(sp.targets), F), self.cdtype)
+        for t, (_, parts) in enumerate(self.targets):
             for g, spec in parts:
                 self.dense[g, t] += spec
+        self._bufs: dict[int, tuple[np.ndarray, ...]] = {}
+
+    def _buffers(self, B: int) -> tuple[np.ndarray, ...]:
+        if B not in self._bufs:
+            G, T, F = self.dense.shape
+            self._bufs[B] = (np.empty((B, G, self.n), self.dtype), np.empty((B, G, F), self.cdtype),
+                             np.empty((B, T, F), self.cdtype), np.empty((B, T, self.length), self.dtype))
+        return self._bufs[B]
 
     def add_to(self, f: np.ndarray, inp: np.ndarray) -> None:
         """inp[:, target] += Σ_source K ∗ (mask · f[:, source]) for every kernel coupling (rows are trials)."""
         if not self.targets:
             return
-        n, L, B = self.n, self.length, f.shape[0]
-        x = f[:, self.idx]
-        if self.mask is not None:
-            x *= self.mask
-        spec = np.fft.rfft(x, n=L, axis=-1)
-        if B <= self.SMALL_BATCH:
-            acc = (spec[:, :, None, :] * self.dense).sum(axis=1)
+        n, B, k = self.n, f.shape[0], self.n_plain
+        x, spec, acc, y = self._buffers(B)
+        if self.plain_block is not None:
+            x[:, :k] = f[:, self.plain_block].reshape(B, k, n)
         else:
-            acc = np.empty((B, len(self.targets), spec.shape[-1]), spec.dtype)
+            for j, sl in enumerate(self.plain):
+                x[:, j] = f[:, sl]
+        for j, (sl, mask) in enumerate(self.masked):
+            np.multiply(f[:, sl], mask, out=x[:, k + j])
+        _rfft(x, out=spec)
+        if B <= 8:
+            np.sum(spec[:, :, None, :] * self.dense, axis=1, out=acc)
+        else:  # only the non-zero pairs: less memory traffic for a chunk of many trials
             for t, (_, parts) in enumerate(self.targets):
                 out = acc[:, t]
                 np.multiply(spec[:, parts[0][0]], parts[0][1], out=out)
                 for g, sp in parts[1:]:
                     out += spec[:, g] * sp
-        y = np.fft.irfft(acc, n=L, axis=-1)
+        _irfft(acc, out=y)
         if self.block is not None:
             inp[:, self.block].reshape(B, -1, n)[...] += y[:, :, :n]
         else:
@@ -108,6 +142,8 @@ def compile_spectra(convs: list[Conv], slices: dict[str, slice], n: int, dtype: 
     """Group kernel couplings by source and target; cast to the engine's dtype."""
     half = max([k.size // 2 for _, _, k, _ in convs] + [0])
     length = smooth_length(n + half + 1)
+    while length % 2:  # the real transforms here take even lengths
+        length = smooth_length(length + 1)
     sources: list[tuple[str, np.ndarray | None]] = []
     spectra: dict[tuple[int, str], np.ndarray] = {}
     for src, tgt, k, mask in convs:

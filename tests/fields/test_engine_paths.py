@@ -1,0 +1,83 @@
+"""The engine's fast paths compute the same model: chunked batches, noise blocks, large-batch products.
+
+Why these tests: the engine integrates a batch in chunks of rows, draws noise in blocks whose length depends
+on the batch size (drawn ahead on a thread), and forms spectra differently for small and large chunks; each
+of these must leave trial k of a batch equal to trial k run alone and keep every noise term in place.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from deixis_fields import engine as engine_module
+from deixis_fields import kernels
+from deixis_fields.engine import Engine
+from deixis_fields.protocol import Saccade, Stimulus
+from deixis_fields.spec import ModelSpec
+
+STIMULI = [Stimulus("object", -2 * math.pi / 3), Stimulus("edge", -0.5), Stimulus("gaze_drive", 0, 4.0)]
+
+
+def test_a_large_chunked_batch_equals_single_trials_across_noise_blocks(monkeypatch):
+    monkeypatch.setattr(engine_module, "ROWS", 7)  # 20 trials: chunks of 7, 7, 6 (large-chunk products)
+    model = ModelSpec.load("paper")
+    eng = Engine(model, [5] * 20, list(range(20)))
+    eng.set_stimuli(STIMULI)
+    assert eng.noise.C < 256  # the batch's noise blocks are shorter than a single trial's: boundaries differ
+    eng.step(300)
+    for k in (0, 6, 7, 19):
+        one = Engine(model, [5], [k])
+        assert one.noise.C == 256
+        one.set_stimuli(STIMULI)
+        for _ in range(3):
+            one.step(100)
+        assert np.allclose(one.u[0], eng.u[k], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("batch", [1, 12])
+def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch):
+    model = ModelSpec.load("paper")
+    for name in ("q_a", "q_s", "q_r", "q_x", "q_p", "q_r_field"):
+        model.set_param(name, 0.0)
+    eng = Engine(model, list(range(batch)))
+    eng.set_stimuli(STIMULI)
+    eng.u[:] = np.random.default_rng(0).normal(-2, 3, eng.u.shape)
+    eng.u[:, eng.slices["r"]] = -10.0  # no saccade starts: every input is on
+    u0, f = eng.u.copy(), eng.outputs()
+    want = eng.ext_fixed + eng.ext_supp + f[:, eng.node_idx] @ eng.node_w  # no saccade runs: inputs on
+    want = want + np.stack([f[:, eng.slices[k]].sum(axis=1) for k in eng.fields], axis=1) @ eng.sum_w
+    for src, tgt, k, mask in eng.convs:
+        x = f[:, eng.slices[src]] * (1 if mask is None else mask)
+        want[:, eng.slices[tgt]] += x @ kernels.conv_matrix(k, eng.n)
+    eng.step(1)
+    assert np.allclose(eng.u, u0 + eng.rate * (want - u0), rtol=0, atol=1e-12)
+
+
+def field_and_node(q_node=0.3):
+    return ModelSpec({
+        "name": "fn", "space": {"samples": 51, "min": 0, "max": 50},
+        "params": {"q_u": 1.0, "q_n": q_node},
+        "elements": {"u": {"kind": "field", "tau": 1e15, "h": 0.0, "beta": 1.0, "noise": "q_u", "noise_sigma": 2.0},
+                     "n": {"kind": "node", "tau": 1e15, "h": 0.0, "beta": 1.0, "noise": "q_n"}},
+    })
+
+
+def test_node_noise_is_white_and_scaled_with_sqrt_dt():
+    for dt in (1.0, 0.25):
+        eng = Engine(field_and_node(), list(range(500)), saccade=Saccade(node="n", motor="u"), dt=dt)
+        eng.step(1)
+        assert eng.u[:, eng.slices["n"]].std() == pytest.approx(0.3 * math.sqrt(dt), rel=0.1)
+
+
+def test_a_live_noise_change_applies_to_the_rest_of_the_drawn_block():
+    eng = Engine(field_and_node(), [1], saccade=Saccade(node="n", motor="u"))
+    eng.step(3)  # a block of 256 steps is drawn (and the next one ahead)
+    eng.set_param("q_u", 0.0)
+    eng.set_param("q_n", 0.0)
+    before = eng.u.copy()
+    eng.step(300)  # across the block boundary: the prefetched block is re-derived too
+    assert np.allclose(eng.u, before, rtol=0, atol=1e-9)  # τ = 1e15: only the noise could move u
+    eng.set_param("q_n", 0.3)
+    eng.step(1)
+    assert abs(eng.u[0, eng.slices["n"]][0] - before[0, eng.slices["n"]][0]) > 1e-6
