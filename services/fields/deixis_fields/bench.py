@@ -1,8 +1,10 @@
 """`deixis bench fields`: how fast the engine integrates the `paper` model, one trial and a batch.
 
 Figures: single-trial steps/s, batched trial-steps/s (batch 1000), each in float64 (the default) and float32,
-plus what bounds them: the rate at which numpy draws normals (every trial-step needs D fresh normals, one per
-unit and node), the FFT time per step, and the machine's load average (the CPU is shared).
+plus what bounds them, each measured alone on one core: the rate at which numpy draws normals (every
+trial-step needs D fresh normals, one per unit and node), the noise blocks (draw + smoothing, which the engine
+runs on a second thread), the kernel couplings of one batch step, and the machine's load average (the CPU is
+shared, so the second thread only helps when a core is free).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .engine import NOISE_CHUNK_STEPS, Engine
+from .engine import NOISE_CHUNK_STEPS, ROWS, Engine
 from .protocol import Stimulus
 from .spec import ModelSpec
 
@@ -64,15 +66,24 @@ def bench(argv: list[str]) -> dict[str, Any]:
     t0 = time.perf_counter()
     rng.standard_normal(n)
     normals = n / (time.perf_counter() - t0)
-    x = np.random.default_rng(1).random((args.batch, 9, eng.fft_len))
+    big = Engine(model, list(range(args.batch)))
+    noise = big.noise
     t0 = time.perf_counter()
-    np.fft.irfft(np.fft.rfft(x, axis=-1), n=eng.fft_len, axis=-1)
-    fft_s = time.perf_counter() - t0
+    noise._fill(noise.raw, noise.block)
+    noise_s = (time.perf_counter() - t0) / noise.C
+    f = big.outputs()
+    inp = np.zeros_like(f)
+    t0 = time.perf_counter()
+    for lo in range(0, args.batch, ROWS):
+        big.kernel_couplings.add_to(f[lo:lo + ROWS], inp[lo:lo + ROWS])
+    conv_s = time.perf_counter() - t0
     out["bounds"] = {
         "normals_per_s": round(normals),
         "rng_bound_trial_steps_per_s": round(normals / eng.D),
-        "fft_round_trip_ms_per_batch_step": round(fft_s * 1e3, 2),
-        "fft_bound_trial_steps_per_s": round(args.batch / fft_s),
+        "noise_blocks_ms_per_batch_step": round(noise_s * 1e3, 2),
+        "noise_bound_trial_steps_per_s": round(args.batch / noise_s),
+        "kernel_couplings_ms_per_batch_step": round(conv_s * 1e3, 2),
+        "kernel_couplings_bound_trial_steps_per_s": round(args.batch / conv_s),
     }
     best64 = out["float64"]
     out["goals"] = {"single_steps_per_s": GOAL_SINGLE, "batch_trial_steps_per_s": GOAL_BATCH,

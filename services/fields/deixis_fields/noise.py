@@ -17,6 +17,8 @@ from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 
+from .spectra import irfft_into, rfft_into
+
 DERIVE_TRIAL_STEPS = 128  # trial-steps drawn and smoothed together (cache-sized)
 BLOCK_TRIAL_STEPS = 4096  # trial-steps per block: the block (B × C × D doubles) stays a few tens of MB
 MAX_BLOCK_STEPS = 256
@@ -125,6 +127,10 @@ class NoiseBlocks:
         out[..., self.white] = raw[..., self.white] * self.amp[self.white]  # (fancy index: not an out=)
         L = self.length
         for sl, spec, n in self.smooth:  # runs of fields: spec is (fields, L//2+1), scaled by each field's q
-            x = raw[..., sl].reshape(*raw.shape[:-1], -1, n)
-            y = np.fft.irfft(np.fft.rfft(x, n=L, axis=-1) * spec, n=L, axis=-1)
+            x = np.ascontiguousarray(raw[..., sl].reshape(*raw.shape[:-1], -1, n))
+            s = np.empty((*x.shape[:-1], L // 2 + 1), spec.dtype)
+            rfft_into(x, s)
+            s *= spec
+            y = np.empty((*x.shape[:-1], L), self.dtype)
+            irfft_into(s, y)
             out[..., sl].reshape(x.shape)[...] = y[..., :n]

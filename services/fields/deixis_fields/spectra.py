@@ -37,6 +37,20 @@ except ImportError:  # pragma: no cover - another numpy layout: the public, slow
 Conv = tuple[str, str, np.ndarray, "np.ndarray | None"]  # source, target, kernel, source mask
 
 
+def rfft_into(x: np.ndarray, out: np.ndarray) -> None:
+    """out = rfft of x zero-padded to 2·(out.shape[-1] − 1), along the last axis, written in place.
+
+    (torch's CPU FFT was tried: 1.5-2x faster alone with one thread, 10x slower with its default threads on
+    this loaded 2-core machine, and it would make a batch differ from a single trial in the last bits.)
+    """
+    _rfft(x, out)
+
+
+def irfft_into(a: np.ndarray, out: np.ndarray) -> None:
+    """out = irfft(a, n=out.shape[-1]) along the last axis, written in place."""
+    _irfft(a, out)
+
+
 @dataclass
 class Spectra:
     """What one step needs: the transform length, the sources, each target's products."""
@@ -98,7 +112,7 @@ class KernelCouplings:
                 x[:, j] = f[:, sl]
         for j, (sl, mask) in enumerate(self.masked):
             np.multiply(f[:, sl], mask, out=x[:, k + j])
-        _rfft(x, out=spec)
+        rfft_into(x, spec)
         if B <= 8:
             np.sum(spec[:, :, None, :] * self.dense, axis=1, out=acc)
         else:  # only the non-zero pairs: less memory traffic for a chunk of many trials
@@ -107,7 +121,7 @@ class KernelCouplings:
                 np.multiply(spec[:, parts[0][0]], parts[0][1], out=out)
                 for g, sp in parts[1:]:
                     out += spec[:, g] * sp
-        _irfft(acc, out=y)
+        irfft_into(acc, y)
         if self.block is not None:
             inp[:, self.block].reshape(B, -1, n)[...] += y[:, :, :n]
         else:
@@ -168,5 +182,7 @@ def noise_spectra(smoothed: list[tuple[str, np.ndarray]], slices: dict[str, slic
     """The noise smoothing G_σq per smoothed field: its own (short) transform length and each kernel's rfft."""
     half = max([g.size // 2 for _, g in smoothed] + [0])
     length = smooth_length(n + half + 1)
+    while length % 2:
+        length = smooth_length(length + 1)
     cdtype = np.result_type(dtype, np.complex64)
     return length, [(slices[name], _wrapped_spectrum(g, length).astype(cdtype)) for name, g in smoothed]
