@@ -6,13 +6,14 @@ state vector of D = Σ sizes per trial (fields first, then nodes), so each step 
 
 1. outputs f = σ(β·u) for every element at once;
 2. the saccade detector reads f(r) and f(s) (before integrating, as in IOWA);
-3. inputs: h + timed stimuli (gated off during a saccade where declared) + node → field patterns and
-   node → node weights (one product) + global terms and field → node sums (one product of the fields'
-   summed outputs) + every kernel coupling and the field noise, by zero-padded FFT (spectra.py);
-4. states: u += Δt/τ·(−u + inputs) + q·√Δt·ξ for nodes (field noise, smoothed, came in step 3).
+3. inputs: h + timed stimuli (gated off during a saccade where declared) + node → field patterns, node → node
+   weights, global terms and field → node sums (one pooling of the outputs, one product) + every kernel
+   coupling, by zero-padded FFT (spectra.py);
+4. states: u += Δt/τ·(−u + inputs) + q·√Δt·ξ for nodes, q·√Δt·(G_σq ∗ ξ) for smoothed fields.
 
-Noise comes from one numpy Generator per trial, seeded `default_rng([seed, trial])` and drawn in chunks of a
-fixed number of steps, so trial k of a batch sees exactly the noise of trial k run alone: a batch is a loop.
+Noise comes from one numpy Generator per trial, seeded `default_rng([seed, trial])`, drawn and smoothed in
+blocks of steps ahead of use (noise.py), so trial k of a batch sees exactly the noise of trial k run alone: a
+batch is a loop, integrated in chunks of ROWS trials so that each chunk's arrays stay in cache.
 """
 
 from __future__ import annotations
@@ -137,13 +138,9 @@ class Engine:
                 node_w[self.nodes.index(src), self.slices[tgt]] += c["weight"]
         self.node_w = node_w.astype(self.dtype)
         self.sum_w = sums.astype(self.dtype)
-        # one product for both: pool = [Σ f of each field | f of each node], then pool @ [sum_w; node_w]
-        nf = len(self.fields)
-        pool = np.zeros((D, nf + len(self.nodes)))
-        for i in range(nf):
-            pool[self.slices[self.fields[i]], i] = 1.0
-        pool[self.node_idx, nf + np.arange(len(self.nodes))] = 1.0
-        self.pool, self.pool_w = pool.astype(self.dtype), np.vstack([sums, node_w]).astype(self.dtype)
+        # one product for both: [Σ f of each field | f of each node] (a reduceat of the state) · [sum_w; node_w]
+        self.pool_starts = np.array([self.slices[k].start for k in self.fields] + list(self.node_idx), np.intp)
+        self.pool_w = np.vstack([sums, node_w]).astype(self.dtype)
         self.convs = convs
         sp = compile_spectra(convs, self.slices, n, self.dtype)
         self.fft_len, self.kernel_couplings = sp.length, KernelCouplings(sp, n, self.dtype)
@@ -159,17 +156,13 @@ class Engine:
 
     # ---------------------------------------------------------------- state
     def reset(self) -> None:
-        """Every activation at its resting level h, step 0, no saccade, fresh noise chunks."""
+        """Every activation at its resting level h, step 0, no saccade, fresh noise blocks."""
         B = len(self.rngs)
         self.t = 0
         self.u = np.tile(self.h, (B, 1))
-        self.in_sacc = np.zeros(B, bool)
-        self.done = np.zeros(B, bool)
-        self.integ = np.zeros(B, self.dtype)
-        self.onset = np.full(B, -1)
-        self.offset = np.full(B, -1)
-        self.amplitude = np.full(B, np.nan)
-        self.landing = np.full(B, np.nan)
+        self.in_sacc, self.done, self.integ = np.zeros(B, bool), np.zeros(B, bool), np.zeros(B, self.dtype)
+        self.onset, self.offset = np.full(B, -1), np.full(B, -1)
+        self.amplitude, self.landing = np.full(B, np.nan), np.full(B, np.nan)
         self.events: list[SaccadeEvent] = []
         self._pending: dict[int, tuple[int, float]] = {}
         self.noise = NoiseBlocks(self.rngs, self.D, self.dtype)
@@ -239,9 +232,7 @@ class Engine:
                 m = min(n, self.noise.remaining)
                 for lo in range(0, self.batch, ROWS):
                     self._steps(lo, min(self.batch, lo + ROWS), m, tagged)
-                self.noise.k += m
-                self.t += m
-                n -= m
+                self.noise.k, self.t, n = self.noise.k + m, self.t + m, n - m
         tagged.sort(key=lambda e: e[:3])
         new = [e[3] for e in tagged]
         self.events += [e for e in new if e.offset is not None]
@@ -249,23 +240,18 @@ class Engine:
 
     def _steps(self, lo: int, hi: int, m: int, tagged: list) -> None:
         """m steps of the trials in rows lo:hi (views of the batch state: every update is in place)."""
-        r_col = self.slices[self.saccade.node].start
-        s_sl = self.slices[self.saccade.motor]
+        r_col, s_sl = self.slices[self.saccade.node].start, self.slices[self.saccade.motor]
         on, off = self.saccade.onset, self.saccade.offset
         u, in_sacc, done, integ = self.u[lo:hi], self.in_sacc[lo:hi], self.done[lo:hi], self.integ[lo:hi]
-        block = self.noise.block[lo:hi]
-        k0, B = self.noise.k, hi - lo
-        f = np.empty((B, self.D), self.dtype)
-        inp = np.empty((B, self.D), self.dtype)
-        any_sacc = bool(in_sacc.any())
-        supp, cols = self.ext_supp, self.supp_cols
+        block, k0 = self.noise.block[lo:hi], self.noise.k
+        f, inp = np.empty((hi - lo, self.D), self.dtype), np.empty((hi - lo, self.D), self.dtype)
+        any_sacc, supp, cols = bool(in_sacc.any()), self.ext_supp, self.supp_cols
         for j in range(m):
             np.multiply(u, self.neg_beta, out=f)
             np.exp(f, out=f)
             f += 1.0
             np.reciprocal(f, out=f)
-            r = f[:, r_col]
-            fs = f[:, s_sl]
+            r, fs = f[:, r_col], f[:, s_sl]
             if any_sacc or r.max() >= on:
                 start = (r >= on) & ~in_sacc & ~done
                 end = (r < off) & in_sacc
@@ -273,7 +259,11 @@ class Engine:
                     self._detect(lo, self.t + j + 1, start, end, fs, in_sacc, done, integ, tagged)
                 any_sacc = bool(in_sacc.any())
             integ += fs @ self.sacc_units
-            np.matmul(f @ self.pool, self.pool_w, out=inp)
+            pooled = np.add.reduceat(f, self.pool_starts, axis=1)
+            if hi - lo == 1:
+                np.matmul(pooled, self.pool_w, out=inp)
+            else:  # not BLAS: with its threads unset, OpenBLAS makes this (rows × 7 × D) product 10-50x slower
+                np.einsum("bk,kd->bd", pooled, self.pool_w, out=inp)
             inp += self.ext_fixed
             if supp is not None:
                 if not any_sacc:
