@@ -4,3 +4,9 @@ simulation.Simulation is the pure core (no bus); scenario.py holds scenarios as 
 actors and gestures for training data; service.py is the thin shell on the Zenoh bus; bench.py is
 `deixis bench sim`. See ../README.md.
 """
+
+import os
+
+# Rendering is offscreen only; Mesa's EGL works on a machine with no display (set MUJOCO_GL=glfw or osmesa to
+# choose otherwise). This must happen before mujoco is first imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
