@@ -50,14 +50,21 @@ class TrialRecord:
                 return self.truths[seq].gaze_to_ball_deg
         return None
 
+    def pointed_angle(self, before_seq: int | None = None) -> float | None:
+        """Where the hand points: the pointed angle at hold (the last frame before the saccade moved the eyes,
+        else the last frame), not a transport frame's, which follows the moving fingertip."""
+        seqs = [s for s in sorted(self.truths) if self.truths[s].pointed_angle_rad is not None]
+        held = [s for s in seqs if self.truths[s].phase == "hold" and (before_seq is None or s <= before_seq)]
+        pick = held or [s for s in seqs if before_seq is None or s <= before_seq] or seqs
+        return self.truths[pick[-1]].pointed_angle_rad if pick else None
+
     def summary(self) -> dict[str, Any]:
         sac = self.first_saccade()
         truth = self.truths[min(self.truths)] if self.truths else None
         out: dict[str, Any] = {"trial": self.index, "frames": self.frames, "saccades": len(self.saccades)}
         if truth is not None:
             out.update(ball_angle_rad=truth.ball_angle_rad)
-            pointed = [t.pointed_angle_rad for t in self.truths.values() if t.pointed_angle_rad is not None]
-            out["pointed_angle_rad"] = pointed[0] if pointed else None
+            out["pointed_angle_rad"] = self.pointed_angle(sac.stamp.seq if sac else None)
         if sac is None:
             out.update(onset_step=None, angle_rad=None, winner=None, landing_error_deg=None)
             return out
@@ -80,11 +87,15 @@ class TrialRecord:
         }
 
 
+SAME_PLACE_RAD = math.radians(10.0)
+
+
 def winner(angle: float, ball: float | None, pointed: float | None) -> str | None:
-    """Which location the saccade went to: the nearer of the ball and the pointed place."""
+    """Which location the saccade went to: the nearer of the ball and the pointed place (one place, the ball,
+    when the hand points within 10 degrees of it, as in `congruent`)."""
     if ball is None:
         return None
-    if pointed is None or abs(_wrap(pointed - ball)) < 1e-6:
+    if pointed is None or abs(_wrap(pointed - ball)) < SAME_PLACE_RAD:
         return "ball"
     return "ball" if abs(_wrap(angle - ball)) <= abs(_wrap(angle - pointed)) else "pointed"
 
