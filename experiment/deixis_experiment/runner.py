@@ -19,6 +19,7 @@ import numpy as np
 
 from deixis_proto import ACK, ACTIVATION, GAZE, SACCADE, TRUTH
 from deixis_runtime import Bus
+from deixis_runtime.testing import wait_for
 
 from .launcher import Launcher, wait_live
 from .observer import Observer, TrialRecord
@@ -102,7 +103,7 @@ class Run:
         if not self.launcher.wait("robot_sim", budget):
             log.error("%s: robot_sim did not finish its %d trials within %.0f s", name, cfg.trials, budget)
         wall_s = time.monotonic() - t0
-        time.sleep(0.2)  # the last trial's activations and saccade are in flight behind its last frame
+        self._drain_in_flight()
         self.launcher.stop("robot_sim")
         self.launcher.stop("fields")
         trials = [t for t in self.observer.snapshot() if t.frames]
@@ -112,6 +113,18 @@ class Run:
         if cfg.out and trials:
             result["figure"] = str(figure(trials[0], cfg.out / f"figure2_{name}.png", name))
         return result
+
+
+    def _drain_in_flight(self, timeout_s: float = 2.0) -> None:
+        """robot_sim has exited, so the fields service acked every frame, after publishing that frame's saccade
+        and activation; wait until this process has seen every ack, so nothing of the last frame is lost."""
+        def all_acked() -> bool:
+            return all(t.acks >= t.frames for t in self.observer.snapshot())
+
+        try:
+            wait_for(all_acked, timeout_s, what="the last frames' acks")
+        except TimeoutError:
+            log.warning("not every frame's ack arrived within %.1f s; the summary may miss the last frames", timeout_s)
 
 
 def summarise(name: str, trials: list[TrialRecord], wall_s: float) -> dict[str, Any]:
