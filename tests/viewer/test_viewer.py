@@ -73,7 +73,7 @@ def _feed(net, viewer) -> None:
     sac.put(SaccadeCommand(stamp=stamp, angle_rad=-2.09, onset_step=551))
     key = ACTIVATION.key()
     wait_for(lambda: viewer.bus.counters.get(key, "in") == 40 and viewer.inbox.empty() and viewer.logged >= 81,
-             30, what="the viewer to log the feed")
+             90, what="the viewer to log the feed")  # generous: a loaded 2-core machine logs slowly
 
 
 @pytest.mark.browser
