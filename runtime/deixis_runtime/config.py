@@ -183,11 +183,8 @@ def build(cls: type[C], values: dict[str, Any], sources: dict[str, str] | None =
         if _is_dataclass_type(tp):
             sub = {k[len(f.name) + 1 :]: v for k, v in values.items() if k.startswith(f.name + ".")}
             subsrc = {k[len(f.name) + 1 :]: s for k, s in sources.items() if k.startswith(f.name + ".")}
-            kwargs[f.name] = (
-                build(tp, sub, subsrc)
-                if sub
-                else (f.default_factory() if f.default_factory is not dataclasses.MISSING else tp())
-            )
+            if sub:  # otherwise the field's own default applies
+                kwargs[f.name] = build(tp, sub, subsrc)
         elif f.name in values:
             kwargs[f.name] = values[f.name]
     try:
@@ -207,8 +204,6 @@ def parser_for(cls: type, prog: str, description: str = "") -> argparse.Argument
     )
     defaults = cls()
     for name, tp, f in flat_fields(cls):
-        if _is_dataclass_type(tp):
-            continue
         default: Any = defaults
         for part in name.split("."):
             default = getattr(default, part)

@@ -120,6 +120,12 @@ class ViewerService(Service):
         self.size = (320, 240)
         self.last_image_t = -1e9
         self.logged = 0
+        self.snapshots = 0
+        self.handlers = {
+            EdgeFeatures: self._edges, FlowFeatures: self._flow, Objects: self._objects,
+            PointingEstimate: self._pointing, FieldActivation: self._activation, SaccadeCommand: self._saccade,
+            EyeState: self._gaze, SceneTruth: self._truth,
+        }
         self._static()
 
     def _enqueue(self, msg: Message) -> None:
@@ -175,12 +181,7 @@ class ViewerService(Service):
         self.rec.log("camera/image", rr.Image(img))
 
     def _dispatch(self, msg: Message) -> None:
-        handler = {
-            EdgeFeatures: self._edges, FlowFeatures: self._flow, Objects: self._objects,
-            PointingEstimate: self._pointing, FieldActivation: self._activation, SaccadeCommand: self._saccade,
-            EyeState: self._gaze, SceneTruth: self._truth,
-        }[type(msg)]
-        handler(msg)
+        self.handlers[type(msg)](msg)
 
     def _edges(self, m: EdgeFeatures) -> None:
         self._time(m)
@@ -217,7 +218,7 @@ class ViewerService(Service):
 
     def _activation(self, m: FieldActivation) -> None:
         self._time(m, m.step)
-        self.snapshots = 0 if m.step == 0 else getattr(self, "snapshots", 0) + 1
+        self.snapshots = 0 if m.step == 0 else self.snapshots + 1
         redraw = self.snapshots % self.config.spacetime_every == 0
         for name, values in m.fields.items():
             hist = self.histories.setdefault(name, History(self.config.history_rows))
