@@ -4,7 +4,8 @@ Figures: single-trial steps/s, batched trial-steps/s (batch 1000), each in float
 plus what bounds them, each measured alone on one core: the rate at which numpy draws normals (every
 trial-step needs D fresh normals, one per unit and node), the noise blocks (draw + smoothing, which the engine
 runs on a second thread), the kernel couplings of one batch step, and the machine's load average (the CPU is
-shared, so the second thread only helps when a core is free).
+shared, so the second thread only helps when a core is free). `--device cpu` (or cuda) adds the torch back end's
+figures on that device, float64 and float32, with the numpy figures of the same run beside them.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 from .engine import NOISE_CHUNK_STEPS, ROWS, Engine
 from .protocol import Stimulus
 from .spec import ModelSpec
+from .torch_engine import TorchEngine, torch_device
 
 GOAL_SINGLE = 25_000
 GOAL_BATCH = 250_000
@@ -30,11 +32,14 @@ def _stimuli() -> list[Stimulus]:
             Stimulus("gaze_drive", 0.0, 4.0)]
 
 
-def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int) -> float:
+def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, device: str = "numpy") -> float:
     """Best-of-`repeats` steps/s of an engine of `batch` trials (saccades on: the detector runs too)."""
     best = 0.0
     for r in range(repeats):
-        eng = Engine(model, [r] * batch, dtype=dtype, first_saccade=False)
+        if device == "numpy":
+            eng = Engine(model, [r] * batch, dtype=dtype, first_saccade=False)
+        else:
+            eng = TorchEngine(model, [r] * batch, dtype=dtype, first_saccade=False, device=device)
         eng.set_stimuli(_stimuli())
         eng.step(NOISE_CHUNK_STEPS)
         t0 = time.perf_counter()
@@ -50,7 +55,15 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap.add_argument("--batch", type=int, default=1000)
     ap.add_argument("--batch-steps", type=int, default=48, help="steps of the batched run")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--device", action="append", default=[],
+                    help="also measure the torch back end on this device (cpu, cuda, cuda:N); repeatable")
+    ap.add_argument("--torch-threads", type=int, default=1, help="torch's CPU threads for the torch figures")
     args = ap.parse_args(argv)
+    for dev in args.device:
+        try:
+            torch_device(dev, args.torch_threads)
+        except ValueError as exc:
+            ap.error(f"--device: {exc}")
     model = ModelSpec.load(args.model)
     eng = Engine(model, [0])
     out: dict[str, Any] = {"model": model.name, "state_size_D": eng.D, "fft_length": eng.fft_len,
@@ -61,6 +74,14 @@ def bench(argv: list[str]) -> dict[str, Any]:
         single = _rate(model, 1, args.steps, dtype, args.repeats)
         batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats - 1)) * args.batch
         out[name] = {"single_steps_per_s": round(single), "batch_trial_steps_per_s": round(batched)}
+    for dev in args.device:
+        import torch
+
+        out[f"torch_{dev}"] = torch_figures = {"torch_threads": torch.get_num_threads()}
+        for name, dtype in (("float64", np.float64), ("float32", np.float32)):
+            single = _rate(model, 1, max(200, args.steps // 4), dtype, args.repeats, dev)
+            batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats - 1), dev) * args.batch
+            torch_figures[name] = {"single_steps_per_s": round(single), "batch_trial_steps_per_s": round(batched)}
     rng = np.random.default_rng(0)
     n = 2_000_000
     t0 = time.perf_counter()

@@ -3,6 +3,7 @@
     deixis fields simulate --model iowa --age 7 --protocol none --trials 200
     deixis fields simulate --model paper --protocol incongruent --trials 300 --seed 1 --json
     deixis fields simulate --model paper --protocol congruent --plot fig2.png
+    deixis fields simulate --model paper --protocol object --trials 10000 --batch 10000 --device cuda
     deixis fields simulate --model paper --inputs recorded.json --seed 3
     deixis fields params get            # the running service's parameters, over the bus
     deixis fields params set c_pa 5.5
@@ -56,6 +57,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         cond = protocols.condition(args.protocol)
         if args.trials < 1:
             raise SpecError("--trials must be >= 1")
+        if args.device != "numpy":
+            from .torch_engine import torch_device
+
+            try:
+                torch_device(args.device, args.torch_threads)
+            except ValueError as exc:
+                raise SpecError(f"--device: {exc}") from exc
     except SpecError as exc:
         sys.stderr.write(f"deixis fields simulate: {exc}\n")
         return 2
@@ -63,7 +71,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     with tqdm(total=args.trials, unit="trial", file=sys.stderr, disable=args.no_progress or None) as bar:
         result = run_protocol(model, protocols, args.protocol, args.trials, args.seed, batch=args.batch,
-                              progress=bar.update)
+                              progress=bar.update, device=args.device)
     summary = summarize(result, cond.scoring)
     if args.plot:
         from .figure import plot_history, record_trial
@@ -135,6 +143,10 @@ def register(subparsers: Any) -> None:
     s.add_argument("--trials", type=int, default=300)
     s.add_argument("--seed", type=int, default=None, help="trial k uses noise default_rng([seed, k]); default 0")
     s.add_argument("--batch", type=int, default=500, help="trials integrated together")
+    s.add_argument("--device", default="numpy",
+                   help="numpy (default), or a torch device: cpu, cuda, cuda:N (same noise, same trials)")
+    s.add_argument("--torch-threads", type=int, default=1,
+                   help="torch's CPU threads for --device cpu (1: fastest for these small per-step tensors)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a model parameter")
     s.add_argument("--inputs", default=None, help="replay a recorded-inputs JSON file (the service's record)")
     s.add_argument("--plot", default=None, help="draw Figure 2 for trial 0 into this PNG")

@@ -28,7 +28,7 @@ _POOL: ThreadPoolExecutor | None = None
 def _pool() -> ThreadPoolExecutor:
     global _POOL
     if _POOL is None:
-        _POOL = ThreadPoolExecutor(max(1, min(2, os.cpu_count() or 1)), thread_name_prefix="deixis-noise")
+        _POOL = ThreadPoolExecutor(max(1, min(8, os.cpu_count() or 1)), thread_name_prefix="deixis-noise")
     return _POOL
 
 

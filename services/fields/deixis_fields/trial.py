@@ -50,8 +50,11 @@ class BatchResult:
 
 
 def run_protocol(model: ModelSpec, protocols: ProtocolSpec, name: str, trials: int, seed: int,
-                 batch: int = 500, progress=None, dtype: type = np.float64) -> BatchResult:
+                 batch: int = 500, progress=None, dtype: type = np.float64, device: str = "numpy") -> BatchResult:
     """Run `trials` trials of condition `name`, `batch` at a time; trial k uses noise `default_rng([seed, k])`.
+
+    `device` is "numpy" (the default) or a torch device ("cpu", "cuda", "cuda:N"; torch_engine.py): the same
+    trials, the same noise, the same saccades up to the devices' rounding.
 
     Finished trials (first saccade over, when the stop rule says so) are dropped from the batch as it goes.
     `progress(n)` is called with the number of trials finished in each batch.
@@ -60,7 +63,7 @@ def run_protocol(model: ModelSpec, protocols: ProtocolSpec, name: str, trials: i
     out = {k: [] for k in ("onset", "offset", "amplitude", "landing")}
     for lo in range(0, trials, batch):
         ids = list(range(lo, min(trials, lo + batch)))
-        eng = Engine(model, [seed] * len(ids), ids, protocols.saccade(), protocols.first_saccade, dtype=dtype)
+        eng = make_engine(model, [seed] * len(ids), ids, protocols.saccade(), protocols.first_saccade, dtype, device)
         res = {k: np.full(len(ids), -1 if k in ("onset", "offset") else np.nan) for k in out}
         changes = [*cond.change_steps(), cond.t_max + 1]
         for t0, t1 in itertools.pairwise(changes):
@@ -84,6 +87,16 @@ def run_protocol(model: ModelSpec, protocols: ProtocolSpec, name: str, trials: i
     arrays = {k: np.concatenate(v) for k, v in out.items()}
     return BatchResult(model.name, name, seed, arrays["onset"].astype(int), arrays["offset"].astype(int),
                        arrays["amplitude"], arrays["landing"], cond.t_max)
+
+
+def make_engine(model: ModelSpec, seeds: list[int], trials: list[int], saccade, first_saccade: bool,
+                dtype: type = np.float64, device: str = "numpy") -> Engine:
+    """The numpy engine, or the torch one on `device` (ValueError naming the problem if it cannot run)."""
+    if device == "numpy":
+        return Engine(model, seeds, trials, saccade, first_saccade, dtype=dtype)
+    from .torch_engine import TorchEngine
+
+    return TorchEngine(model, seeds, trials, saccade, first_saccade, dtype=dtype, device=device)
 
 
 def _harvest(eng: Engine, res: dict[str, np.ndarray], lo: int, mask: np.ndarray) -> None:

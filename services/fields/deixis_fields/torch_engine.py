@@ -1,0 +1,187 @@
+"""The engine's step on torch tensors: the same model, noise and saccade rule on a torch device (cpu, cuda).
+
+Why a subclass and not a second engine: the model compiles to the same coefficient arrays (engine.py), the
+noise is drawn by the same per-trial numpy generators in the same blocks (noise.py) and copied to the device
+once per block, and the saccade detector is the same host code. So trial k on a device sees exactly the
+noise of trial k on numpy, and the two back ends differ only in the rounding of their FFTs and exponentials
+(a test holds them to 1e-9 in float64). Only the per-step arithmetic moves: outputs, pooled sums, every
+kernel coupling by one batched rfft / product / irfft, the Euler update. The device makes the batch fast
+(a GPU integrates thousands of trials per step); the host still draws the noise and reads one column (the
+saccade node) per step to run the detector, which is the price of identical results.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .engine import Engine, SaccadeEvent
+from .protocol import Saccade
+
+
+def torch_device(name: str, threads: int | None = None):
+    """A torch.device for `name` ('cpu', 'cuda', 'cuda:1'), or ValueError saying why it cannot be used.
+
+    `threads` sets torch's intra-op CPU threads (process-wide). One is best here: a step's tensors are small,
+    and with torch's default two threads on a loaded 2-core machine a step took ~20x longer (thread wake-ups).
+    """
+    try:
+        import torch
+    except ImportError as exc:  # pragma: no cover - torch is a dependency of the project
+        raise ValueError(f"device {name!r} needs torch, which is not installed") from exc
+    try:
+        dev = torch.device(name)
+    except RuntimeError as exc:
+        raise ValueError(f"device {name!r}: not a torch device name (cpu, cuda, cuda:N)") from exc
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            raise ValueError(f"device {name!r}: torch {torch.__version__} sees no CUDA device here "
+                             "(use numpy or cpu)")
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            raise ValueError(f"device {name!r}: only {torch.cuda.device_count()} CUDA device(s)")
+    elif dev.type != "cpu":
+        raise ValueError(f"device {name!r}: only cpu and cuda are supported")
+    if threads is not None:
+        if threads < 1:
+            raise ValueError(f"torch threads must be >= 1, got {threads}")
+        torch.set_num_threads(threads)
+    return dev
+
+
+class TorchEngine(Engine):
+    """Engine whose state `u` lives on a torch device; reading `u` gives a numpy copy, assigning one moves it."""
+
+    def __init__(self, spec, seeds: Sequence[int], trials: Sequence[int] | None = None,
+                 saccade: Saccade | None = None, first_saccade: bool = True, dt: float = 1.0,
+                 dtype: type = np.float64, device: str = "cpu") -> None:
+        import torch
+
+        self.torch = torch
+        self.device = torch_device(device)
+        self.tdtype = torch.float64 if np.dtype(dtype) == np.float64 else torch.float32
+        self._tu = None
+        super().__init__(spec, seeds, trials, saccade, first_saccade, dt, dtype)
+
+    # ------------------------------------------------------------ tensors
+    def _t(self, a: np.ndarray):
+        return self.torch.as_tensor(np.ascontiguousarray(a), device=self.device)
+
+    @property
+    def u(self) -> np.ndarray:
+        return self._tu.cpu().numpy().copy()
+
+    @u.setter
+    def u(self, value: np.ndarray) -> None:
+        self._tu = self._t(np.asarray(value, self.dtype))
+
+    def compile(self) -> None:
+        super().compile()
+        t, kc = self._t, self.kernel_couplings
+        self.t_neg_beta, self.t_rate, self.t_pool_w = t(self.neg_beta), t(self.rate), t(self.pool_w)
+        pool = np.zeros((self.D, len(self.pool_starts)), self.dtype)  # reduceat as a product with 0/1 columns
+        bounds = [*self.pool_starts, self.D]
+        for k in range(len(self.pool_starts)):
+            pool[bounds[k]:bounds[k + 1], k] = 1.0
+        self.t_pool = t(pool)
+        self.t_units, self.t_x = t(self.sacc_units), t(self.sacc_x)
+        self.t_dense = t(kc.dense)  # (sources, targets, F)
+        self.t_masks = [(sl, t(mask)) for sl, mask in kc.masked]
+        self._upload_noise()
+
+    def set_stimuli(self, stimuli) -> None:
+        super().set_stimuli(stimuli)
+        self.t_ext_fixed = self._t(self.ext_fixed)
+        self.t_supp = None if self.ext_supp is None else self._t(self.ext_supp[self.supp_cols])
+
+    def reset(self) -> None:
+        super().reset()
+        self.t_integ = self._t(self.integ)
+        self._upload_noise()
+
+    def select(self, keep: np.ndarray) -> None:
+        keep = np.asarray(keep, dtype=np.intp)
+        self.t_integ = self.t_integ[self._t(keep)]
+        super().select(keep)
+        self._upload_noise()
+
+    def _upload_noise(self) -> None:
+        noise = getattr(self, "noise", None)
+        self.t_block = None if noise is None else self._t(noise.block)
+
+    def activations(self, row: int = 0) -> dict[str, np.ndarray]:
+        u = self._tu[row].cpu().numpy()
+        return {name: u[sl].copy() for name, sl in self.slices.items()}
+
+    # ------------------------------------------------------------ dynamics
+    def step(self, n: int = 1) -> list[SaccadeEvent]:
+        """Advance every trial by n steps (the whole batch at once); saccades that began or ended meanwhile."""
+        tagged: list[tuple[int, int, int, SaccadeEvent]] = []
+        while n > 0:
+            if self.noise.remaining == 0:
+                self.noise.refill()
+                self._upload_noise()
+            m = min(n, self.noise.remaining)
+            self._run(m, tagged)
+            self.noise.k, self.t, n = self.noise.k + m, self.t + m, n - m
+        tagged.sort(key=lambda e: e[:3])
+        new = [e[3] for e in tagged]
+        self.events += [e for e in new if e.offset is not None]
+        return new
+
+    def _couplings(self, f, inp) -> None:
+        """inp[:, target] += Σ K ∗ (mask · f[:, source]), as KernelCouplings.add_to does on numpy."""
+        kc, torch = self.kernel_couplings, self.torch
+        if not kc.targets:
+            return
+        B, n = f.shape[0], self.n
+        parts = []
+        if kc.n_plain:
+            if kc.plain_block is not None:
+                parts.append(f[:, kc.plain_block].reshape(B, kc.n_plain, n))
+            else:
+                parts.append(torch.stack([f[:, sl] for sl in kc.plain], 1))
+        parts += [(f[:, sl] * mask)[:, None] for sl, mask in self.t_masks]
+        x = parts[0] if len(parts) == 1 else torch.cat(parts, 1)
+        spec = torch.fft.rfft(x, n=kc.length)
+        acc = torch.einsum("bgf,gtf->btf", spec, self.t_dense)
+        y = torch.fft.irfft(acc, n=kc.length)[..., :n]
+        if kc.block is not None:
+            inp[:, kc.block] += y.reshape(B, -1)
+        else:
+            for t, (sl, _) in enumerate(kc.targets):
+                inp[:, sl] += y[:, t]
+
+    def _run(self, m: int, tagged: list) -> None:
+        torch = self.torch
+        r_col, s_sl = self.slices[self.saccade.node].start, self.slices[self.saccade.motor]
+        on = self.saccade.onset
+        u, block, k0 = self._tu, self.t_block, self.noise.k
+        free = self._t(~self.in_sacc).to(self.tdtype)[:, None]
+        any_sacc = bool(self.in_sacc.any())
+        for j in range(m):
+            f = torch.reciprocal(torch.exp(u * self.t_neg_beta) + 1.0)
+            fs = f[:, s_sl]
+            if any_sacc or float(f[:, r_col].max()) >= on:
+                if self._detect_host(self.t + j + 1, f, fs, tagged):
+                    free = self._t(~self.in_sacc).to(self.tdtype)[:, None]
+                any_sacc = bool(self.in_sacc.any())
+            self.t_integ += fs @ self.t_units
+            inp = (f @ self.t_pool) @ self.t_pool_w
+            inp += self.t_ext_fixed
+            if self.t_supp is not None:
+                inp[:, self.supp_cols] += self.t_supp if not any_sacc else free * self.t_supp
+            self._couplings(f, inp)
+            u += (inp - u) * self.t_rate + block[:, k0 + j]
+
+    def _detect_host(self, t: int, f, fs, tagged: list) -> bool:
+        """Run the numpy detector on the host copies of f(r), f(s) and the integrator; True if anything changed."""
+        r = f[:, self.slices[self.saccade.node].start].cpu().numpy()
+        start = (r >= self.saccade.onset) & ~self.in_sacc & ~self.done
+        end = (r < self.saccade.offset) & self.in_sacc
+        if not (start.any() or end.any()):
+            return False
+        integ = self.t_integ.cpu().numpy().copy()
+        self._detect(0, t, start, end, fs.cpu().numpy(), self.in_sacc, self.done, integ, tagged)
+        self.t_integ = self._t(integ)
+        return True
