@@ -78,6 +78,13 @@ def _feed(net, viewer) -> None:
 
 @pytest.mark.browser
 @pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
+def _blue_pixels(png: bytes) -> int:
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)[..., ::-1].astype(int)
+    return int((np.abs(img - np.array(BLUE)).max(axis=2) < 40).sum())
+
+
 def test_web_viewer_shows_the_camera_in_a_real_browser(tmp_path: Path):
     import cv2
 
@@ -87,10 +94,10 @@ def test_web_viewer_shows_the_camera_in_a_real_browser(tmp_path: Path):
             url = f"http://127.0.0.1:{viewer.config.web_port}/?url=" + viewer.url.replace(":", "%3A").replace(
                 "/", "%2F")
             shot = tmp_path / "viewer.png"
-            console = screenshot(url, shot, settle_s=12)
+            console = screenshot(url, shot, settle_s=60, timeout_s=90, ready=lambda png: _blue_pixels(png) > 500)
     assert any("Starting app" in line for line in console), console
-    img = cv2.imread(str(shot))[..., ::-1].astype(int)
+    img = cv2.imread(str(shot))
     assert img.shape[0] > 500 and img.shape[1] > 1000
     # the camera frame reached the browser: its blue patch is drawn on the page
-    near_blue = (np.abs(img - np.array(BLUE)).max(axis=2) < 40).sum()
+    near_blue = _blue_pixels(shot.read_bytes())
     assert near_blue > 500, f"only {near_blue} blue pixels on the page; screenshot at {shot}"

@@ -16,6 +16,7 @@ import subprocess
 import tempfile
 import time
 import urllib.request
+from collections.abc import Callable
 from pathlib import Path
 
 FLAGS = (
@@ -34,7 +35,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-async def _cdp(ws_url: str, url: str, settle_s: float) -> tuple[bytes, list[str]]:
+async def _cdp(ws_url: str, url: str, settle_s: float,
+               ready: Callable[[bytes], bool] | None = None) -> tuple[bytes, list[str]]:
     import websockets
 
     ids = itertools.count(1)
@@ -55,15 +57,24 @@ async def _cdp(ws_url: str, url: str, settle_s: float) -> tuple[bytes, list[str]
         await call("Page.enable")
         await call("Page.navigate", url=url)
         deadline = time.monotonic() + settle_s
-        while time.monotonic() < deadline:
+        while True:
             await call("Runtime.evaluate", expression="1")
             await asyncio.sleep(0.5)
-        shot = await call("Page.captureScreenshot", format="png")
-        return base64.b64decode(shot["data"]), console
+            done = time.monotonic() >= deadline
+            if ready is not None or done:
+                png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+                if done or (ready is not None and ready(png)):
+                    return png, console
+                await asyncio.sleep(1.0)
 
 
-def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 60.0) -> list[str]:
-    """Load `url` in headless Chromium, wait `settle_s`, write a PNG to `out`; returns console lines."""
+def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 60.0,
+               ready: Callable[[bytes], bool] | None = None) -> list[str]:
+    """Load `url` in headless Chromium, wait `settle_s`, write a PNG to `out`; returns console lines.
+
+    With `ready`, screenshots are taken every ~1.5 s and the first PNG that `ready` accepts is kept; `settle_s`
+    is then the longest wait (a loaded machine compiles Rerun's WASM viewer slower).
+    """
     exe = chromium_path()
     if exe is None:
         raise FileNotFoundError("chromium not found (Debian: apt-get install chromium)")
@@ -88,7 +99,7 @@ def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 6
                     if time.monotonic() > deadline:
                         raise TimeoutError("chromium's DevTools endpoint did not come up")
                     time.sleep(0.2)
-            png, console = asyncio.run(asyncio.wait_for(_cdp(ws_url, url, settle_s), timeout_s))
+            png, console = asyncio.run(asyncio.wait_for(_cdp(ws_url, url, settle_s, ready), timeout_s))
             out.write_bytes(png)
             return console
         finally:
