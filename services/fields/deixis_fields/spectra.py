@@ -90,8 +90,9 @@ class KernelCouplings:
         for t, (_, parts) in enumerate(self.targets):
             for g, spec in parts:
                 self.dense[g, t] += spec
-        # Symmetric kernels (every eq. (3) kernel) have real spectra: then a few trials' product is one real
-        # einsum over the complex spectra viewed as float pairs (~3x faster than the complex broadcast sum).
+        # Symmetric kernels (every eq. (3) kernel) have real spectra: then the product is one real einsum over
+        # the complex spectra viewed as float pairs (one trial: ~3x faster than the complex broadcast sum; a
+        # chunk of 128: ~10 % faster than the per-pair complex products).
         scale = float(np.abs(self.dense).max(initial=0.0)) or 1.0
         self.real = bool(np.abs(self.dense.imag).max(initial=0.0) <= 1e-12 * scale)
         self.dense_pairs = np.ascontiguousarray(
@@ -119,7 +120,7 @@ class KernelCouplings:
         for j, (sl, mask) in enumerate(self.masked):
             np.multiply(f[:, sl], mask, out=x[:, k + j])
         rfft_into(x, spec)
-        if B <= 8 and self.real:
+        if self.real:
             np.einsum("bgf,gtf->btf", spec.view(self.dtype), self.dense_pairs, out=acc.view(self.dtype))
         elif B <= 8:
             np.sum(spec[:, :, None, :] * self.dense, axis=1, out=acc)
