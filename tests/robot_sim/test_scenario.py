@@ -12,6 +12,7 @@ import itertools
 import numpy as np
 import pytest
 
+from deixis_robot_sim.camera import image_angle
 from deixis_robot_sim.gesture import min_jerk, phase_at
 from deixis_robot_sim.randomize import sample_actor, sample_gesture
 from deixis_robot_sim.scenario import Scenario, load_scenario
@@ -101,7 +102,7 @@ def test_held_out_bands_are_never_drawn():
 
 def test_random_gestures_point_where_labelled_with_the_hand_in_the_fovea():
     rng = np.random.default_rng(11)
-    errors = []
+    errors, reach_errors = [], []
     for i in range(10):
         actor = sample_actor(rng, f"actor{i % 3}")
         scn = sample_gesture(rng, actor, family=("plain", "checker", "gradient", "noise")[i % 4])
@@ -112,11 +113,24 @@ def test_random_gestures_point_where_labelled_with_the_hand_in_the_fovea():
         assert truth["phase"] == "hold"
         err = math.remainder(truth["pointed_angle_rad"] - scn.pointed_angle_rad, 2 * math.pi)
         errors.append(abs(math.degrees(err)))
+        start, end = (sim.rest_camera.project(p.knuckle) for p in (sim.layout.rest, sim.layout.hold))
+        off_line = math.remainder(image_angle(start, end) - scn.pointed_angle_rad, 2 * math.pi)
+        reach_errors.append(abs(math.degrees(off_line)))
         c = np.array(sim.camera().centre_px)
         assert np.all(np.abs(np.array(truth["fingertip_px"]) - c) < 84 / 2), "fovea at half size"
         img = sim.render()
         assert img.shape == (120, 160, 3) and img.std() > 5
     assert max(errors) < 3.0
+    # the knuckle's path: along the line, up to +-12 px across over 45-90 px (15 deg at most)
+    assert max(reach_errors) < 16, f"the reach runs along the pointing line: {reach_errors}"
+
+
+def test_a_reach_from_the_table_starts_on_the_table_beside_the_fovea():
+    sim = Simulation(load_scenario("congruent", reach_from="table"))
+    tip = np.array(sim.truth()["fingertip_px"]) - np.array(sim.camera().centre_px)
+    assert np.max(np.abs(tip)) > 70, "at rest the hand sits at or beyond the fovea's edge"
+    with pytest.raises(ValueError, match="reach_from"):
+        load_scenario("congruent", reach_from="air")
 
 
 def test_negative_examples_rest_and_empty_scenes():
@@ -163,3 +177,24 @@ def test_hand_shapes_change_the_hand_but_the_label_stays_the_target():
         assert sim.truth()["pointed_angle_rad"] is not None
     assert np.allclose(tips["index"], tips["whole"])
     assert 0.005 < np.linalg.norm(tips["index"] - tips["bent"]) < 0.03
+
+
+def test_a_bent_hand_is_aimed_so_its_curled_tip_points_at_the_drawn_angle():
+    """The curled tip sits off the knuckle's line; the line from the tip to the target is still the label."""
+    import dataclasses
+
+    rng = np.random.default_rng(5)
+    errors, offsets = [], []
+    for i in range(12):
+        scn = dataclasses.replace(sample_gesture(rng, sample_actor(rng, f"actor{i % 3}")), hand_shape="bent")
+        sim = Simulation(scn, width=160, height=120)
+        while sim.sim_time_s < scn.onset_s + scn.transport_s + 0.05:
+            sim.advance(1 / 30)
+        truth = sim.truth()
+        assert truth["phase"] == "hold"
+        err = math.remainder(truth["pointed_angle_rad"] - scn.pointed_angle_rad, 2 * math.pi)
+        errors.append(abs(math.degrees(err)))
+        hold = sim.layout.hold
+        offsets.append(np.linalg.norm(np.cross(sim.fingertip() - hold.knuckle, hold.direction)))
+    assert max(errors) < 0.5
+    assert min(offsets) > 0.01  # the tip really is curled off the finger's line

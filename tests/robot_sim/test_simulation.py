@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from deixis_proto import EyeState, SceneTruth, Stamp
-from deixis_robot_sim.camera import angle_between_deg
+from deixis_robot_sim.camera import angle_between_deg, image_angle
 from deixis_robot_sim.scenario import load_scenario
 from deixis_robot_sim.scene import load_model
 from deixis_robot_sim.simulation import Simulation
@@ -96,7 +96,6 @@ def test_gesture_timeline_rest_transport_hold_and_the_hand_ends_in_the_fovea():
     c = np.array(sim.camera().centre_px)
     assert sim.truth()["phase"] == "rest"
     rest_tip = np.array(sim.truth()["fingertip_px"])
-    assert np.max(np.abs(rest_tip - c)) > 70, "at rest the hand sits at or beyond the fovea's edge"
     assert sim.truth()["pointed_angle_rad"] is None
     run_to(sim, 0.3)
     assert sim.truth()["phase"] == "transport"
@@ -105,6 +104,11 @@ def test_gesture_timeline_rest_transport_hold_and_the_hand_ends_in_the_fovea():
     assert truth["phase"] == "hold"
     tip = np.array(truth["fingertip_px"])
     assert np.all(np.abs(tip - c) < 84), f"fingertip {tip} must be inside the central 168x168 fovea"
+    moved = tip - rest_tip
+    assert np.linalg.norm(moved) > 60, "the hand starts retracted, well back from its hold place"
+    along = math.degrees(abs(math.remainder(image_angle(tuple(rest_tip), tuple(tip)) - truth["pointed_angle_rad"],
+                                            2 * math.pi)))
+    assert along < 10, f"the reach runs along the pointing line: {along:.1f} deg off it"
     assert Simulation("object").truth()["phase"] == "none"
 
 

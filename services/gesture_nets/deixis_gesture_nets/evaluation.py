@@ -113,12 +113,14 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
 def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.99) -> Pointer:
     """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames.
 
-    The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest).
+    The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest;
+    for the edge net only a hand at rest in a clip that never points, `Frames.still`: the raised hand before a
+    natural reach looks like pointing in one still image).
     """
     edge = train(frames, "edge", cfg, progress=progress).net
     flow = train(frames, "flow", cfg, progress=progress).net
     quiet = frames.is_phase("none", "rest")
-    e_str = decode(predict(edge, frames.edges[quiet]))[1]
+    e_str = decode(predict(edge, frames.edges[frames.still]))[1]
     f_str = decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1]
     thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=calibrate(f_str, quantile))
     return Pointer(edge, flow, thresholds)

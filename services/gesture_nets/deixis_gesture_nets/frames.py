@@ -66,6 +66,15 @@ class Frames:
         """Rows whose truth has a pointed angle and a pointing phase (transport or hold)."""
         return self.is_phase("transport", "hold") & np.isfinite(self.angle_rad)
 
+    @property
+    def still(self) -> np.ndarray:
+        """Rows where nobody points and no gesture is on its way: no person, or a hand at rest in a clip that never
+        points. The rest frames before a reach are not among them: robot_sim's natural reach starts with the hand
+        raised and retracted along the pointing line, ready to point, which one still image cannot tell from
+        pointing; the edge net neither learns silence from them nor calibrates its threshold on them."""
+        pointing_clips = np.unique(self.gesture[self.is_phase("transport", "hold", "retract")])
+        return self.is_phase("none") | (self.is_phase("rest") & ~np.isin(self.gesture, pointing_clips))
+
     @staticmethod
     def concat(parts: list[Frames]) -> Frames:
         if not parts:

@@ -47,7 +47,8 @@ class TrainConfig:
     val_fraction: float = field(default=0.2, metadata={"help": "share of training gestures held for validation"})
     weight_decay: float = field(default=1e-5, metadata={"help": "L2 penalty of the default schedule"})
     full_motion_px: float = field(default=8.0, metadata={"help": "flow target reaches full length at this speed"})
-    edge_from_frac: float = field(default=1 / 3, metadata={"help": "edge net skips this first share of a reach"})
+    edge_from_frac: float = field(default=1.0, metadata={
+        "help": "edge net skips this first share of a reach (1: hold frames only; the flow net reads the reach)"})
     mirror: bool = field(default=True, metadata={"help": "add every frame's mirror image (x -> -x) to training"})
     seed: int = 0
 
@@ -63,11 +64,13 @@ class TrainConfig:
 
 
 def targets(frames: Frames, kind: str, full_motion_px: float = 8.0,
-            edge_from_frac: float = 1 / 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            edge_from_frac: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(inputs, targets (N,8), used-row mask) for the `kind` net. Retract frames are never used.
 
-    Edge: pointing frames -> code(angle), except the first `edge_from_frac` of a reach (the hand lifting shows
-    little direction); no-hand and rest frames -> zeros. Flow: only frames with valid flow;
+    Edge: pointing frames -> code(angle), except the first `edge_from_frac` of a reach (by default all of it: a
+    hand on its way along the pointing line is not yet the pointing posture, and training on it cost 1.3° of
+    hold median on 2000 gestures); no-hand frames and the hand at rest in clips that never point (`Frames.still`) -> zeros
+    (the raised hand before a reach is not used). Flow: only frames with valid flow;
     transport frames -> code(angle) * min(1, motion/full_motion_px); rest, hold and no-hand frames -> zeros.
     """
     pointing = frames.pointing
@@ -76,7 +79,7 @@ def targets(frames: Frames, kind: str, full_motion_px: float = 8.0,
     code[pointing] = encode(frames.angle_rad[pointing])
     if kind == "edge":
         early = frames.is_phase("transport") & (frames.t_frac < edge_from_frac)
-        used = (pointing & ~early) | quiet
+        used = (pointing & ~early) | frames.still
         return frames.edges[used], code[used], used
     if kind == "flow":
         transport = frames.is_phase("transport") & pointing

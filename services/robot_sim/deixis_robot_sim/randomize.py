@@ -2,11 +2,16 @@
 
 Why it is built this way: a prototype that sampled targets on the table and then solved the arm got image
 angles that bunched up and hands that left the fovea. Here the hand's pose comes first: the index knuckle is
-put near the image centre, the finger's image angle is drawn uniformly (minus any held-out bands), it is
+put near the image centre (+-15 px), the finger's image angle is drawn uniformly (minus any held-out bands), it is
 tipped out of the image plane towards the camera by a random amount, and the target is where that finger
 line meets the table. So the labels are uniform, the hand stays in the fovea, and the pointed angle (from the
-fingertip to the projected target) is the drawn angle by construction. The arm then follows by the analytic
-solve with a randomised shoulder, swivel and wrist roll, so the same angle comes with different arm layouts.
+fingertip to the projected target) is the drawn angle by construction (a `bent` finger's tip curls off the
+knuckle's line, so that hand is aimed until the line from its tip to the target is the drawn one). The arm then
+follows by the analytic solve with a randomised shoulder, swivel and wrist roll, so the same angle comes with
+different arm layouts.
+The reach is a natural one: the hand starts retracted back along the pointing line (45-90 px behind its hold
+place, +-12 px across, 2-15 cm farther from the camera) and extends along the pointed direction, so the motion
+carries the direction (a hand rising from one rest place to the centre had flow 86 deg off the label).
 
 A dataset holds out whole actors (`sample_actor` with another id and rng), a band of angles
 (`exclude_bands`) and a background family (`family`) or a lighting family (`lighting`).
@@ -25,6 +30,7 @@ from .scenario import BACKGROUNDS, Actor, Background, Lighting, Scenario
 BALL_HUES = (0.5, 0.75)  # cyan to violet: the ball's blue lives here, so sleeves and clutter stay out
 LIGHTING = ("any", "dim", "bright")
 KINDS = ("point", "rest", "none")
+HOLD_PX = 15.0  # the knuckle at hold within +-15 px of the centre: the fingertip stays in the 168-px fovea
 SKIN_LIGHT = np.array([0.96, 0.82, 0.72])
 SKIN_DARK = np.array([0.33, 0.21, 0.14])
 
@@ -136,9 +142,12 @@ def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain"
         transport_s=transport,
         hold_s=hold if retract else None,
         retract_s=0.4,
-        hand_px=tuple(round(float(x), 2) for x in rng.uniform(-15.0, 15.0, 2)),
+        hand_px=tuple(round(float(x), 2) for x in rng.uniform(-HOLD_PX, HOLD_PX, 2)),
         hand_depth_m=round(float(rng.uniform(0.5, 0.62)), 4),
         rest_px=(round(float(rng.uniform(88.0, 110.0)), 2), round(float(rng.uniform(10.0, 35.0)), 2)),
+        reach_from="line",
+        reach_px=(round(float(rng.uniform(45.0, 90.0)), 2), round(float(rng.uniform(-12.0, 12.0)), 2)),
+        reach_depth_m=round(float(rng.uniform(0.02, 0.15)), 4),
         camera_noise_sigma=round(float(rng.uniform(1.0, 3.0)), 3),
         camera_jitter_rad=round(math.radians(float(rng.uniform(0.0, 0.3))), 6),
         hand_shape=str(rng.choice(["index", "index", "index", "whole", "bent"])),

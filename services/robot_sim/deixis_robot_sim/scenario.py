@@ -25,6 +25,7 @@ BACKGROUNDS = ("plain", "checker", "gradient", "noise")
 BUILTIN = ("object", "congruent", "incongruent")
 DISTRACTORS = ("none", "sway", "idle_hand")
 HAND_SHAPES = ("index", "whole", "bent")
+REACH_FROM = ("line", "table")
 
 RGB = tuple[float, float, float]
 
@@ -125,7 +126,14 @@ class Scenario:
     `pointed_angle_rad`, tipped `toward_camera_rad` out of the image plane; the target is where it meets the
     table). distractor: motion that is not the gesture (`sway` of the torso, the other hand sliding:
     `idle_hand`), a sinusoid of `distractor_amp_m` at `distractor_hz`. hand_shape: `index` (extended index
-    finger), `whole` (all fingers extended), `bent` (the index tip curled 15 degrees).
+    finger), `whole` (all fingers extended), `bent` (the index tip curled 15 degrees; with a
+    `direction` target the hand is aimed so that the line from the curled tip to the target is the pointed angle).
+    reach_from: where a pointing hand starts. `line` (a natural reach): retracted back along the pointing line,
+    the knuckle `reach_px[0]` reference px behind its hold place in the image (against the pointed direction),
+    `reach_px[1]` across it (counter-clockwise positive), `reach_depth_m` farther from the camera (towards the
+    person), the finger pitched down; the reach then extends along the pointing direction, so the hand's motion
+    carries it. `table`: the hand lies on the table at `rest_px` (left of the centre for a right hand). A `rest`
+    gesture (and the other hand) always lies on the table at `rest_px`.
     """
 
     name: str = "custom"
@@ -148,6 +156,9 @@ class Scenario:
     hand_px: tuple[float, float] = (0.0, 0.0)
     hand_depth_m: float = 0.55
     rest_px: tuple[float, float] = (95.0, 40.0)
+    reach_from: str = "line"
+    reach_px: tuple[float, float] = (75.0, 0.0)
+    reach_depth_m: float = 0.08
     camera_noise_sigma: float = 0.0
     camera_jitter_rad: float = 0.0
     hand_shape: str = "index"
@@ -179,11 +190,18 @@ class Scenario:
             raise ValueError(f"distractor must be one of {DISTRACTORS}, got {self.distractor!r}")
         if not (0 <= self.distractor_amp_m <= 0.15 and 0 <= self.distractor_hz <= 5):
             raise ValueError("distractor_amp_m must be in [0, 0.15] m and distractor_hz in [0, 5]")
+        if self.reach_from not in REACH_FROM:
+            raise ValueError(f"reach_from must be one of {REACH_FROM}, got {self.reach_from!r}")
+        if not 0 <= self.reach_depth_m <= 0.3:
+            raise ValueError(f"reach_depth_m must be in [0, 0.3] m, got {self.reach_depth_m!r}")
+        if len(self.reach_px) != 2 or not all(math.isfinite(float(x)) for x in self.reach_px):
+            raise ValueError(f"reach_px must be two finite numbers, got {self.reach_px!r}")
         if self.hold_s is not None and self.hold_s < 0:
             raise ValueError("hold_s must be >= 0 or None (hold to the end)")
         object.__setattr__(self, "ball_rgb", _rgb("ball_rgb", self.ball_rgb))
         object.__setattr__(self, "hand_px", tuple(float(x) for x in self.hand_px))
         object.__setattr__(self, "rest_px", tuple(float(x) for x in self.rest_px))
+        object.__setattr__(self, "reach_px", tuple(float(x) for x in self.reach_px))
 
     @property
     def aims_at(self) -> float | None:

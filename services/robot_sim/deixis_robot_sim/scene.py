@@ -25,6 +25,8 @@ TABLE_Z = 0.75
 TABLE_X, TABLE_HALF_Y = (0.13, 0.93), 0.70  # the table top's extent (assets/scene.xml)
 HIDDEN = np.array([0.0, 0.0, -5.0])
 SHOULDER = np.array([1.03, 0.19, 1.17])
+UP_DIR = np.array([0.0, 0.0, 1.0])
+BENT_RAD = math.radians(15.0)  # how far a `bent` index finger curls down from the back of the hand
 CAMERA = "left_eye"
 EYE_JOINTS = ("eyes_tilt", "left_eye_pan", "right_eye_pan")
 PERSON = ("torso", "point_upper", "point_fore", "point_hand", "idle_upper", "idle_fore", "idle_hand")
@@ -99,7 +101,7 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
         _resize(model, f"{arm}_fore", (0.032 * th, a.forearm_m / 2), (0, 0, 0))
     r = 0.0095 * th
     _resize(model, "point_palm", (a.palm_m / 2, 0.04 * th, 0.018 * th), (a.palm_m / 2, -hs * 0.03 * th, 0))
-    bend = math.radians(15.0) if scn.hand_shape == "bent" else 0.0  # the index tip curls 15 degrees down
+    bend = BENT_RAD if scn.hand_shape == "bent" else 0.0  # the index tip curls 15 degrees down
     half = (a.finger_m - r) / 2
     _resize(model, "point_index", (r, half), (a.palm_m + half * math.cos(bend), 0, -half * math.sin(bend)))
     qi = np.zeros(4)
@@ -170,10 +172,16 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
         u = math.cos(b) * in_plane + math.sin(b) * unit(cam.pos - knuckle)
         target = knuckle + _reach_along(cam, knuckle, u) * u
     roll = scn.actor.wrist_roll_rad
-    hold = HandPose.make(knuckle, (target - knuckle) if target is not None else -cam.gaze, hs * roll)
+    aim = (target - knuckle) if target is not None else -cam.gaze
+    if scn.target == "direction" and scn.hand_shape == "bent":
+        aim = _aim_curled_tip(cam, scn, knuckle, target, hs * roll)
+    hold = HandPose.make(knuckle, aim, hs * roll)
     rest_knuckle = _on_table(cam, (c[0] - hs * k * scn.rest_px[0], c[1] + k * scn.rest_px[1]), TABLE_Z + 0.02,
                              "rest_px (the resting hand)")
     rest = HandPose.make(rest_knuckle, np.array([-1.0, -0.35 * hs, -0.08]))
+    if scn.gesture == "point" and scn.reach_from == "line":
+        toward = target if scn.target == "direction" and scn.hand_shape == "bent" else None
+        rest = _reach_start(cam, scn, hold, hs * roll, toward)
     idle_px = (c[0] + hs * k * (scn.rest_px[0] + 20), c[1] + k * (scn.rest_px[1] - 5))
     idle_knuckle = _on_table(cam, idle_px, TABLE_Z + 0.025, "rest_px (the other hand)")
     idle = HandPose.make(idle_knuckle, np.array([-1.0, 0.3 * hs, -0.05]))
@@ -187,6 +195,56 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
     idle_wrist = idle.knuckle - (a.palm_m + 0.04) * idle.direction
     idle_shoulder = reachable_shoulder(idle_base, [idle_wrist], a.upper_arm_m, a.forearm_m)
     return Layout(ball, target, rest, hold, shoulder, idle_shoulder, idle)
+
+
+def _aim_curled_tip(cam: Pinhole, scn: Scenario, knuckle: np.ndarray, target: np.ndarray,
+                    roll_rad: float) -> np.ndarray:
+    """The finger direction that puts a `bent` hand's curled tip on the drawn image line through the target.
+
+    The knuckle and the target lie in the plane through the eye that projects to the drawn line; a bent tip
+    curls off the finger's line (towards the palm), out of that plane. Tilting the finger out of the plane by
+    asin(tan(bend) * back . normal) brings the tip back into it, so the line from the tip to the target is the
+    drawn direction. The back of the hand moves a little with the tilt: a few passes settle it.
+    """
+    normal = unit(np.cross(knuckle - cam.pos, target - cam.pos))
+    along = unit(target - knuckle)
+    tilt = 0.0
+    for _ in range(8):
+        d = math.cos(tilt) * along + math.sin(tilt) * normal
+        back = HandPose.make(knuckle, d, roll_rad).back
+        tilt = math.asin(max(-1.0, min(1.0, math.tan(BENT_RAD) * float(np.dot(back, normal)))))
+    return math.cos(tilt) * along + math.sin(tilt) * normal
+
+
+def fingertip_at(pose: HandPose, scn: Scenario) -> np.ndarray:
+    """Where the index fingertip is for a hand pose (the `point_index` geom as `dress` shapes it)."""
+    bend = BENT_RAD if scn.hand_shape == "bent" else 0.0
+    return pose.knuckle + scn.actor.finger_m * (math.cos(bend) * pose.direction - math.sin(bend) * pose.back)
+
+
+def _reach_start(cam: Pinhole, scn: Scenario, hold: HandPose, roll_rad: float,
+                 toward: np.ndarray | None = None) -> HandPose:
+    """The start of a natural reach: the hand retracted back along the pointing line (see Scenario.reach_from).
+
+    The line is the finger's image direction at hold (the pointed direction; the scenario's angle if the finger
+    points into the camera), so the knuckle's straight 3-D path projects to a straight image path along it.
+    `toward`: a point the line runs to instead of along the finger (the target, for a bent hand whose finger is
+    tilted off the drawn line so that its curled tip is on it).
+    """
+    k = cam.ref_scale
+    ahead = toward if toward is not None else hold.knuckle + 0.05 * hold.direction
+    kp, tp = cam.project(hold.knuckle), cam.project(ahead)
+    u = np.array([tp[0] - kp[0], tp[1] - kp[1]]) if kp is not None and tp is not None else np.zeros(2)
+    if float(np.linalg.norm(u)) < 1e-3:
+        a = scn.aims_at if scn.aims_at is not None else -math.pi / 2
+        u = np.array([math.cos(a), -math.sin(a)])
+    u = u / float(np.linalg.norm(u))
+    across = np.array([u[1], -u[0]])  # u turned 90 degrees counter-clockwise on the screen (y down)
+    along_px, across_px = scn.reach_px
+    px = np.asarray(kp) - k * along_px * u + k * across_px * across
+    depth = float(np.linalg.norm(hold.knuckle - cam.pos)) + scn.reach_depth_m
+    knuckle = cam.pos + depth * cam.ray((float(px[0]), float(px[1])))
+    return HandPose.make(knuckle, unit(hold.direction - 0.7 * UP_DIR), roll_rad)
 
 
 def _on_table(cam: Pinhole, px: tuple[float, float], z: float, what: str) -> np.ndarray:
