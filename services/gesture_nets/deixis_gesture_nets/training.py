@@ -69,8 +69,8 @@ def targets(frames: Frames, kind: str, full_motion_px: float = 8.0,
 
     Edge: pointing frames -> code(angle), except the first `edge_from_frac` of a reach (by default all of it: a
     hand on its way along the pointing line is not yet the pointing posture, and training on it cost 1.3° of
-    hold median on 2000 gestures); no-hand frames and the hand at rest in clips that never point (`Frames.still`) -> zeros
-    (the raised hand before a reach is not used). Flow: only frames with valid flow;
+    hold median on 2000 gestures); no-hand frames and the hand at rest in clips that never point
+    (`Frames.still`) -> zeros (the raised hand before a reach is not used). Flow: only frames with valid flow;
     transport frames -> code(angle) * min(1, motion/full_motion_px); rest, hold and no-hand frames -> zeros.
     """
     pointing = frames.pointing
