@@ -97,11 +97,12 @@ def test_liveliness_token_appears_and_disappears():
         watcher.session.liveliness().declare_subscriber("deixis/alive/**", on_token, history=True)
         svc = Counter(Counter.config_cls(bus=net.bus_config), net.bus("counter")).start()
         wait_for(lambda: ("deixis/alive/counter", "SampleKind.PUT") in events, 5, what="token PUT")
-        rows = live_services(watcher)
+        # the token and the info queryable reach a new querier through the router a moment apart: poll
+        rows = wait_for(lambda: [r for r in live_services(watcher) if r.get("pid")], 5, what="status row")
         assert [r["name"] for r in rows] == ["counter"] and rows[0]["pid"] > 0
         svc.stop()
         wait_for(lambda: ("deixis/alive/counter", "SampleKind.DELETE") in events, 5, what="token DELETE")
-        assert live_services(watcher) == []
+        wait_for(lambda: live_services(watcher) == [], 5, what="no status rows")
 
 
 def test_queryable_round_trip_and_error_reply():
