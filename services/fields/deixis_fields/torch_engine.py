@@ -13,14 +13,19 @@ saccade node) per step to run the detector, which is the price of identical resu
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .engine import Engine, SaccadeEvent
-from .protocol import Saccade
+from .protocol import Saccade, Stimulus
+from .spec import ModelSpec
+
+if TYPE_CHECKING:
+    import torch
 
 
-def torch_device(name: str, threads: int | None = None):
+def torch_device(name: str, threads: int | None = None) -> torch.device:
     """A torch.device for `name` ('cpu', 'cuda', 'cuda:1'), or ValueError saying why it cannot be used.
 
     `threads` sets torch's intra-op CPU threads (process-wide). One is best here: a step's tensors are small,
@@ -52,7 +57,7 @@ def torch_device(name: str, threads: int | None = None):
 class TorchEngine(Engine):
     """Engine whose state `u` lives on a torch device; reading `u` gives a numpy copy, assigning one moves it."""
 
-    def __init__(self, spec, seeds: Sequence[int], trials: Sequence[int] | None = None,
+    def __init__(self, spec: ModelSpec, seeds: Sequence[int], trials: Sequence[int] | None = None,
                  saccade: Saccade | None = None, first_saccade: bool = True, dt: float = 1.0,
                  dtype: type = np.float64, device: str = "cpu") -> None:
         import torch
@@ -64,7 +69,7 @@ class TorchEngine(Engine):
         super().__init__(spec, seeds, trials, saccade, first_saccade, dt, dtype)
 
     # ------------------------------------------------------------ tensors
-    def _t(self, a: np.ndarray):
+    def _t(self, a: np.ndarray) -> torch.Tensor:
         return self.torch.as_tensor(np.ascontiguousarray(a), device=self.device)
 
     @property
@@ -89,7 +94,7 @@ class TorchEngine(Engine):
         self.t_masks = [(sl, t(mask)) for sl, mask in kc.masked]
         self._upload_noise()
 
-    def set_stimuli(self, stimuli) -> None:
+    def set_stimuli(self, stimuli: Sequence[Stimulus]) -> None:
         super().set_stimuli(stimuli)
         self.t_ext_fixed = self._t(self.ext_fixed)
         self.t_supp = None if self.ext_supp is None else self._t(self.ext_supp[self.supp_cols])
