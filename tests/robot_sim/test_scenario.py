@@ -100,19 +100,25 @@ def test_held_out_bands_are_never_drawn():
         sample_gesture(rng, actor, angle_band=(-2.0, -1.5), exclude_bands=[(-2.1, -1.4)])
 
 
+def _at_hold(scn) -> tuple[Simulation, dict, float]:
+    """A small render of `scn` advanced to early hold: the simulation, its truth, and the label error (deg)."""
+    sim = Simulation(scn, width=160, height=120)
+    while sim.sim_time_s < scn.onset_s + scn.transport_s + 0.05:
+        sim.advance(1 / 30)
+    truth = sim.truth()
+    assert truth["phase"] == "hold"
+    err = math.remainder(truth["pointed_angle_rad"] - scn.pointed_angle_rad, 2 * math.pi)
+    return sim, truth, abs(math.degrees(err))
+
+
 def test_random_gestures_point_where_labelled_with_the_hand_in_the_fovea():
     rng = np.random.default_rng(11)
     errors, reach_errors = [], []
     for i in range(10):
         actor = sample_actor(rng, f"actor{i % 3}")
         scn = sample_gesture(rng, actor, family=("plain", "checker", "gradient", "noise")[i % 4])
-        sim = Simulation(scn, width=160, height=120)
-        while sim.sim_time_s < scn.onset_s + scn.transport_s + 0.05:
-            sim.advance(1 / 30)
-        truth = sim.truth()
-        assert truth["phase"] == "hold"
-        err = math.remainder(truth["pointed_angle_rad"] - scn.pointed_angle_rad, 2 * math.pi)
-        errors.append(abs(math.degrees(err)))
+        sim, truth, err_deg = _at_hold(scn)
+        errors.append(err_deg)
         start, end = (sim.rest_camera.project(p.knuckle) for p in (sim.layout.rest, sim.layout.hold))
         off_line = math.remainder(image_angle(start, end) - scn.pointed_angle_rad, 2 * math.pi)
         reach_errors.append(abs(math.degrees(off_line)))
@@ -187,13 +193,8 @@ def test_a_bent_hand_is_aimed_so_its_curled_tip_points_at_the_drawn_angle():
     errors, offsets = [], []
     for i in range(12):
         scn = dataclasses.replace(sample_gesture(rng, sample_actor(rng, f"actor{i % 3}")), hand_shape="bent")
-        sim = Simulation(scn, width=160, height=120)
-        while sim.sim_time_s < scn.onset_s + scn.transport_s + 0.05:
-            sim.advance(1 / 30)
-        truth = sim.truth()
-        assert truth["phase"] == "hold"
-        err = math.remainder(truth["pointed_angle_rad"] - scn.pointed_angle_rad, 2 * math.pi)
-        errors.append(abs(math.degrees(err)))
+        sim, _, err_deg = _at_hold(scn)
+        errors.append(err_deg)
         hold = sim.layout.hold
         offsets.append(np.linalg.norm(np.cross(sim.fingertip() - hold.knuckle, hold.direction)))
     assert max(errors) < 0.5
