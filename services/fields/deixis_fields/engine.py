@@ -228,15 +228,23 @@ class Engine:
         with np.errstate(over="ignore"):  # exp overflow at very negative β·u is a harmless output of 0
             while n > 0:
                 if self.noise.remaining == 0:
-                    self.noise.refill()
+                    self._refill()
                 m = min(n, self.noise.remaining)
-                for lo in range(0, self.batch, ROWS):
-                    self._steps(lo, min(self.batch, lo + ROWS), m, tagged)
+                self._advance(m, tagged)
                 self.noise.k, self.t, n = self.noise.k + m, self.t + m, n - m
         tagged.sort(key=lambda e: e[:3])
         new = [e[3] for e in tagged]
         self.events += [e for e in new if e.offset is not None]
         return new
+
+    def _refill(self) -> None:
+        """Make the next noise block current (a back end that keeps it elsewhere copies it there too)."""
+        self.noise.refill()
+
+    def _advance(self, m: int, tagged: list) -> None:
+        """m steps of the whole batch, within the current noise block, chunk by chunk."""
+        for lo in range(0, self.batch, ROWS):
+            self._steps(lo, min(self.batch, lo + ROWS), m, tagged)
 
     def _steps(self, lo: int, hi: int, m: int, tagged: list) -> None:
         """m steps of the trials in rows lo:hi (views of the batch state: every update is in place)."""

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .engine import Engine, SaccadeEvent
+from .engine import Engine
 from .protocol import Saccade, Stimulus
 from .spec import ModelSpec
 
@@ -119,20 +119,9 @@ class TorchEngine(Engine):
         return {name: u[sl].copy() for name, sl in self.slices.items()}
 
     # ------------------------------------------------------------ dynamics
-    def step(self, n: int = 1) -> list[SaccadeEvent]:
-        """Advance every trial by n steps (the whole batch at once); saccades that began or ended meanwhile."""
-        tagged: list[tuple[int, int, int, SaccadeEvent]] = []
-        while n > 0:
-            if self.noise.remaining == 0:
-                self.noise.refill()
-                self._upload_noise()
-            m = min(n, self.noise.remaining)
-            self._run(m, tagged)
-            self.noise.k, self.t, n = self.noise.k + m, self.t + m, n - m
-        tagged.sort(key=lambda e: e[:3])
-        new = [e[3] for e in tagged]
-        self.events += [e for e in new if e.offset is not None]
-        return new
+    def _refill(self) -> None:
+        super()._refill()
+        self._upload_noise()
 
     def _couplings(self, f, inp) -> None:
         """inp[:, target] += Σ K ∗ (mask · f[:, source]), as KernelCouplings.add_to does on numpy."""
@@ -157,7 +146,8 @@ class TorchEngine(Engine):
             for t, (sl, _) in enumerate(kc.targets):
                 inp[:, sl] += y[:, t]
 
-    def _run(self, m: int, tagged: list) -> None:
+    def _advance(self, m: int, tagged: list) -> None:
+        """m steps of the whole batch at once (no chunks: the device takes the batch in one piece)."""
         torch = self.torch
         r_col, s_sl = self.slices[self.saccade.node].start, self.slices[self.saccade.motor]
         on = self.saccade.onset
