@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from .descent import Descent
 from .frames import Frames
 from .networks import PointingNet, build
 from .tuning import encode
@@ -126,26 +127,18 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
     x_tr, t_tr = torch.from_numpy(x_all[~val]), torch.from_numpy(t_all[~val])
     x_va, t_va = torch.from_numpy(x_all[val]), torch.from_numpy(t_all[val])
     net = build(kind, seed=cfg.seed)
-    if cfg.schedule == "paper":
-        opt: torch.optim.Optimizer = torch.optim.SGD(net.parameters(), lr=cfg.lr)
-    else:
-        opt = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    method = "sgd" if cfg.schedule == "paper" else "adam"
+    descent = Descent(net, method, cfg.lr, 0.0 if cfg.schedule == "paper" else cfg.weight_decay)
     gen = torch.Generator().manual_seed(cfg.seed)
     best, best_epoch, best_state, history = float("inf"), 0, None, []
     start = time.perf_counter()
     bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {kind}", disable=not progress, leave=False)
     for epoch in bar:
-        net.train()
         order = torch.randperm(len(x_tr), generator=gen)
         total = 0.0
         for i in range(0, len(order), cfg.batch_size):
             idx = order[i : i + cfg.batch_size]
-            opt.zero_grad()
-            loss = _loss(net, x_tr[idx], t_tr[idx])
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(idx)
-        net.eval()
+            total += descent.step(x_tr.index_select(0, idx), t_tr.index_select(0, idx))
         with torch.no_grad():
             val_loss = float(_loss(net, x_va, t_va)) if len(x_va) else float("nan")
         history.append({"epoch": epoch, "train": total / len(x_tr), "val": val_loss})
@@ -154,18 +147,18 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
             continue
         if val_loss < best - 1e-6:
             best, best_epoch = val_loss, epoch
-            best_state = {k: v.clone() for k, v in net.state_dict().items()}
+            best_state = descent.theta.clone()
         elif epoch - best_epoch >= cfg.patience:
             break
-    if best_state is not None:
-        net.load_state_dict(best_state)
-    else:
+    descent.release(best_state)
+    if best_state is None:
         best_epoch = len(history)
     net.eval()
     seconds = time.perf_counter() - start
     log.info("%s net: %d epochs, best %d, %.1f s", kind, len(history), best_epoch, seconds)
-    return TrainResult(net, history, best_epoch, seconds, {**asdict(cfg), "kind": kind,
-                                                           "train_rows": len(x_tr), "val_rows": len(x_va)})
+    return TrainResult(
+        net, history, best_epoch, seconds, {**asdict(cfg), "kind": kind, "train_rows": len(x_tr), "val_rows": len(x_va)}
+    )
 
 
 def predict(net: PointingNet, x: np.ndarray) -> np.ndarray:
