@@ -30,10 +30,20 @@ def test_training_lowers_the_loss(small_set, kind) -> None:
 
 def test_paper_schedule_is_online_sgd_at_0_05(small_set) -> None:
     cfg = TrainConfig.paper(epochs=1)
-    assert (cfg.lr, cfg.batch_size, cfg.weight_decay) == (0.05, 1, 0.0)
+    assert (cfg.lr, cfg.batch_size, cfg.flow_batch_size, cfg.weight_decay, cfg.lr_drops) == (0.05, 1, 1, 0.0, 0)
     frames, _ = small_set
     result = train(frames.select(frames.gesture < 3), "flow", cfg)
     assert len(result.history) == 1 and np.isfinite(result.history[0]["train"])
+
+
+def test_learning_rate_drops_go_on_from_the_best_epoch(small_set) -> None:
+    frames, _ = small_set
+    plain = train(frames, "edge", TrainConfig(epochs=400, patience=3, lr_drops=0, lr=0.03))
+    dropped = train(frames, "edge", TrainConfig(epochs=400, patience=3, lr_drops=2, lr=0.03))
+    assert len(plain.history) < 400, "patience never ran out: the test shows nothing"
+    assert len(dropped.history) > len(plain.history)
+    best = lambda r: min(h["val"] for h in r.history)  # noqa: E731
+    assert best(dropped) <= best(plain)
 
 
 def test_targets_teach_silence_where_nobody_points(small_set) -> None:
@@ -59,3 +69,7 @@ def test_bad_config_raises() -> None:
         TrainConfig(schedule="fast")
     with pytest.raises(ValueError):
         TrainConfig(lr=0)
+    with pytest.raises(ValueError, match="batch sizes"):
+        TrainConfig(flow_batch_size=0)
+    with pytest.raises(ValueError, match="lr_drop"):
+        TrainConfig(lr_drop=1.5)

@@ -70,22 +70,23 @@ def _clean(fn):
 def _train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--schedule", choices=("early-stop", "paper"), default="early-stop",
                    help="early-stop (Adam, validation split by gesture) or paper (online SGD, lr 0.05)")
-    p.add_argument("--epochs", type=int, default=None, help="max epochs (default 300; paper 10000)")
-    p.add_argument("--lr", type=float, default=None, help="learning rate (default 1e-3; paper 0.05)")
+    p.add_argument("--epochs", type=int, default=None, help="max epochs (default 1500; paper 10000)")
+    p.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-3; paper 0.05)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _train_config(args: argparse.Namespace):
+    from dataclasses import replace
+
     from .training import TrainConfig
 
     if args.schedule == "paper":
         cfg = TrainConfig.paper(epochs=args.epochs or 10000, seed=args.seed)
     else:
-        cfg = TrainConfig(epochs=args.epochs or 300, seed=args.seed)
+        cfg = TrainConfig(seed=args.seed)
+        cfg = replace(cfg, epochs=args.epochs or cfg.epochs)
     if args.lr is not None:
-        from dataclasses import replace
-
         cfg = replace(cfg, lr=args.lr)
     return cfg
 

@@ -3,7 +3,11 @@
 Why two schedules: the paper trained 10000 epochs at learning rate 0.05 (PyBrain's BackpropTrainer: online
 per-sample updates, shuffled each epoch, no momentum, error 1/2 sum (t - y)^2) on ~2500 frames from only 104
 videos, a regime that overfits. The default instead holds out whole gestures as a validation set, trains with
-Adam on mini-batches and keeps the weights of the best validation epoch.
+Adam on mini-batches and keeps the weights of the best validation epoch; when the validation error has not
+improved for `patience` epochs it goes back to that epoch and goes on at 0.3x the learning rate (twice), then
+stops. Measured on 12000 gestures, held-out actors: the previous default (lr 1e-3, at most 300 epochs) was
+still improving at its cap (best epoch 290); the edge net's hold median went 11.6 -> 10.8 deg, mean 17.5 -> 16.6,
+octant 73.8 -> 76.0 % with this schedule, in ~2x the time.
 
 Mirror images (`Frames.mirrored`) double the gestures for free: a mirrored pointing gesture is a valid one,
 by a left-handed actor in a mirrored room, and its copy always sits on the same side of the validation split.
@@ -41,10 +45,15 @@ class TrainConfig:
     """How to train one network. `schedule` is "early-stop" (default) or "paper" (online SGD, fixed epochs)."""
 
     schedule: str = field(default="early-stop", metadata={"help": "early-stop | paper"})
-    lr: float = field(default=1e-3, metadata={"help": "learning rate (the paper: 0.05 with online SGD)"})
-    epochs: int = field(default=300, metadata={"help": "max epochs (paper: 10000)"})
-    batch_size: int = field(default=64, metadata={"help": "mini-batch size (paper schedule: 1)"})
-    patience: int = field(default=40, metadata={"help": "epochs without validation gain before stopping"})
+    lr: float = field(default=3e-3, metadata={"help": "learning rate (the paper: 0.05 with online SGD)"})
+    epochs: int = field(default=1500, metadata={"help": "max epochs (paper: 10000)"})
+    batch_size: int = field(default=64, metadata={"help": "the edge net's mini-batch size (paper schedule: 1)"})
+    flow_batch_size: int = field(default=128, metadata={
+        "help": "the flow net's mini-batch size (it reads ~3x the edge net's rows; paper schedule: 1)"})
+    patience: int = field(default=30, metadata={"help": "epochs without validation gain before a drop or stop"})
+    lr_drops: int = field(default=2, metadata={
+        "help": "when patience runs out, go back to the best epoch and go on at lr * lr_drop, this many times"})
+    lr_drop: float = field(default=0.3, metadata={"help": "learning-rate factor of each drop"})
     val_fraction: float = field(default=0.2, metadata={"help": "share of training gestures held for validation"})
     weight_decay: float = field(default=1e-5, metadata={"help": "L2 penalty of the default schedule"})
     full_motion_px: float = field(default=8.0, metadata={"help": "flow target reaches full length at this speed"})
@@ -56,12 +65,16 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.schedule not in ("early-stop", "paper"):
             raise ValueError(f"schedule must be 'early-stop' or 'paper', got {self.schedule!r}")
-        if self.lr <= 0 or self.epochs < 1 or self.batch_size < 1 or not 0 < self.val_fraction < 1:
-            raise ValueError("lr > 0, epochs >= 1, batch_size >= 1 and 0 < val_fraction < 1 are required")
+        batches = min(self.batch_size, self.flow_batch_size)
+        if self.lr <= 0 or self.epochs < 1 or batches < 1 or not 0 < self.val_fraction < 1:
+            raise ValueError("lr > 0, epochs >= 1, batch sizes >= 1 and 0 < val_fraction < 1 are required")
+        if self.lr_drops < 0 or not 0 < self.lr_drop < 1 or self.patience < 1:
+            raise ValueError("lr_drops >= 0, 0 < lr_drop < 1 and patience >= 1 are required")
 
     @staticmethod
     def paper(epochs: int = 10000, seed: int = 0) -> TrainConfig:
-        return TrainConfig(schedule="paper", lr=0.05, epochs=epochs, batch_size=1, weight_decay=0.0, seed=seed)
+        return TrainConfig(schedule="paper", lr=0.05, epochs=epochs, batch_size=1, flow_batch_size=1,
+                           weight_decay=0.0, lr_drops=0, seed=seed)
 
 
 def targets(frames: Frames, kind: str, full_motion_px: float = 8.0,
@@ -128,16 +141,18 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
     x_va, t_va = torch.from_numpy(x_all[val]), torch.from_numpy(t_all[val])
     net = build(kind, seed=cfg.seed)
     method = "sgd" if cfg.schedule == "paper" else "adam"
+    batch = cfg.batch_size if kind == "edge" else cfg.flow_batch_size
     descent = Descent(net, method, cfg.lr, 0.0 if cfg.schedule == "paper" else cfg.weight_decay)
     gen = torch.Generator().manual_seed(cfg.seed)
     best, best_epoch, best_state, history = float("inf"), 0, None, []
+    since, drops = 0, 0  # the epoch patience counts from (the best one, or the last drop), drops made
     start = time.perf_counter()
     bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {kind}", disable=not progress, leave=False)
     for epoch in bar:
         order = torch.randperm(len(x_tr), generator=gen)
         total = 0.0
-        for i in range(0, len(order), cfg.batch_size):
-            idx = order[i : i + cfg.batch_size]
+        for i in range(0, len(order), batch):
+            idx = order[i : i + batch]
             total += descent.step(x_tr.index_select(0, idx), t_tr.index_select(0, idx))
         with torch.no_grad():
             val_loss = float(_loss(net, x_va, t_va)) if len(x_va) else float("nan")
@@ -146,10 +161,14 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
         if cfg.schedule == "paper" or not len(x_va):
             continue
         if val_loss < best - 1e-6:
-            best, best_epoch = val_loss, epoch
+            best, best_epoch, since = val_loss, epoch, epoch
             best_state = descent.theta.clone()
-        elif epoch - best_epoch >= cfg.patience:
-            break
+        elif epoch - since >= cfg.patience:
+            if drops == cfg.lr_drops or best_state is None:
+                break
+            drops, since = drops + 1, epoch
+            descent.theta.copy_(best_state)
+            descent.lr *= cfg.lr_drop
     descent.release(best_state)
     if best_state is None:
         best_epoch = len(history)
