@@ -7,7 +7,11 @@ Adam on mini-batches and keeps the weights of the best validation epoch; when th
 improved for `patience` epochs it goes back to that epoch and goes on at 0.3x the learning rate (twice), then
 stops. Measured on 12000 gestures, held-out actors: the previous default (lr 1e-3, at most 300 epochs) was
 still improving at its cap (best epoch 290); the edge net's hold median went 11.6 -> 10.8 deg, mean 17.5 -> 16.6,
-octant 73.8 -> 76.0 % with this schedule, in ~2x the time.
+octant 73.8 -> 76.0 % with this schedule, in ~2x the time. No weight decay (PyBrain's default): an L2 term
+added to Adam's gradient is divided by Adam's small second moments on the rarely-active edge inputs and drags
+their weights to zero; on the same split weight decay 1e-5 -> 0 took the edge hold median from 10.8 to 7.6 deg,
+the mean from 16.6 to 12.5 and the octant from 76.0 to 85.4 % (1e-4: 13.5 deg / 19.9 / 68 %); the linear flow
+net did not move (moving mean 14.5 -> 14.7 deg).
 
 Mirror images (`Frames.mirrored`) double the gestures for free: a mirrored pointing gesture is a valid one,
 by a left-handed actor in a mirrored room, and its copy always sits on the same side of the validation split.
@@ -55,7 +59,8 @@ class TrainConfig:
         "help": "when patience runs out, go back to the best epoch and go on at lr * lr_drop, this many times"})
     lr_drop: float = field(default=0.3, metadata={"help": "learning-rate factor of each drop"})
     val_fraction: float = field(default=0.2, metadata={"help": "share of training gestures held for validation"})
-    weight_decay: float = field(default=1e-5, metadata={"help": "L2 penalty of the default schedule"})
+    weight_decay: float = field(default=0.0, metadata={
+        "help": "L2 penalty added to the gradient (PyBrain's default: 0; early stopping is the regulariser)"})
     full_motion_px: float = field(default=8.0, metadata={"help": "flow target reaches full length at this speed"})
     edge_from_frac: float = field(default=1.0, metadata={
         "help": "edge net skips this first share of a reach (1: hold frames only; the flow net reads the reach)"})
