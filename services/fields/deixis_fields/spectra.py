@@ -95,8 +95,9 @@ class KernelCouplings:
         # chunk of 128: ~10 % faster than the per-pair complex products).
         scale = float(np.abs(self.dense).max(initial=0.0)) or 1.0
         self.real = bool(np.abs(self.dense.imag).max(initial=0.0) <= 1e-12 * scale)
-        self.dense_pairs = np.ascontiguousarray(
+        self.dense_pairs = (np.ascontiguousarray(
             np.repeat(self.dense.real[..., None], 2, -1).reshape(*self.dense.shape[:2], 2 * F).astype(dtype))
+            if self.real else None)
         self._bufs: dict[int, tuple[np.ndarray, ...]] = {}
 
     def _buffers(self, B: int) -> tuple[np.ndarray, ...]:
