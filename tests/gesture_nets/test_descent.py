@@ -61,6 +61,6 @@ def test_release_detaches_the_net_from_the_buffer() -> None:
     assert next(net.parameters()).untyped_storage().nbytes() == first.numel() * 4
 
 
-def test_bad_method_and_shape_are_refused() -> None:
+def test_bad_method_is_refused() -> None:
     with pytest.raises(ValueError, match="adam"):
         Descent(build("edge"), "rmsprop", 1e-3)
