@@ -14,6 +14,8 @@ def test_make_train_evaluate(tmp_path, capsys) -> None:
     assert main(["gestures", "train", "--data", str(data), "--out", str(weights), "--epochs", "5", "--quiet"]) == 0
     meta = json.loads((weights / "pointer.json").read_text())
     assert meta["train"]["epochs"] == 5 and meta["dataset"]["config"]["seed"] == 5
+    assert {meta["nets"][k]["epochs"] for k in ("edge", "flow")} == {5}
+    assert 1 <= meta["nets"]["edge"]["best_epoch"] <= 5 and meta["nets"]["flow"]["train_rows"] > 0
     capsys.readouterr()
     assert main(["gestures", "evaluate", "--data", str(data), "--weights", str(weights), "--json", "--quiet"]) == 0
     result = json.loads(capsys.readouterr().out)

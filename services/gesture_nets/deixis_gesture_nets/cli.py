@@ -137,7 +137,7 @@ def _train(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - start
     from dataclasses import asdict
 
-    pointer.save(Path(args.out), {"train": asdict(cfg), "train_seconds": seconds, "dataset": data_cfg,
+    pointer.save(Path(args.out), {**pointer.meta, "train": asdict(cfg), "train_seconds": seconds, "dataset": data_cfg,
                                   "dataset_path": str(args.data), "frames": len(frames)})
     print(f"trained both nets on {len(frames)} frames in {seconds:.0f} s -> {args.out} "
           f"(thresholds {pointer.thresholds})")

@@ -115,15 +115,19 @@ def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quanti
 
     The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest;
     for the edge net only a hand at rest in a clip that never points, `Frames.still`: the raised hand before a
-    natural reach looks like pointing in one still image).
+    natural reach looks like pointing in one still image). The pointer's `meta["nets"]` says how each net's
+    training went (epochs run, best epoch, its validation error, seconds, rows).
     """
-    edge = train(frames, "edge", cfg, progress=progress).net
-    flow = train(frames, "flow", cfg, progress=progress).net
+    runs = {kind: train(frames, kind, cfg, progress=progress) for kind in ("edge", "flow")}
+    edge, flow = runs["edge"].net, runs["flow"].net
     quiet = frames.is_phase("none", "rest")
     e_str = decode(predict(edge, frames.edges[frames.still]))[1]
     f_str = decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1]
     thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=calibrate(f_str, quantile))
-    return Pointer(edge, flow, thresholds)
+    nets = {kind: {"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,
+                   "best_val": min((h["val"] for h in r.history), default=float("nan")),
+                   "train_rows": r.config["train_rows"], "val_rows": r.config["val_rows"]} for kind, r in runs.items()}
+    return Pointer(edge, flow, thresholds, {"nets": nets})
 
 
 def cross_validate(frames: Frames, split: SplitConfig, cfg: TrainConfig, controls: bool = True,
