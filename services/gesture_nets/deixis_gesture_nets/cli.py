@@ -67,28 +67,46 @@ def _clean(fn):
     return run
 
 
+TRAIN_FLAGS = ("schedule", "epochs", "lr", "seed")  # spelled out; every other TrainConfig field is generic
+
+
 def _train_args(p: argparse.ArgumentParser) -> None:
+    """The schedule's main flags, then one flag per remaining `TrainConfig` field (e.g. `--weight-decay 1e-5`).
+
+    Why generic: the recipe's ablations (README: weight decay, patience, drops, batch sizes) must be
+    reproducible from the command line without a flag hand-written for each."""
+    from deixis_runtime.config import flat_fields
+
+    from .training import TrainConfig
+
     p.add_argument("--schedule", choices=("early-stop", "paper"), default="early-stop",
                    help="early-stop (Adam, validation split by gesture) or paper (online SGD, lr 0.05)")
     p.add_argument("--epochs", type=int, default=None, help="max epochs (default 1500; paper 10000)")
     p.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-3; paper 0.05)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    defaults = TrainConfig()
+    for name, _, f in flat_fields(TrainConfig):
+        if name not in TRAIN_FLAGS:
+            p.add_argument("--" + name.replace("_", "-"), dest=f"train.{name}", default=argparse.SUPPRESS,
+                           metavar="VALUE", help=f"{f.metadata.get('help', '')} (default {getattr(defaults, name)})")
 
 
 def _train_config(args: argparse.Namespace):
-    from dataclasses import replace
+    """The chosen schedule's config with the flags given on top; a bad value is one ConfigError line."""
+    from deixis_runtime.config import coerce, flat_fields, replace
 
     from .training import TrainConfig
 
-    if args.schedule == "paper":
-        cfg = TrainConfig.paper(epochs=args.epochs or 10000, seed=args.seed)
-    else:
-        cfg = TrainConfig(seed=args.seed)
-        cfg = replace(cfg, epochs=args.epochs or cfg.epochs)
+    base = TrainConfig.paper(seed=args.seed) if args.schedule == "paper" else TrainConfig(seed=args.seed)
+    types = {name: tp for name, tp, _ in flat_fields(TrainConfig)}
+    overrides = {k[6:]: coerce(v, types[k[6:]], "--" + k[6:].replace("_", "-"))
+                 for k, v in vars(args).items() if k.startswith("train.")}
+    if args.epochs is not None:
+        overrides["epochs"] = args.epochs
     if args.lr is not None:
-        cfg = replace(cfg, lr=args.lr)
-    return cfg
+        overrides["lr"] = args.lr
+    return replace(base, **overrides)
 
 
 def _setup(quiet: bool) -> None:
@@ -130,8 +148,8 @@ def _train(args: argparse.Namespace) -> int:
     from .evaluation import fit_pointer
 
     _setup(args.quiet)
+    cfg = _train_config(args)  # a bad flag fails before minutes of loading
     frames, data_cfg = _load(args.data)
-    cfg = _train_config(args)
     start = time.perf_counter()
     pointer = fit_pointer(frames, cfg, progress=not args.quiet)
     seconds = time.perf_counter() - start
@@ -150,13 +168,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     from .report import check_targets, table
 
     _setup(args.quiet)
+    cfg = _train_config(args)
     frames, _ = _load(args.data)
     start = time.perf_counter()
     if args.weights:
         result = {"weights": args.weights, "all": score(Pointer.load(args.weights), frames, None, SplitConfig())}
     else:
         split = SplitConfig(folds=args.folds, seed=args.seed)
-        result = cross_validate(frames, split, _train_config(args), controls=not args.no_controls,
+        result = cross_validate(frames, split, cfg, controls=not args.no_controls,
                                 progress=not args.quiet)
         result["targets"] = check_targets(result)
     result["seconds"] = time.perf_counter() - start
