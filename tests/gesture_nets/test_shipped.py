@@ -1,7 +1,8 @@
 """The shipped weights on a held-out set generated here (new actors, angles, scenes): a floor, and silence.
 
-The floor is looser than the README's cross-validated figures (a dozen gestures is a small sample); it fails
-if the weights are missing, stale against the features, or no better than a constant guess (~45 deg).
+The floor is looser than the README's cross-validated figures (18 gestures is a small sample: on three such
+sets the edge hold median ranged 4.7-11.9 deg, the mean 12.8-17.4); it fails if the weights are missing,
+stale against the features, or clearly worse than the shipped recipe's (a constant guess is ~45 deg).
 """
 
 import numpy as np
@@ -31,7 +32,7 @@ def test_shipped_edge_net_meets_a_floor_on_held_out_hold_frames(pointer, small_s
     hold = frames.is_phase("hold") & frames.pointing
     angle, _ = pointer.edge_readout(frames.edges[hold])
     s = summary(angle, frames.angle_rad[hold])
-    assert s["median_deg"] < 25.0 and s["mean_deg"] < 30.0 and s["side_pct"] > 70.0, s
+    assert s["median_deg"] < 15.0 and s["mean_deg"] < 22.0 and s["side_pct"] > 75.0, s
 
 
 def test_shipped_flow_net_points_while_moving_and_stays_low_at_rest(pointer, small_set) -> None:
@@ -39,7 +40,7 @@ def test_shipped_flow_net_points_while_moving_and_stays_low_at_rest(pointer, sma
     moving = frames.is_phase("transport") & frames.pointing & frames.flow_valid & (frames.motion_px >= 2.0)
     angle, strength = pointer.flow_readout(frames.flow[moving])
     s = summary(angle, frames.angle_rad[moving])
-    assert s["median_deg"] < 40.0, s
+    assert s["median_deg"] < 25.0, s
     rest = frames.is_phase("rest", "none") & frames.flow_valid
     _, rest_strength = pointer.flow_readout(frames.flow[rest])
     assert rest_strength.mean() < 0.5 * strength.mean()
