@@ -79,13 +79,14 @@ def _train_args(p: argparse.ArgumentParser) -> None:
 
     from .training import TrainConfig
 
+    defaults, paper = TrainConfig(), TrainConfig.paper()
     p.add_argument("--schedule", choices=("early-stop", "paper"), default="early-stop",
-                   help="early-stop (Adam, validation split by gesture) or paper (online SGD, lr 0.05)")
-    p.add_argument("--epochs", type=int, default=None, help="max epochs (default 1500; paper 10000)")
-    p.add_argument("--lr", type=float, default=None, help="learning rate (default 3e-3; paper 0.05)")
+                   help=f"early-stop (Adam, validation split by gesture) or paper (online SGD, lr {paper.lr})")
+    p.add_argument("--epochs", type=int, default=None,
+                   help=f"max epochs (default {defaults.epochs}; paper {paper.epochs})")
+    p.add_argument("--lr", type=float, default=None, help=f"learning rate (default {defaults.lr}; paper {paper.lr})")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    defaults = TrainConfig()
     for name, _, f in flat_fields(TrainConfig):
         if name not in TRAIN_FLAGS:
             p.add_argument("--" + name.replace("_", "-"), dest=f"train.{name}", default=argparse.SUPPRESS,
