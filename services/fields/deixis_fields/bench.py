@@ -21,7 +21,8 @@ import numpy as np
 from .engine import NOISE_CHUNK_STEPS, ROWS, Engine
 from .protocol import Stimulus
 from .spec import ModelSpec
-from .torch_engine import TorchEngine, torch_device
+from .torch_engine import torch_device
+from .trial import make_engine
 
 GOAL_SINGLE = 25_000
 GOAL_BATCH = 250_000
@@ -36,10 +37,7 @@ def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, d
     """Best-of-`repeats` steps/s of an engine of `batch` trials (saccades on: the detector runs too)."""
     best = 0.0
     for r in range(repeats):
-        if device == "numpy":
-            eng = Engine(model, [r] * batch, dtype=dtype, first_saccade=False)
-        else:
-            eng = TorchEngine(model, [r] * batch, dtype=dtype, first_saccade=False, device=device)
+        eng = make_engine(model, [r] * batch, first_saccade=False, dtype=dtype, device=device)
         eng.set_stimuli(_stimuli())
         eng.step(NOISE_CHUNK_STEPS)
         t0 = time.perf_counter()

@@ -157,8 +157,9 @@ class TorchEngine(Engine):
         for j in range(m):
             f = torch.reciprocal(torch.exp(u * self.t_neg_beta) + 1.0)
             fs = f[:, s_sl]
-            if any_sacc or float(f[:, r_col].max()) >= on:
-                if self._detect_host(self.t + j + 1, f, fs, tagged):
+            r = f[:, r_col].cpu().numpy()  # the detector's one device -> host read of the step
+            if any_sacc or r.max() >= on:
+                if self._detect_host(self.t + j + 1, r, fs, tagged):
                     free = self._t(~self.in_sacc).to(self.tdtype)[:, None]
                 any_sacc = bool(self.in_sacc.any())
             self.t_integ += fs @ self.t_units
@@ -169,9 +170,8 @@ class TorchEngine(Engine):
             self._couplings(f, inp)
             u += (inp - u) * self.t_rate + block[:, k0 + j]
 
-    def _detect_host(self, t: int, f, fs, tagged: list) -> bool:
-        """Run the numpy detector on the host copies of f(r), f(s) and the integrator; True if anything changed."""
-        r = f[:, self.slices[self.saccade.node].start].cpu().numpy()
+    def _detect_host(self, t: int, r: np.ndarray, fs, tagged: list) -> bool:
+        """Run the numpy detector on f(r) (a host copy), f(s) and the integrator; True if anything changed."""
         start = (r >= self.saccade.onset) & ~self.in_sacc & ~self.done
         end = (r < self.saccade.offset) & self.in_sacc
         if not (start.any() or end.any()):

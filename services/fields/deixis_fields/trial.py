@@ -89,8 +89,8 @@ def run_protocol(model: ModelSpec, protocols: ProtocolSpec, name: str, trials: i
                        arrays["amplitude"], arrays["landing"], cond.t_max)
 
 
-def make_engine(model: ModelSpec, seeds: list[int], trials: list[int], saccade, first_saccade: bool,
-                dtype: type = np.float64, device: str = "numpy") -> Engine:
+def make_engine(model: ModelSpec, seeds: list[int], trials: list[int] | None = None, saccade=None,
+                first_saccade: bool = True, dtype: type = np.float64, device: str = "numpy") -> Engine:
     """The numpy engine, or the torch one on `device` (ValueError naming the problem if it cannot run)."""
     if device == "numpy":
         return Engine(model, seeds, trials, saccade, first_saccade, dtype=dtype)
