@@ -101,8 +101,8 @@ def _train_config(args: argparse.Namespace):
 
     base = TrainConfig.paper(seed=args.seed) if args.schedule == "paper" else TrainConfig(seed=args.seed)
     types = {name: tp for name, tp, _ in flat_fields(TrainConfig)}
-    overrides = {k[6:]: coerce(v, types[k[6:]], "--" + k[6:].replace("_", "-"))
-                 for k, v in vars(args).items() if k.startswith("train.")}
+    given = {k.removeprefix("train."): v for k, v in vars(args).items() if k.startswith("train.")}
+    overrides = {name: coerce(v, types[name], "--" + name.replace("_", "-")) for name, v in given.items()}
     if args.epochs is not None:
         overrides["epochs"] = args.epochs
     if args.lr is not None:
