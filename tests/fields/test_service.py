@@ -61,7 +61,11 @@ def test_lockstep_congruent_trial_saccades_to_the_ball_and_replays_identically(t
         assert all(a.stamp.seq == k and a.service == "fields" for k, a in enumerate(acks.messages))
         assert abs(sacc.angle_rad - BALL) < 0.2
         assert sacc.onset_step <= sacc.stamp.sim_time_s * 1000 + 0.5
-        assert acts.wait(30)[-1].samples == 301 and set(acts.messages[-1].fields) >= {"p", "ptr", "a", "s"}
+        # activations are newest-only (Zenoh may drop one under load): most frames' snapshots, in order
+        wait_for(lambda: len(acts.messages) >= 27 and acts.messages[-1].stamp.seq >= 27, 5, what="activations")
+        seqs = [a.stamp.seq for a in acts.messages]
+        assert seqs == sorted(set(seqs)), seqs
+        assert acts.messages[-1].samples == 301 and set(acts.messages[-1].fields) >= {"p", "ptr", "a", "s"}
     events, _, data = replay(record)
     assert data["seed"] == 5 and events[0].onset == sacc.onset_step
     assert events[0].landing == pytest.approx(sacc.angle_rad)

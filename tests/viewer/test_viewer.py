@@ -57,7 +57,7 @@ def test_history_keeps_a_fixed_height():
 def _feed(net, viewer) -> None:
     src = net.bus("source")
     cam, act, pt, sac = (src.publisher(t) for t in (CAMERA, ACTIVATION, POINTING, SACCADE))
-    wait_for(lambda: cam.matched and act.matched and pt.matched, 5, what="viewer subscriptions")
+    wait_for(lambda: cam.matched and act.matched and pt.matched and sac.matched, 5, what="viewer subscriptions")
     x = np.linspace(-math.pi, 0, 301)
     for i in range(40):
         stamp = Stamp(i, i / 30)
@@ -71,13 +71,22 @@ def _feed(net, viewer) -> None:
         pt.put(PointingEstimate(stamp=stamp, gesture=True, edge_angle_rad=-2.0, edge_strength=0.8,
                                 flow_angle_rad=-2.2, flow_strength=0.5))
     sac.put(SaccadeCommand(stamp=stamp, angle_rad=-2.09, onset_step=551))
-    key = ACTIVATION.key()
-    wait_for(lambda: viewer.bus.counters.get(key, "in") == 40 and viewer.inbox.empty() and viewer.logged >= 81,
-             90, what="the viewer to log the feed")  # generous: a loaded 2-core machine logs slowly
+    # camera frames and activations are newest-only topics (Zenoh may drop them under load, by design); pointing
+    # and the saccade are reliable and, on one link, arrive in order, so the saccade marks the end of the feed
+    counters = viewer.bus.counters
+
+    def drained() -> bool:
+        got = sum(counters.get(t.key(), "in") for t in (ACTIVATION, POINTING, SACCADE))
+        return (counters.get(SACCADE.key(), "in") == 1 and counters.get(POINTING.key(), "in") == 40
+                and counters.get(ACTIVATION.key(), "in") > 0 and viewer.inbox.empty() and viewer.logged > got)
+
+    try:
+        wait_for(drained, 90, what="the viewer to log the feed")  # generous: a loaded 2-core machine logs slowly
+    except TimeoutError as e:
+        raise TimeoutError(f"{e}: counters {counters.snapshot()}, inbox {viewer.inbox.qsize()}, logged "
+                           f"{viewer.logged}, run() failed: {viewer.failed!r}") from None
 
 
-@pytest.mark.browser
-@pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
 def _blue_pixels(png: bytes) -> int:
     import cv2
 
@@ -85,6 +94,8 @@ def _blue_pixels(png: bytes) -> int:
     return int((np.abs(img - np.array(BLUE)).max(axis=2) < 40).sum())
 
 
+@pytest.mark.browser
+@pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
 def test_web_viewer_shows_the_camera_in_a_real_browser(tmp_path: Path):
     import cv2
 
