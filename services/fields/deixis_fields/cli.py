@@ -5,6 +5,7 @@
     deixis fields simulate --model paper --protocol congruent --plot fig2.png
     deixis fields simulate --model paper --protocol object --trials 10000 --batch 10000 --device cuda
     deixis fields simulate --model paper --inputs recorded.json --seed 3
+    deixis fields sweep --objects=-5*pi/6,-2*pi/3,-pi/3 --pointing=none,-2*pi/3,-pi/6 --trials 100 --plot s.png
     deixis fields params get            # the running service's parameters, over the bus
     deixis fields params set c_pa 5.5
 """
@@ -55,15 +56,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if not args.protocol:
             raise SpecError(f"--protocol is required (one of: {', '.join(protocols.names)})")
         cond = protocols.condition(args.protocol)
-        if args.trials < 1:
-            raise SpecError("--trials must be >= 1")
-        if args.device != "numpy":
-            from .torch_engine import torch_device
-
-            try:
-                torch_device(args.device, args.torch_threads)
-            except ValueError as exc:
-                raise SpecError(f"--device: {exc}") from exc
+        _check_run(args)
     except SpecError as exc:
         sys.stderr.write(f"deixis fields simulate: {exc}\n")
         return 2
@@ -82,6 +75,52 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         summary["plot"] = str(args.plot)
     print(json.dumps(_clean(summary)) if args.json else format_text(summary))
     return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import format_grid, parse_positions, plot_grid, run_sweep, sweep_protocols, to_json
+
+    try:
+        model, protocols = _model(args)
+        space = model.resolve()["space"]
+        objects = parse_positions(args.objects, "--objects", space["min"], space["max"])
+        pointings = parse_positions(args.pointing, "--pointing", space["min"], space["max"])
+        sweep_protocols(protocols, args.template, objects, pointings)  # a bad template fails before any trial
+        _check_run(args)
+    except SpecError as exc:
+        sys.stderr.write(f"deixis fields sweep: {exc}\n")
+        return 2
+    from tqdm import tqdm
+
+    total = args.trials * len(objects) * len(pointings)
+    with tqdm(total=total, unit="trial", file=sys.stderr, disable=args.no_progress or None) as bar:
+        cells = run_sweep(model, protocols, objects, pointings, args.trials, args.seed, args.template,
+                          batch=args.batch, device=args.device, progress=bar.update)
+    out: dict[str, Any] = {"model": model.name, "template": args.template, "trials": args.trials,
+                           "seed": args.seed, "objects": objects, "pointing": pointings, "cells": to_json(cells)}
+    if args.plot:
+        plot_grid(cells, objects, pointings, args.plot,
+                  f"{model.name}, template {args.template}: {args.trials} trials a cell, seed {args.seed}")
+        out["plot"] = str(args.plot)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{model.name} sweep from {args.template!r}: {args.trials} trials a cell, seed {args.seed}\n"
+              + format_grid(cells, objects, pointings))
+    return 0
+
+
+def _check_run(args: argparse.Namespace) -> None:
+    """The settings every batch run shares: a trial count and a device that can run."""
+    if args.trials < 1:
+        raise SpecError("--trials must be >= 1")
+    if args.device != "numpy":
+        from .torch_engine import torch_device
+
+        try:
+            torch_device(args.device, args.torch_threads)
+        except ValueError as exc:
+            raise SpecError(f"--device: {exc}") from exc
 
 
 def _replay(args: argparse.Namespace, model: ModelSpec, protocols: ProtocolSpec) -> int:
@@ -132,27 +171,27 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: Any) -> None:
-    """Add `deixis fields simulate | params get | params set NAME VALUE`."""
-    p = subparsers.add_parser("fields", help="the dynamic field model: simulate trials, live parameters")
+    """Add `deixis fields simulate | sweep | params get | params set NAME VALUE`."""
+    p = subparsers.add_parser("fields", help="the dynamic field model: simulate trials, sweep positions, "
+                                             "live parameters")
     sub = p.add_subparsers(dest="fields_command", required=True)
     s = sub.add_parser("simulate", help="run a protocol over many noisy trials and print the distributions")
-    s.add_argument("--model", default="paper", help="a shipped model (iowa, paper) or a model file")
     s.add_argument("--protocol", default=None, help="condition name in the protocol file")
-    s.add_argument("--protocol-file", default=None, help="protocol file (default: the model's own)")
-    s.add_argument("--age", default=None, help="model variant: IOWA age in months (5, 7, 10)")
-    s.add_argument("--trials", type=int, default=300)
-    s.add_argument("--seed", type=int, default=None, help="trial k uses noise default_rng([seed, k]); default 0")
-    s.add_argument("--batch", type=int, default=500, help="trials integrated together")
-    s.add_argument("--device", default="numpy",
-                   help="numpy (default), or a torch device: cpu, cuda, cuda:N (same noise, same trials)")
-    s.add_argument("--torch-threads", type=int, default=1,
-                   help="torch's CPU threads for --device cpu (1: fastest for these small per-step tensors)")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a model parameter")
+    _trial_args(s, trials=300)
     s.add_argument("--inputs", default=None, help="replay a recorded-inputs JSON file (the service's record)")
     s.add_argument("--plot", default=None, help="draw Figure 2 for trial 0 into this PNG")
-    s.add_argument("--json", action="store_true", help="print one JSON object")
-    s.add_argument("--no-progress", action="store_true")
     s.set_defaults(func=_simulate_entry)
+    w = sub.add_parser("sweep", help="move the object and the pointed place over a grid; onsets and landings")
+    w.add_argument("--objects", default="-5*pi/6,-2*pi/3,-pi/3,-pi/6",
+                   help="object positions, comma-separated (rad for `paper`; expressions of pi; none: no object); "
+                        "write --objects=-2*pi/3,... (with '=': a value that starts with '-')")
+    w.add_argument("--pointing", default="none,-5*pi/6,-2*pi/3,-pi/2,-pi/3,-pi/6",
+                   help="pointed places, comma-separated (none: nobody points); --pointing=none,-pi/6,...")
+    w.add_argument("--template", default="congruent",
+                   help="protocol whose object and edge/flow stimuli are moved (their timing is kept)")
+    _trial_args(w, trials=100)
+    w.add_argument("--plot", default=None, help="draw the two grids (onset median, share to the object) as PNG")
+    w.set_defaults(func=_sweep_entry)
     pp = sub.add_parser("params", help="get or set the running fields service's parameters over the bus")
     psub = pp.add_subparsers(dest="params_command", required=True)
     pg = psub.add_parser("get", help="print every parameter and whether it may change live")
@@ -164,6 +203,27 @@ def register(subparsers: Any) -> None:
         q.add_argument("--prefix", default="deixis")
         q.add_argument("--timeout-s", type=float, default=3.0)
     pp.set_defaults(func=cmd_params)
+
+
+def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
+    p.add_argument("--model", default="paper", help="a shipped model (iowa, paper) or a model file")
+    p.add_argument("--protocol-file", default=None, help="protocol file (default: the model's own)")
+    p.add_argument("--age", default=None, help="model variant: IOWA age in months (5, 7, 10)")
+    p.add_argument("--trials", type=int, default=trials)
+    p.add_argument("--seed", type=int, default=None, help="trial k uses noise default_rng([seed, k]); default 0")
+    p.add_argument("--batch", type=int, default=500, help="trials integrated together")
+    p.add_argument("--device", default="numpy",
+                   help="numpy (default), or a torch device: cpu, cuda, cuda:N (same noise, same trials)")
+    p.add_argument("--torch-threads", type=int, default=1,
+                   help="torch's CPU threads for --device cpu (1: fastest for these small per-step tensors)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a model parameter")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def _sweep_entry(args: argparse.Namespace) -> int:
+    args.seed = 0 if args.seed is None else args.seed
+    return cmd_sweep(args)
 
 
 def _simulate_entry(args: argparse.Namespace) -> int:
