@@ -5,7 +5,7 @@
     deixis fields simulate --model paper --protocol congruent --plot fig2.png
     deixis fields simulate --model paper --protocol object --trials 10000 --batch 10000 --device cuda
     deixis fields simulate --model paper --inputs recorded.json --seed 3
-    deixis fields sweep --objects=-5*pi/6,-2*pi/3,-pi/3 --pointing=none,-2*pi/3,-pi/6 --trials 100 --plot s.png
+    deixis fields sweep --objects='-5*pi/6,-2*pi/3,-pi/3' --pointing='none,-2*pi/3,-pi/6' --trials 100 --plot s.png
     deixis fields params get            # the running service's parameters, over the bus
     deixis fields params set c_pa 5.5
 """
