@@ -1,4 +1,5 @@
-"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs), and the live params.
+"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs), sweep the positions, and
+the live params.
 
     deixis fields simulate --model iowa --age 7 --protocol none --trials 200
     deixis fields simulate --model paper --protocol incongruent --trials 300 --seed 1 --json
