@@ -74,10 +74,10 @@ def sweep_protocols(protocols: ProtocolSpec, template: str, objects: list[float 
         for ptr in pointings:
             moved = []
             for s in stimuli:
-                pos = obj if s["input"] == "object" else ptr if s["input"] in POINTING_INPUTS else s.get("position")
-                if s["input"] in ("object", *POINTING_INPUTS) and pos is None:
-                    continue
-                moved.append({**s, "position": pos} if pos is not None else dict(s))
+                if s["input"] != "object" and s["input"] not in POINTING_INPUTS:
+                    moved.append(dict(s))  # e.g. the gaze-change drive: kept as it is
+                elif (pos := obj if s["input"] == "object" else ptr) is not None:
+                    moved.append({**s, "position": pos})
             scoring = dict(table.get("scoring", {}))
             scoring.pop("competitor", None)
             scoring["target"] = obj if obj is not None else ptr if ptr is not None else 0.0
@@ -109,14 +109,12 @@ def _cell(obj: float | None, ptr: float | None, onset: np.ndarray, landing: np.n
     n, sacc = onset.size, onset >= 0
     land = landing[sacc]
 
-    def near(place: float | None) -> np.ndarray:
-        return np.zeros(land.size, bool) if place is None else np.abs(land - place) <= tol
+    def distance(place: float | None) -> np.ndarray:
+        return np.full(land.size, np.inf) if place is None else np.abs(land - place)
 
-    at_obj, at_ptr = near(obj), near(ptr)
-    both = at_obj & at_ptr  # places within the tolerance of each other: the nearer one takes it
-    if obj is not None and ptr is not None:
-        closer_obj = np.abs(land - obj) <= np.abs(land - ptr)
-        at_obj, at_ptr = at_obj & (~both | closer_obj), at_ptr & (~both | ~closer_obj)
+    # a landing within the tolerance of both places goes to the nearer one (the object on a tie: congruent)
+    d_obj, d_ptr = distance(obj), distance(ptr)
+    at_obj, at_ptr = (d_obj <= tol) & (d_obj <= d_ptr), (d_ptr <= tol) & (d_ptr < d_obj)
     on = onset[sacc].astype(float)
     lo, hi = median_ci(on)
     return Cell(obj, ptr, n, int(sacc.sum()), float(np.median(on)) if on.size else math.nan, (lo, hi),
