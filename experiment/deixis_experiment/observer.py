@@ -126,7 +126,7 @@ class Observer:
     def add(self, msg: Message) -> None:
         with self._lock:
             if isinstance(msg, SaccadeCommand):
-                self._get(msg.trial).saccades.append(msg)
+                self._get(msg.stamp.trial).saccades.append(msg)
                 return
             seq = msg.stamp.seq  # type: ignore[attr-defined]
             if isinstance(msg, SceneTruth):

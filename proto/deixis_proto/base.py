@@ -13,23 +13,40 @@ from typing import ClassVar
 
 import msgspec
 
+MAX_SIM_TIME_S = 1.0e7  # about 116 days of sim time: beyond it a stamp is an error, not a time
+
 
 class Stamp(msgspec.Struct, frozen=True):
-    """Which camera frame a message derives from: the frame's sequence number and its sim time."""
+    """Which camera frame a message derives from: its trial, its sequence number within it, and its sim time.
+
+    Why a trial id beside seq: "seq went back to 0" is not a trial boundary a stage can trust (a missed frame 0,
+    a reordering, a resend all look like one), so every stage keys its state on (trial, seq) and drops what
+    belongs to another trial. A source with one endless stream (a camera) keeps trial 0.
+    """
 
     seq: int
     sim_time_s: float
+    trial: int = 0
 
     def __post_init__(self) -> None:
         if self.seq < 0:
             raise ValueError("seq must be >= 0")
+        if self.trial < 0:
+            raise ValueError("trial must be >= 0")
         finite("sim_time_s", self.sim_time_s)
+        if abs(self.sim_time_s) > MAX_SIM_TIME_S:
+            raise ValueError(f"sim_time_s must lie within +-{MAX_SIM_TIME_S:g} s, got {self.sim_time_s!r}")
+
+    @property
+    def key(self) -> tuple[int, int]:
+        """(trial, seq): the order of frames across trials."""
+        return (self.trial, self.seq)
 
 
 class Message(msgspec.Struct, kw_only=True):
     """A versioned message. Subclasses set VERSION and declare their fields; `v` travels on the wire."""
 
-    VERSION: ClassVar[int] = 1
+    VERSION: ClassVar[int] = 2
     v: int = 0
 
     def __post_init__(self) -> None:

@@ -86,13 +86,18 @@ class SceneTruth(Message):
 
 
 class DetectedObject(msgspec.Struct, frozen=True):
-    """One colour blob: its angle around the image centre, its centroid and area."""
+    """One colour blob: its angle and distance around the image centre, its centroid and area.
+
+    `distance_px` is in pixels of the frame it was seen in; with `angle_rad` it places the object in the image,
+    so motor control can aim at the object itself rather than at a fixed-radius semicircle.
+    """
 
     name: str
     angle_rad: float
     px: tuple[float, float]
     area_px: float
     above_midline: bool = False
+    distance_px: float = 0.0
 
 
 class Objects(Message):
@@ -108,6 +113,9 @@ class Objects(Message):
             finite(f"objects[{i}].area_px", o.area_px)
             if o.area_px < 0:
                 raise ValueError(f"objects[{i}].area_px must be >= 0")
+            finite(f"objects[{i}].distance_px", o.distance_px)
+            if o.distance_px < 0:
+                raise ValueError(f"objects[{i}].distance_px must be >= 0")
 
 
 class EdgeFeatures(Message):
@@ -181,12 +189,14 @@ class FieldActivation(Message):
 
 
 class SaccadeCommand(Message):
-    """Where to look: an angle in ]-pi, 0[ on the image semicircle, decided at model step `onset_step`."""
+    """Where to look: an angle in ]-pi, 0[ around the image centre, decided at model step `onset_step`.
+
+    The trial it belongs to is `stamp.trial` (the frame it was decided on); there is no second trial count.
+    """
 
     stamp: Stamp
     angle_rad: float
     onset_step: int
-    trial: int = 0
 
     def check(self) -> None:
         finite("angle_rad", self.angle_rad)

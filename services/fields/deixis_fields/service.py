@@ -125,8 +125,7 @@ class FieldsService(Service):
         for ev in out.saccades:
             self.saccades += 1
             self.log.info("saccade: onset step %d, angle %.3f rad (trial %d)", ev.onset, ev.landing, out.trial)
-            self.sacc_out.put(SaccadeCommand(stamp=out.stamp, angle_rad=ev.landing, onset_step=ev.onset,
-                                             trial=out.trial))
+            self.sacc_out.put(SaccadeCommand(stamp=out.stamp, angle_rad=ev.landing, onset_step=ev.onset))
         eng = self.driver.trial.engine
         for step, act in out.snapshots:
             self.act_out.put(FieldActivation(

@@ -234,7 +234,7 @@ class ViewerService(Service):
 
     def _saccade(self, m: SaccadeCommand) -> None:
         self._time(m, m.onset_step)
-        self.rec.log("events", rr.TextLog(f"saccade to {m.angle_rad:.3f} rad at step {m.onset_step} (trial {m.trial})"))
+        self.rec.log("events", rr.TextLog(f"saccade to {m.angle_rad:.3f} rad at step {m.onset_step} (trial {m.stamp.trial})"))
 
     def _gaze(self, m: EyeState) -> None:
         self._time(m)
