@@ -88,8 +88,9 @@ class SceneTruth(Message):
 class DetectedObject(msgspec.Struct, frozen=True):
     """One colour blob: its angle and distance around the image centre, its centroid and area.
 
-    `distance_px` is in pixels of the frame it was seen in; with `angle_rad` it places the object in the image,
-    so motor control can aim at the object itself rather than at a fixed-radius semicircle.
+    `distance_px` is in pixels of the frame it was seen in (None: the producer does not say); with `angle_rad`
+    it places the object in the image, so motor control can aim at the object itself rather than at a
+    fixed-radius semicircle, and the fields can tell a foveated object (whose angle is noise) from one to look at.
     """
 
     name: str
@@ -97,7 +98,7 @@ class DetectedObject(msgspec.Struct, frozen=True):
     px: tuple[float, float]
     area_px: float
     above_midline: bool = False
-    distance_px: float = 0.0
+    distance_px: float | None = None
 
 
 class Objects(Message):
@@ -114,7 +115,7 @@ class Objects(Message):
             if o.area_px < 0:
                 raise ValueError(f"objects[{i}].area_px must be >= 0")
             finite(f"objects[{i}].distance_px", o.distance_px)
-            if o.distance_px < 0:
+            if o.distance_px is not None and o.distance_px < 0:
                 raise ValueError(f"objects[{i}].distance_px must be >= 0")
 
 
