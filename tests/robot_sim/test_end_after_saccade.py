@@ -24,6 +24,9 @@ def test_trial_ends_after_the_first_saccade_and_the_next_starts_at_seq_0():
         with running(RobotSimService, net.bus("robot_sim"), clock="lockstep", scenario="object", trials=2,
                      duration_s=1.0, end_after_saccade_s=0.1) as svc:
             wait_for(lambda: svc._thread is None or not svc._thread.is_alive(), 60, what="both trials")
-        seqs = [t.stamp.seq for t in truths.wait(14, 10)]
+        got = truths.wait(14, 10)
+        # a frame resent before the fields' subscription was live repeats its stamp: count each frame once
+        seqs = [t.stamp.seq for i, t in enumerate(got) if i == 0 or got[i - 1].stamp.key != t.stamp.key]
         # frames 0..3, the saccade applied after frame 3, 3 more frames (0.1 s at 30 fps), then frame 7 ends it
         assert seqs == [*range(7), *range(7)], seqs
+        assert [t.stamp.trial for t in got] == sorted(t.stamp.trial for t in got) and got[-1].stamp.trial == 1

@@ -1,15 +1,18 @@
 """robot_sim's thin shell: the Simulation on the bus, with a real-time and a lock-step clock.
 
-Publishes, once per frame and all stamped Stamp(seq, sim_time_s) with seq from 0 in each trial:
+Publishes, once per frame and all stamped Stamp(seq, sim_time_s, trial) with seq from 0 in each trial and
+trial the service's trial counter (0, 1, ... in the order run):
 CAMERA (CameraFrame rgb8), GAZE (EyeState), TRUTH (SceneTruth). Takes SACCADE (SaccadeCommand) and hands
 each to the motor control, which validates it before any actuator moves (rejections are counted and logged).
 
 Clocks. `realtime`: a frame every 1/fps of wall time. `lockstep`: frame N+1 is rendered only after a StepAck
-(ACK) with stamp.seq == N arrived (from `ack_service`, any service if empty); without one within
+(ACK) with stamp.key == (trial, N) arrived (from `ack_service`, any service if empty); without one within
 `lockstep_timeout_s`, frame N is published again (same stamp) and the resend is logged. Saccade commands that
 arrive before the ack of frame N are applied at frame N's sim time, so a lock-step run is deterministic as long
-as the fields service publishes a saccade before its ack of the same frame. A command stamped with a seq
-later than the last frame sent belongs to another trial and is dropped.
+as the fields service publishes a saccade before its ack of the same frame. A command of another trial
+(stamp.trial != trial) or stamped with a seq later than the last frame sent is stale: dropped before the motor
+sees it, counted (`stale_saccades` in info(), `skipped` on the saccade key) and logged at most once per
+period, since a restarted fields service or a burst at a trial boundary can send hundreds.
 
 Trials end after `max_frames` (0: the scenario's `duration_s`, or `duration_s` here); `trials` of them run
 (0: forever), each reset with seed + trial index. Rendering happens in run()'s thread, never in a callback.
@@ -121,8 +124,9 @@ class RobotSimService(Service):
         self.trial = 0
         self.seq = -1
         self.resends = 0
+        self.stale = 0
         self._saccades: queue.Queue[SaccadeCommand] = queue.Queue()
-        self._acked = -1
+        self._acked: tuple[int, int] | None = None
         self._ack_cond = threading.Condition()
         self._sim: Simulation | None = None
         self._saccade_frame: int | None = None
@@ -163,15 +167,15 @@ class RobotSimService(Service):
         if cfg.ack_service and ack.service != cfg.ack_service:
             return
         with self._ack_cond:
-            if ack.stamp.seq == self.seq:
-                self._acked = ack.stamp.seq
+            if ack.stamp.key == (self.trial, self.seq):
+                self._acked = ack.stamp.key
                 self._ack_cond.notify_all()
 
     def info(self) -> dict[str, Any]:
         out = super().info()
         sim = self._sim
-        out.update(trial=self.trial, seq=self.seq, resends=self.resends, scenario=self.scenario.name,
-                   clock=self.config.clock, saccades=dict(sim.motor.counts) if sim else {})  # type: ignore[attr-defined]
+        out.update(trial=self.trial, seq=self.seq, resends=self.resends, stale_saccades=self.stale,
+                   scenario=self.scenario.name, clock=self.config.clock, saccades=dict(sim.motor.counts) if sim else {})  # type: ignore[attr-defined]
         return out
 
     def run(self) -> None:
@@ -183,7 +187,8 @@ class RobotSimService(Service):
         try:
             while not self.stopping.is_set() and (cfg.trials == 0 or self.trial < cfg.trials):
                 self._run_trial(sim, base_seed + self.trial, n_frames)
-                self.trial += 1
+                with self._ack_cond:
+                    self.trial += 1
         finally:
             sim.close()
 
@@ -208,7 +213,7 @@ class RobotSimService(Service):
                 if delay > 0 and self.stopping.wait(delay):
                     return
             with self._ack_cond:
-                self.seq, self._acked = n, -1
+                self.seq, self._acked = n, None
             self._publish(sim, n)
             if cfg.clock == "lockstep" and not self._await_ack(sim, n):
                 return
@@ -217,7 +222,7 @@ class RobotSimService(Service):
                 sim.advance(1.0 / cfg.fps)
 
     def _publish(self, sim: Simulation, n: int) -> None:
-        stamp = Stamp(n, sim.sim_time_s)
+        stamp = Stamp(n, sim.sim_time_s, self.trial)
         img = sim.render()
         self.cam_out.put(CameraFrame(stamp=stamp, width=sim.width, height=sim.height, encoding="rgb8",
                                      data=img.tobytes()))
@@ -227,10 +232,11 @@ class RobotSimService(Service):
 
     def _await_ack(self, sim: Simulation, n: int) -> bool:
         cfg: RobotSimConfig = self.config  # type: ignore[assignment]
+        want = (self.trial, n)
         while not self.stopping.is_set():
             with self._ack_cond:
-                if self._ack_cond.wait_for(lambda: self._acked == n or self.stopping.is_set(),
-                                           cfg.lockstep_timeout_s) and self._acked == n:
+                if self._ack_cond.wait_for(lambda: self._acked == want or self.stopping.is_set(),
+                                           cfg.lockstep_timeout_s) and self._acked == want:
                     return True
             if self.stopping.is_set():
                 break
@@ -251,8 +257,8 @@ class RobotSimService(Service):
                 cmd = self._saccades.get_nowait()
             except queue.Empty:
                 return
-            if not apply or cmd.stamp.seq > self.seq:
-                self.log.info("dropped a saccade stamped seq %d: not of this trial", cmd.stamp.seq)
+            if not apply or cmd.stamp.trial != self.trial or cmd.stamp.seq > self.seq:
+                self._drop_stale(cmd)
                 continue
             result = sim.command_saccade(cmd.angle_rad)
             if result.accepted and self._saccade_frame is None:
@@ -264,3 +270,11 @@ class RobotSimService(Service):
                 self.bus.counters.add(self.bus.key(SACCADE), "rejected")
                 self.bus.rejections.warning(f"saccade:{result.reason}",
                                             f"saccade {cmd.angle_rad!r} rejected: {result.reason}")
+
+    def _drop_stale(self, cmd: SaccadeCommand) -> None:
+        """Count a command of another trial (or of a frame not sent yet); one log line per period at most."""
+        self.stale += 1
+        self.bus.counters.add(self.bus.key(SACCADE), "skipped")
+        self.bus.rejections.warning(
+            "saccade:stale", f"dropped stale saccades (latest stamped trial {cmd.stamp.trial} seq {cmd.stamp.seq}; "
+                             f"now trial {self.trial} seq {self.seq}; {self.stale} in all)")
