@@ -33,12 +33,15 @@ def test_blue_disc_gives_its_angle(x: float, y: float) -> None:
     assert -math.pi < obj.angle_rad < 0 and not obj.above_midline
     assert abs(obj.angle_rad - want) < 0.01
     assert math.dist(obj.px, (x, y)) < 0.5
+    assert obj.distance_px == pytest.approx(math.hypot(obj.px[0] - (W - 1) / 2, obj.px[1] - (H - 1) / 2))
+    assert abs(obj.distance_px - math.hypot(x - (W - 1) / 2, y - (H - 1) / 2)) < 0.5
     assert abs(obj.area_px - math.pi * 9.5**2) < 0.1 * math.pi * 9.5**2  # anti-aliased rim: r + 0.5
 
 
 def test_straight_down_is_minus_half_pi() -> None:
     (obj,) = detect_objects(scene(((W - 1) / 2, 200, 8, BLUE)))
     assert abs(obj.angle_rad + math.pi / 2) < 0.005
+    assert abs(obj.distance_px - (200 - (H - 1) / 2)) < 0.3
 
 
 def test_above_midline_is_flagged_not_folded() -> None:

@@ -9,7 +9,8 @@ would place it where it is not; the consumer decides what to do with it.
 
 Pipeline per named object: RGB -> HSV, inRange over its colour ranges, a morphological opening (drops specks of
 sensor noise) and closing (fills highlights on a shaded ball), then connected components; the `max_blobs`
-largest blobs of at least `min_area_px` pixels are reported, largest first, each with its centroid and area.
+largest blobs of at least `min_area_px` pixels are reported, largest first, each with its centroid, area and
+distance from the image centre.
 """
 
 from __future__ import annotations
@@ -58,6 +59,12 @@ def image_angle(x_px: float, y_px: float, width: int, height: int) -> tuple[floa
     return math.atan2(dy_up, dx), dy_up >= 0.0
 
 
+def centre_distance(x_px: float, y_px: float, width: int, height: int) -> float:
+    """Distance in pixels of the frame from the image centre ((W - 1) / 2, (H - 1) / 2): with the angle it places
+    the object in the image, so motor control can aim at the object itself, not at a fixed-radius semicircle."""
+    return math.hypot(x_px - (width - 1) / 2.0, y_px - (height - 1) / 2.0)
+
+
 def object_mask(rgb: np.ndarray, ranges: list[ColourRange], p: PerceptionParams) -> np.ndarray:
     """The cleaned uint8 mask (0 / 255) of the pixels matching any of `ranges`."""
     hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
@@ -82,7 +89,7 @@ def detect_objects(rgb: np.ndarray, p: PerceptionParams | None = None) -> list[D
             cx, cy = float(centroids[i, 0]), float(centroids[i, 1])
             angle, above = image_angle(cx, cy, width, height)
             found.append(DetectedObject(name=name, angle_rad=angle, px=(cx, cy), area_px=float(area),
-                                        above_midline=above))
+                                        above_midline=above, distance_px=centre_distance(cx, cy, width, height)))
     return found
 
 
