@@ -1,4 +1,4 @@
-"""The service's integration rules without a bus: holding, timeouts, new trials, bad stamps."""
+"""The service's integration rules without a bus: holding, timeouts, trials by id, bad stamps."""
 
 import math
 
@@ -18,8 +18,8 @@ class Clock:
         return self.now
 
 
-def msgs(seq, t=None, gesture=False):
-    stamp = Stamp(seq=seq, sim_time_s=seq / 30 if t is None else t)
+def msgs(seq, t=None, gesture=False, trial=0):
+    stamp = Stamp(seq=seq, sim_time_s=seq / 30 if t is None else t, trial=trial)
     return (Objects(stamp=stamp, objects=[DetectedObject("cup", 0.0, (0, 0), 5.0),
                                            DetectedObject("ball", BALL, (0, 0), 9.0)]),
             PointingEstimate(stamp=stamp, gesture=gesture, edge_angle_rad=-0.5 if gesture else None))
@@ -57,7 +57,7 @@ def test_a_missing_input_times_out_with_the_held_value():
     assert out.timed_out and d.trial.inputs()["edge"] == (-0.5, 1.0)  # held from frame 0
 
 
-def test_new_trial_on_seq_zero_and_on_time_going_backwards_and_late_messages_dropped():
+def test_a_new_trial_id_resets_and_an_old_trial_is_dropped_and_counted_not_seq_going_back():
     d = driver(seed=4)
     for seq in range(3):
         for m in msgs(seq):
@@ -65,11 +65,26 @@ def test_new_trial_on_seq_zero_and_on_time_going_backwards_and_late_messages_dro
         d.process(d.ready()[0])
     d.offer(msgs(2)[1])  # late duplicate of a processed frame
     assert d.dropped == 1 and d.ready() == []
-    for m in msgs(0):
+    for m in msgs(5, trial=1):  # trial 1 whose frames 0..4 were missed: still a new trial
         d.offer(m)
     out = d.process(d.ready()[0])
-    assert out.new_trial and out.trial == 1 and out.model_step == 0
+    assert out.new_trial and out.trial == 1 and out.model_step == round(5 / 30 * 1000)
     assert d.trial.engine.trial_ids[0] == 1 and d.trial.seed == 4
+    for m in msgs(3):  # trial 0 again: stale, counted, never processed
+        d.offer(m)
+    assert d.stale_trial == 2 and d.ready() == []
+    for m in msgs(6, trial=1):
+        d.offer(m)
+    out = d.process(d.ready()[0])
+    assert not out.new_trial and out.trial == 1
+
+
+def test_pending_frames_run_in_trial_then_seq_order():
+    d = driver()
+    for m in (*msgs(0, trial=1), *msgs(7)):
+        d.offer(m)
+    first, second = d.ready()
+    assert (first.stamp.key, second.stamp.key) == ((0, 7), (1, 0))
 
 
 def test_a_jump_in_sim_time_is_bounded():

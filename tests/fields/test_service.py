@@ -24,8 +24,8 @@ from deixis_runtime.testing import Recorder, loopback, running, wait_for
 BALL = -2 * math.pi / 3
 
 
-def frame(seq, pointing=True):
-    stamp = Stamp(seq=seq, sim_time_s=seq / 30)
+def frame(seq, pointing=True, trial=0):
+    stamp = Stamp(seq=seq, sim_time_s=seq / 30, trial=trial)
     objects = Objects(stamp=stamp, objects=[DetectedObject("ball", BALL, (100.0, 200.0), 300.0)])
     if pointing and seq >= 3:
         point = PointingEstimate(stamp=stamp, gesture=True, edge_angle_rad=BALL, edge_strength=1.0,
@@ -35,13 +35,13 @@ def frame(seq, pointing=True):
     return objects, point
 
 
-def drive(net, frames, pointing=True, first=0, send_pointing=True):
+def drive(net, frames, pointing=True, first=0, send_pointing=True, trial=0):
     bus = net.bus("driver")
     acks = Recorder(bus, ACK)
     obj_pub, pt_pub = bus.publisher(OBJECTS), bus.publisher(POINTING)
     wait_for(lambda: obj_pub.matched and pt_pub.matched, 5, what="fields subscribed")
     for seq in range(first, first + frames):
-        objects, point = frame(seq, pointing)
+        objects, point = frame(seq, pointing, trial)
         n = len(acks.messages)
         obj_pub.put(objects)
         if send_pointing:
@@ -78,12 +78,18 @@ def test_a_missing_input_times_out_and_the_object_scenario_goes_on():
         assert svc.timeouts == 5
 
 
-def test_seq_zero_starts_a_new_trial():
+def test_a_new_trial_id_starts_a_new_trial_and_an_old_one_is_counted():
     with loopback() as net, running(FieldsService, net.bus("fields")) as svc:
         drive(net, 4)
-        acks = drive(net, 2, first=0)
+        acks = drive(net, 2, first=0, trial=1)
         assert [a.model_step for a in acks.messages] == [0, 33]
+        assert [a.stamp.trial for a in acks.messages] == [1, 1]
         assert svc.driver.trial_no == 1
+        bus = net.bus("late")
+        pub = bus.publisher(OBJECTS)
+        wait_for(lambda: pub.matched, 5, what="fields subscribed")
+        pub.put(frame(9, trial=0)[0])
+        wait_for(lambda: svc.info()["stale_trial"] == 1, 5, what="the stale input counted")
 
 
 def test_params_get_and_set_over_the_bus(capsys):

@@ -116,22 +116,26 @@ class FlowTracker:
         self.params = params or FeatureParams()
         self._prev: np.ndarray | None = None
         self._prev_seq: int | None = None
+        self._prev_trial = 0
         self._shape: tuple[int, ...] | None = None
         self.last_displacements: np.ndarray | None = None
 
     def reset(self) -> None:
         self._prev, self._prev_seq, self._shape, self.last_displacements = None, None, None, None
 
-    def update(self, rgb: np.ndarray, seq: int) -> np.ndarray | None:
-        """The 392 flow features from the previous frame to this one, or None when there is no previous one."""
+    def update(self, rgb: np.ndarray, seq: int, trial: int = 0) -> np.ndarray | None:
+        """The 392 flow features from the previous frame to this one, or None when there is no previous one.
+
+        The previous frame must be frame seq - 1 of the same trial: flow across a trial boundary is no motion.
+        """
         rgb = check_rgb(rgb)
         if isinstance(seq, bool) or not isinstance(seq, int | np.integer) or seq < 0:
             raise ValueError(f"seq must be an integer >= 0, got {seq!r}")
         cur = grey_crop(rgb, self.params)
         follows = (self._prev is not None and self._prev_seq is not None and seq == self._prev_seq + 1
-                   and rgb.shape == self._shape)
+                   and trial == self._prev_trial and rgb.shape == self._shape)
         prev = self._prev
-        self._prev, self._prev_seq, self._shape = cur, int(seq), rgb.shape
+        self._prev, self._prev_seq, self._prev_trial, self._shape = cur, int(seq), trial, rgb.shape
         if not follows or prev is None:
             self.last_displacements = None
             return None

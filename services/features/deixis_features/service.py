@@ -89,7 +89,7 @@ class FeaturesService(FrameService):
     def answer(self, frame: CameraFrame, rgb: np.ndarray) -> None:
         """Edges, and flow or an explicit "no flow" (first frame, after a gap)."""
         edges = edge_features(rgb, self.params)
-        flow = self.tracker.update(rgb, frame.stamp.seq)
+        flow = self.tracker.update(rgb, frame.stamp.seq, frame.stamp.trial)
         self.edges_out.put(EdgeFeatures(stamp=frame.stamp, values=edges.tolist()))
         if flow is None:
             self.flow_out.put(FlowFeatures(stamp=frame.stamp, valid=False))

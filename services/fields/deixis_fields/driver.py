@@ -11,8 +11,12 @@ Rules:
   message of frame N arrived, frame N is processed with what arrived, the missing input keeping its held
   value; so the `object` scenario never stalls on a silent gesture stage. Frames are processed in order; a
   message for a frame already processed is dropped (and counted).
-* New trial: a frame whose `seq` is 0 after the first frame, or whose seq or step goes backwards, resets the
-  model to step 0 at rest with noise `default_rng([seed, trial])`, the trial counter counting from 0.
+* Trials: frames are keyed on `(stamp.trial, stamp.seq)` and processed in that order. A frame of a later trial
+  than the current one resets the model to step 0 at rest with noise `default_rng([seed, stamp.trial])`; an
+  input of an earlier trial is dropped and counted (`stale_trial`), never logged line by line. Within a trial
+  a frame whose step does not advance integrates nothing.
+* The eyes (eyes.py): inputs are off from a saccade's onset until the eyes have landed, the perception and
+  pointing fields are released on landing, and a foveated object drives the fixation node.
 * A jump in sim time of more than `max_gap_steps` between frames is not integrated in full: the model
   integrates the last `max_gap_steps` steps before the frame (the earlier ones are counted as skipped), so a
   bad stamp cannot hang the service.
@@ -34,6 +38,7 @@ import numpy as np
 from deixis_proto import Objects, PointingEstimate, Stamp
 
 from .engine import SaccadeEvent
+from .eyes import EyeRules, Flight
 from .protocol import ProtocolSpec
 from .record import InputRecord
 from .spec import ModelSpec
@@ -51,6 +56,7 @@ class FrameOutput:
     snapshots: list[tuple[int, dict[str, np.ndarray]]] = field(default_factory=list)
     timed_out: bool = False
     new_trial: bool = False
+    landed: bool = False
 
 
 @dataclass
@@ -67,18 +73,22 @@ class FrameDriver:
     def __init__(self, model: ModelSpec, protocols: ProtocolSpec, seed: int = 0, input_timeout_s: float = 0.5,
                  activation_every_steps: int = 0, record_path: str = "", use_strengths: bool = False,
                  object_name: str = "ball", clock: Callable[[], float] = time.monotonic,
-                 max_gap_steps: int = 5000) -> None:
+                 max_gap_steps: int = 5000, eyes: EyeRules | None = None) -> None:
         self.trial = LiveTrial(model, protocols, seed=seed, trial=0)
+        self.eyes = eyes or EyeRules()
+        self.flight = Flight(self.eyes)
         self.seed, self.timeout_s, self.every = seed, input_timeout_s, activation_every_steps
         self.record_path, self.use_strengths, self.object_name, self.clock = record_path, use_strengths, \
             object_name, clock
         self.max_gap_steps = max_gap_steps
         self.skipped_steps = 0
         self.trial_no = 0
-        self.last_seq: int | None = None
-        self.pending: dict[int, _Pending] = {}
+        self.last_key: tuple[int, int] | None = None
+        self.pending: dict[tuple[int, int], _Pending] = {}
         self.lock = threading.RLock()
         self.dropped = 0
+        self.stale_trial = 0
+        self.foveated_frames = 0
         self.record = self._new_record()
 
     def _new_record(self) -> InputRecord | None:
@@ -89,11 +99,14 @@ class FrameDriver:
     def offer(self, msg: Objects | PointingEstimate) -> None:
         """Take one input message (from any thread)."""
         with self.lock:
-            seq = msg.stamp.seq
-            if self.last_seq is not None and seq == self.last_seq:
-                self.dropped += 1  # late for a frame already processed
+            key = msg.stamp.key
+            if self.last_key is not None and key <= self.last_key:
+                if key[0] < self.last_key[0]:
+                    self.stale_trial += 1  # an input of a trial that is over
+                else:
+                    self.dropped += 1  # late for a frame already processed
                 return
-            p = self.pending.setdefault(seq, _Pending(msg.stamp, self.clock()))
+            p = self.pending.setdefault(key, _Pending(msg.stamp, self.clock()))
             if isinstance(msg, Objects):
                 p.objects = msg
             else:
@@ -104,11 +117,11 @@ class FrameDriver:
         out = []
         with self.lock:
             now = self.clock()
-            for seq in sorted(self.pending):
-                p = self.pending[seq]
+            for key in sorted(self.pending):
+                p = self.pending[key]
                 complete = p.objects is not None and p.pointing is not None
                 if complete or now - p.first_s >= self.timeout_s:
-                    out.append(self.pending.pop(seq))
+                    out.append(self.pending.pop(key))
                 else:
                     break
         return out
@@ -117,14 +130,17 @@ class FrameDriver:
         """Integrate through frame `p` and take its inputs (see the module docstring)."""
         with self.lock:
             step = round(p.stamp.sim_time_s * 1000.0)
-            new_trial = self.last_seq is not None and (
-                p.stamp.seq == 0 or p.stamp.seq < self.last_seq or step < self.trial.step)
+            if self.last_key is not None and p.stamp.key <= self.last_key:  # overtaken while it waited
+                self.dropped += 1
+                return FrameOutput(p.stamp, self.trial_no, self.trial.step)
+            new_trial = p.stamp.trial != self.trial_no
             if new_trial:
                 self._write_record()
-                self.trial_no += 1
+                self.trial_no = p.stamp.trial
                 self.trial.reset(seed=self.seed, trial=self.trial_no)
+                self.flight.reset()
                 self.record = self._new_record()
-            self.last_seq = p.stamp.seq
+            self.last_key = p.stamp.key
             out = FrameOutput(p.stamp, self.trial_no, step, new_trial=new_trial,
                               timed_out=p.objects is None or p.pointing is None)
             if step - self.trial.step > self.max_gap_steps:  # a jump in sim time: integrate a bounded part
@@ -143,7 +159,19 @@ class FrameDriver:
                     self.record.add(start, step, held)
             if self.every <= 0:
                 out.snapshots.append((self.trial.step, self.trial.activations()))
-            self._take_inputs(p)
+            if out.saccades:
+                self.flight.start(p.stamp.sim_time_s)
+            elif self.flight.landed(p.stamp.sim_time_s, bool(self.trial.engine.in_sacc[0])):
+                out.landed = True
+                self.trial.release(self.eyes.release)
+                if self.record is not None:
+                    self.record.release(self.trial.step, self.eyes.release)
+            if self.flight.moving:  # saccadic suppression: what is seen while the eyes move is not taken
+                self.trial.set_object(None)
+                self.trial.set_fixation(None)
+                self.trial.set_pointing(None, None)
+            else:
+                self._take_inputs(p)
             out.model_step = self.trial.step
             self._write_record()
             return out
@@ -152,7 +180,13 @@ class FrameDriver:
         if p.objects is not None:
             objs = p.objects.objects
             chosen = next((o for o in objs if o.name == self.object_name), objs[0] if objs else None)
-            self.trial.set_object(None if chosen is None else chosen.angle_rad)
+            if chosen is not None and self.eyes.foveated(chosen):
+                self.foveated_frames += 1
+                self.trial.set_object(None)
+                self.trial.set_fixation(self.eyes.fixation_level or None)
+            else:
+                self.trial.set_object(None if chosen is None else chosen.angle_rad)
+                self.trial.set_fixation(None)
         if p.pointing is not None:
             m = p.pointing
             if not m.gesture:

@@ -169,6 +169,14 @@ class Engine:
         self.noise.configure(self.amp, self.noise_smooth, self.noise_length)
         self.set_stimuli([])
 
+    def release(self, names: Sequence[str]) -> None:
+        """Set these elements of every trial back to their resting level h (a field let go of its peaks)."""
+        for name in names:
+            if name not in self.slices:
+                raise SpecError(f"{self.spec.source}: cannot release {name!r}: not an element")
+            sl = self.slices[name]
+            self.u[:, sl] = self.h[sl]
+
     def select(self, keep: np.ndarray) -> None:
         """Keep only the trials at `keep` (row indices); used to drop finished trials from a batch."""
         keep = np.asarray(keep, dtype=np.intp)

@@ -1,7 +1,9 @@
 """The paper's Figure 2 for one trial: each field's activation over space × time, where its output passes 0.5.
 
 Only matplotlib (Agg) and the pure engine are used; the live viewer is a separate program. In the saccade
-motor field only the first attractor is marked, as in the paper.
+motor field only the first attractor is outlined, as in the paper: the connected region above threshold that
+forms first (later saccades' attractors would hide which one the onset belongs to). Axes carry units: image
+angle in rad across, model step (1 step = 1 ms) down; the caller's title says which trial is shown.
 """
 
 from __future__ import annotations
@@ -53,6 +55,27 @@ def record_trial(model: ModelSpec, protocols: ProtocolSpec, name: str, seed: int
                         int(eng.offset[0]), float(eng.landing[0]))
 
 
+def first_region(above: np.ndarray) -> np.ndarray:
+    """The 8-connected region of a (steps × samples) boolean map that contains its earliest True cell(s)."""
+    keep = np.zeros_like(above, dtype=bool)
+    rows = np.flatnonzero(above.any(axis=1))
+    if rows.size == 0:
+        return keep
+    stack = [(int(rows[0]), int(c)) for c in np.flatnonzero(above[rows[0]])]
+    for r, c in stack:
+        keep[r, c] = True
+    n_r, n_c = above.shape
+    while stack:
+        r, c = stack.pop()
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < n_r and 0 <= cc < n_c and above[rr, cc] and not keep[rr, cc]:
+                    keep[rr, cc] = True
+                    stack.append((rr, cc))
+    return keep
+
+
 def plot_history(hist: TrialHistory, path: str | Path, title: str = "") -> Path:
     """One panel per field (space × time, activation in colour, output > 0.5 outlined in red) + the nodes."""
     import matplotlib
@@ -67,17 +90,18 @@ def plot_history(hist: TrialHistory, path: str | Path, title: str = "") -> Path:
         u = hist.fields[name]
         im = ax.imshow(u, aspect="auto", extent=extent, cmap="viridis", vmin=-10, vmax=10, interpolation="nearest")
         above = u > 0  # σ(β·u) > 0.5  ⇔  u > 0, for every β
-        if name == "s" and hist.onset > 0:
-            above = above & (hist.steps[:, None] <= hist.offset if hist.offset > 0 else True)
-        if above.any():
+        if name == "s":
+            above = first_region(above)
+        if above.any() and len(hist.steps) > 1:
             ax.contour(hist.coords, hist.steps, above.astype(float), levels=[0.5], colors="red", linewidths=0.8)
-        ax.set_ylabel(f"{name}\nstep")
-        fig.colorbar(im, ax=ax, pad=0.01)
+        ax.set_ylabel(f"{name}\nmodel step")
+        ax.set_xlabel("image angle (rad)")
+        fig.colorbar(im, ax=ax, pad=0.01, label="activation u")
     for name, trace in hist.nodes.items():
         axes[-1].plot(hist.steps, trace, label=name)
     if hist.onset > 0:
         axes[-1].axvline(hist.onset, color="red", ls="--", lw=0.8, label=f"onset {hist.onset}")
-    axes[-1].set_xlabel("step")
+    axes[-1].set_xlabel("model step (1 step = 1 ms)")
     axes[-1].set_ylabel("node activation")
     axes[-1].legend(fontsize=7, ncol=4)
     fig.suptitle(title or f"saccade onset {hist.onset}, landing {hist.landing:.3f}")

@@ -23,16 +23,26 @@ class InputRecord:
     def __init__(self, model: str, seed: int, trial: int, params: dict[str, float] | None = None) -> None:
         self.meta = {"model": model, "seed": seed, "trial": trial, "params": dict(params or {})}
         self.segments: list[dict[str, Any]] = []
+        self._release: tuple[int, list[str]] | None = None
 
     def add(self, from_step: int, to_step: int, inputs: dict[str, tuple[float, float] | None]) -> None:
         if to_step <= from_step:
             return
-        held = {k: None if v is None else [float(v[0]), float(v[1])] for k, v in inputs.items()}
+        held: dict[str, Any] = {k: None if v is None else [float(v[0]), float(v[1])] for k, v in inputs.items()}
+        release = self._release
+        if release is not None and release[0] == from_step:
+            held["release"] = release[1]
+        self._release = None
         last = self.segments[-1] if self.segments else None
-        if last and last["to_step"] == from_step and all(last[k] == held[k] for k in LIVE_INPUTS):
+        if last and last["to_step"] == from_step and "release" not in held and \
+                all(last.get(k) == held.get(k) for k in LIVE_INPUTS):
             last["to_step"] = to_step
         else:
             self.segments.append({"from_step": from_step, "to_step": to_step, **held})
+
+    def release(self, step: int, names: tuple[str, ...] | list[str]) -> None:
+        """Fields let go at `step` (eyes.py rule 2): the segment that starts there carries them."""
+        self._release = (step, list(names))
 
     def to_dict(self) -> dict[str, Any]:
         return {**self.meta, "segments": self.segments}
@@ -62,6 +72,9 @@ def replay(path: str | Path, model: ModelSpec | None = None, protocols: Protocol
         if seg["from_step"] != live.step:
             raise SpecError(f"{path}: segments[{i}] starts at step {seg['from_step']}, expected {live.step}")
         held = {k: seg.get(k) for k in LIVE_INPUTS}
+        if seg.get("release"):
+            live.release(seg["release"])
+        live.set_fixation(held["fixation"][1] if held["fixation"] else None)
         live.set_object(*(held["object"] or [None]))
         edge, flow = held["edge"] or [None, 1.0], held["flow"] or [None, 1.0]
         live.set_pointing(edge[0], flow[0], edge[1], flow[1])

@@ -30,6 +30,7 @@ from deixis_proto import (
 from deixis_runtime import Service, ServiceConfig
 
 from .driver import FrameDriver, FrameOutput
+from .eyes import EyeRules
 from .protocol import ProtocolSpec
 from .spec import ModelSpec
 
@@ -53,6 +54,13 @@ class FieldsConfig(ServiceConfig):
     object_name: str = field(default="ball", metadata={"help": "the object whose angle is the visual input"})
     max_gap_steps: int = field(default=5000, metadata={
         "help": "a jump in sim time beyond this many steps is skipped, not integrated"})
+    saccade_settle_s: float = field(default=0.15, metadata={
+        "help": "inputs are off from a saccade's onset until this long (sim time) after its frame (eyes.py)"})
+    fovea_radius_px: float = field(default=16.0, metadata={
+        "help": "an object this near the image centre is at fixation: it drives the fixation node (0: off)"})
+    fixation_level: float = field(default=7.0, metadata={"help": "the fixation node's drive I_x for it (IOWA: 7)"})
+    release_fields: str = field(default="p,ptr", metadata={
+        "help": "fields set back to rest when the eyes land (comma-separated; empty: none)"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -62,7 +70,13 @@ class FieldsConfig(ServiceConfig):
             raise ValueError("activation_every_steps must be >= 0")
         if self.max_gap_steps < 1:
             raise ValueError("max_gap_steps must be >= 1")
+        self.eyes()
         self.load()  # a bad model or protocol file is a config error, named, before anything starts
+
+    def eyes(self) -> EyeRules:
+        """The rules around saccades (ValueError naming the setting when one is bad)."""
+        names = tuple(n.strip() for n in self.release_fields.split(",") if n.strip())
+        return EyeRules(self.saccade_settle_s, self.fovea_radius_px, self.fixation_level, names)
 
     def load(self) -> tuple[ModelSpec, ProtocolSpec]:
         """The model and its protocol file, validated (SpecError is a ValueError naming the key)."""
@@ -84,9 +98,12 @@ class FieldsService(Service):
         missing = [k for k in ("object", "edge", "flow") if k not in model.resolve()["inputs"]]
         if missing:
             self.log.warning("model %s has no input(s) %s: those messages are ignored", model.name, missing)
+        absent = [n for n in cfg.eyes().release if n not in model.resolve()["elements"]]
+        if absent:
+            self.log.warning("release_fields %s are not elements of model %s: not released", absent, model.name)
         self.driver = FrameDriver(model, protocols, cfg.seed, cfg.input_timeout_s, cfg.activation_every_steps,
                                   cfg.record_path, cfg.use_strengths, cfg.object_name,
-                                  max_gap_steps=cfg.max_gap_steps)
+                                  max_gap_steps=cfg.max_gap_steps, eyes=cfg.eyes())
         self.wake = threading.Event()
         self.frames = 0
         self.saccades = 0
@@ -156,5 +173,7 @@ class FieldsService(Service):
         base = super().info()
         base.update(frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
                     trial=self.driver.trial_no, model_step=self.driver.trial.step,
-                    late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps)
+                    late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps,
+                    stale_trial=self.driver.stale_trial, landings=self.driver.flight.landings,
+                    foveated_frames=self.driver.foveated_frames)
         return base

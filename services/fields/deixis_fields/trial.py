@@ -24,6 +24,7 @@ protocol's `background` condition that is not one of these (e.g. the gaze-change
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +33,8 @@ from .engine import Engine, SaccadeEvent
 from .protocol import ProtocolSpec, Stimulus
 from .spec import ModelSpec
 
-LIVE_INPUTS = ("object", "edge", "flow")
+LIVE_INPUTS = ("object", "edge", "flow", "fixation")
+FIXATION_INPUT = "fixation_drive"  # the model input that the live `fixation` level drives (the node x, I_x)
 
 
 @dataclass
@@ -137,6 +139,14 @@ class LiveTrial:
         """The seen object's position (model coordinates, radians for `paper`), or None for nothing seen."""
         self._set("object", angle, strength)
 
+    def set_fixation(self, level: float | None) -> None:
+        """A foveated object: the fixation node's drive I_x at `level` (IOWA: 7), or None for none."""
+        self._set("fixation", None if level is None else 0.0, 1.0 if level is None else level)
+
+    def release(self, names: Sequence[str]) -> None:
+        """Let these fields go back to rest (after the eyes moved: their peaks are at the old retinal places)."""
+        self.engine.release([n for n in names if n in self.engine.slices])
+
     def set_pointing(self, edge: float | None, flow: float | None, edge_strength: float = 1.0,
                      flow_strength: float = 1.0) -> None:
         """The two networks' pointed angles (None where a network says nothing) and their strengths."""
@@ -146,7 +156,7 @@ class LiveTrial:
     @property
     def live_inputs(self) -> list[str]:
         """The live inputs this model has (a model without e.g. `edge` ignores that input)."""
-        return [k for k in LIVE_INPUTS if k in self.engine.inputs_spec]
+        return [k for k in LIVE_INPUTS if (FIXATION_INPUT if k == "fixation" else k) in self.engine.inputs_spec]
 
     def _set(self, name: str, position: float | None, strength: float, apply: bool = True) -> None:
         if position is not None and not np.isfinite(position):
@@ -158,6 +168,9 @@ class LiveTrial:
     def _apply(self) -> None:
         known = self.engine.inputs_spec
         live = [s for s in self._live.values() if s is not None and s.input in known]
+        fix = self._live["fixation"]
+        if fix is not None and FIXATION_INPUT in known:
+            live.append(Stimulus(FIXATION_INPUT, 0.0, fix.amplitude))
         self.engine.set_stimuli(self.background + live)
 
     def inputs(self) -> dict[str, tuple[float, float] | None]:
