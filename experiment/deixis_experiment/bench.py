@@ -11,6 +11,7 @@ import argparse
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -25,25 +26,19 @@ from .runner import STAGES
 
 
 class Clock:
-    """Arrival times per topic and frame, keyed by (trial, seq) so looping trials do not collide."""
+    """Arrival times per topic and frame, keyed by stamp.key, (trial, seq), so looping trials do not collide."""
 
     def __init__(self) -> None:
         self.lock = threading.Lock()
         self.t: dict[str, dict[tuple[int, int], float]] = {}
-        self.trial: dict[str, int] = {}
-        self.last: dict[str, int] = {}
 
-    def on(self, topic: str):
+    def on(self, topic: str) -> Callable[[Any], None]:
         self.t[topic] = {}
 
-        def record(msg) -> None:
+        def record(msg: Any) -> None:
             now = time.perf_counter()
-            seq = msg.stamp.seq
             with self.lock:
-                if seq < self.last.get(topic, -1):
-                    self.trial[topic] = self.trial.get(topic, 0) + 1
-                self.last[topic] = seq
-                self.t[topic].setdefault((self.trial.get(topic, 0), seq), now)
+                self.t[topic].setdefault(msg.stamp.key, now)
 
         return record
 

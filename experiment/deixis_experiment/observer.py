@@ -1,14 +1,15 @@
 """What the experiment sees of a run: every trial's frames, eye states, activations and saccades, from the bus.
 
-Pure bookkeeping (no bus): the runner feeds it decoded messages. Each topic has one publisher and arrives in
-order, so a trial boundary is where a topic's `stamp.seq` goes back to 0; saccades carry the fields service's
-trial counter instead, since a trial may have none.
+Pure bookkeeping (no bus): the runner and the live bench feed it decoded messages. Every message is filed under
+its `stamp.trial` (proto v2), never under "seq went back to 0": a missed or late frame 0 cannot merge or split
+trials. Beside the trials it counts, per message type, which trials each stage answered, so a report can say
+whether every stage saw the same trials. Scoring rules are in scoring.py.
 """
 
 from __future__ import annotations
 
-import math
 import threading
+from collections import defaultdict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,14 +17,13 @@ import numpy as np
 
 from deixis_proto import EyeState, FieldActivation, Message, SaccadeCommand, SceneTruth, StepAck
 
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2 * math.pi) - math.pi
+from . import scoring
+from .scoring import winner  # noqa: F401  (re-exported: the rule the summaries use)
 
 
 @dataclass
 class TrialRecord:
-    """One trial as seen on the bus."""
+    """One trial as seen on the bus, keyed by seq within the trial."""
 
     index: int
     truths: dict[int, SceneTruth] = field(default_factory=dict)
@@ -37,39 +37,34 @@ class TrialRecord:
         return len(self.truths)
 
     def first_saccade(self) -> SaccadeCommand | None:
-        return self.saccades[0] if self.saccades else None
+        return min(self.saccades, key=lambda c: (c.stamp.seq, c.onset_step)) if self.saccades else None
 
     def landing_error_deg(self) -> float | None:
         """Angle between gaze and ball once the eyes settled after the first saccade (None: never settled)."""
-        sac = self.first_saccade()
-        if sac is None:
-            return None
-        for seq in sorted(self.truths):
-            gaze = self.gazes.get(seq)
-            if seq > sac.stamp.seq and gaze is not None and gaze.settled and gaze.fixation_angle_rad is not None:
-                return self.truths[seq].gaze_to_ball_deg
-        return None
+        rows = scoring.saccades(self)
+        return rows[0]["landing_error_deg"] if rows else None
 
     def pointed_angle(self, before_seq: int | None = None) -> float | None:
-        """Where the hand points: the pointed angle at hold (the last frame before the saccade moved the eyes,
-        else the last frame), not a transport frame's, which follows the moving fingertip."""
-        seqs = [s for s in sorted(self.truths) if self.truths[s].pointed_angle_rad is not None]
-        held = [s for s in seqs if self.truths[s].phase == "hold" and (before_seq is None or s <= before_seq)]
-        pick = held or [s for s in seqs if before_seq is None or s <= before_seq] or seqs
-        return self.truths[pick[-1]].pointed_angle_rad if pick else None
+        return scoring.pointed_angle(self, before_seq)
 
     def summary(self) -> dict[str, Any]:
-        sac = self.first_saccade()
+        """The first saccade's figures (as before), every saccade, and the on-ball share after the first fixation."""
+        rows = scoring.saccades(self)
+        first = rows[0] if rows else None
         truth = self.truths[min(self.truths)] if self.truths else None
-        out: dict[str, Any] = {"trial": self.index, "frames": self.frames, "saccades": len(self.saccades)}
+        out: dict[str, Any] = {"trial": self.index, "frames": self.frames, "saccades": len(rows)}
         if truth is not None:
-            out.update(ball_angle_rad=truth.ball_angle_rad)
-            out["pointed_angle_rad"] = self.pointed_angle(sac.stamp.seq if sac else None)
-        if sac is None:
+            out["ball_angle_rad"] = truth.ball_angle_rad
+            out["pointed_angle_rad"] = scoring.pointed_angle(self, first["seq"] if first else None)
+        out["first_fixation_seq"] = scoring.first_fixation(self)
+        out["on_ball_share"] = scoring.on_ball_share(self)
+        out["final_error_deg"] = scoring.final_error_deg(self)
+        out["saccade_list"] = rows
+        if first is None:
             out.update(onset_step=None, angle_rad=None, winner=None, landing_error_deg=None)
             return out
-        out.update(onset_step=sac.onset_step, angle_rad=sac.angle_rad, landing_error_deg=self.landing_error_deg())
-        out["winner"] = winner(sac.angle_rad, out.get("ball_angle_rad"), out.get("pointed_angle_rad"))
+        out.update(onset_step=first["onset_step"], angle_rad=first["angle_rad"],
+                   landing_error_deg=first["landing_error_deg"], winner=first["winner"])
         return out
 
     def history(self) -> dict[str, Any]:
@@ -86,37 +81,23 @@ class TrialRecord:
             "coords": np.linspace(acts[0].x_min_rad, acts[0].x_max_rad, acts[0].samples),
         }
 
-
-SAME_PLACE_RAD = math.radians(10.0)
-
-
-def winner(angle: float, ball: float | None, pointed: float | None) -> str | None:
-    """Which location the saccade went to: the nearer of the ball and the pointed place (one place, the ball,
-    when the hand points within 10 degrees of it, as in `congruent`)."""
-    if ball is None:
+    def s_threshold_step(self, name: str = "s") -> int | None:
+        """The first activation snapshot's step at which field `name` crosses threshold (u > 0) anywhere; only as
+        fine as the snapshots (the runner prefers the recorded inputs' replay, step by step)."""
+        for a in sorted(self.activations, key=lambda a: a.step):
+            values = a.fields.get(name)
+            if values is not None and max(values) > 0:
+                return a.step
         return None
-    if pointed is None or abs(_wrap(pointed - ball)) < SAME_PLACE_RAD:
-        return "ball"
-    return "ball" if abs(_wrap(angle - ball)) <= abs(_wrap(angle - pointed)) else "pointed"
 
 
 class Observer:
-    """Sorts a run's messages into trials; thread-safe, fed from bus callbacks."""
+    """Sorts a run's messages into trials by stamp.trial; thread-safe, fed from bus callbacks."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self.trials: dict[int, TrialRecord] = {}
-        self._index: dict[str, int] = {}
-        self._last_seq: dict[str, int] = {}
-
-    def _trial_of(self, stream: str, seq: int) -> TrialRecord:
-        last = self._last_seq.get(stream)
-        if last is None:
-            self._index[stream] = 0
-        elif seq < last or (seq == 0 and last != 0):
-            self._index[stream] += 1
-        self._last_seq[stream] = seq
-        return self._get(self._index[stream])
+        self._seen: dict[str, dict[int, int]] = defaultdict(lambda: defaultdict(int))
 
     def _get(self, index: int) -> TrialRecord:
         if index not in self.trials:
@@ -124,19 +105,24 @@ class Observer:
         return self.trials[index]
 
     def add(self, msg: Message) -> None:
+        stamp = msg.stamp  # type: ignore[attr-defined]
         with self._lock:
+            self._seen[type(msg).__name__][stamp.trial] += 1
             if isinstance(msg, SaccadeCommand):
-                self._get(msg.stamp.trial).saccades.append(msg)
-                return
-            seq = msg.stamp.seq  # type: ignore[attr-defined]
-            if isinstance(msg, SceneTruth):
-                self._trial_of("truth", seq).truths[seq] = msg
+                self._get(stamp.trial).saccades.append(msg)
+            elif isinstance(msg, SceneTruth):
+                self._get(stamp.trial).truths[stamp.seq] = msg
             elif isinstance(msg, EyeState):
-                self._trial_of("gaze", seq).gazes[seq] = msg
+                self._get(stamp.trial).gazes[stamp.seq] = msg
             elif isinstance(msg, FieldActivation):
-                self._trial_of("activation", seq).activations.append(msg)
+                self._get(stamp.trial).activations.append(msg)
             elif isinstance(msg, StepAck):
-                self._trial_of("ack", seq).acks += 1
+                self._get(stamp.trial).acks += 1
+
+    def seen(self) -> dict[str, dict[int, int]]:
+        """Message type name -> {trial: messages of that trial}, for every type fed in (any type counts)."""
+        with self._lock:
+            return {k: dict(v) for k, v in self._seen.items()}
 
     def snapshot(self) -> list[TrialRecord]:
         with self._lock:

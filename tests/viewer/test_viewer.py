@@ -112,3 +112,30 @@ def test_web_viewer_shows_the_camera_in_a_real_browser(tmp_path: Path):
     # the camera frame reached the browser: its blue patch is drawn on the page
     near_blue = _blue_pixels(shot.read_bytes())
     assert near_blue > 500, f"only {near_blue} blue pixels on the page; screenshot at {shot}"
+
+
+class _Spy:
+    """Stands in for the recording stream: keeps every timeline the viewer sets."""
+
+    def __init__(self) -> None:
+        self.times: list[tuple[str, int | float]] = []
+
+    def set_time(self, timeline: str, sequence: int | None = None, duration: float | None = None) -> None:
+        self.times.append((timeline, sequence if sequence is not None else duration))
+
+    def log(self, *args, **kwargs) -> None:
+        pass
+
+
+def test_every_message_sets_a_trial_timeline_and_a_new_trial_restarts_the_pictures():
+    with loopback() as net:
+        viewer = ViewerService(ViewerService.config_cls(bus=net.bus_config, serve=False), net.bus("viewer"))
+        viewer.setup()
+        viewer.rec = _Spy()
+        x = np.zeros(11)
+        for trial, seq in ((3, 0), (3, 1), (4, 1)):  # trial 4's frame 0 is missing: the trial id still tells
+            viewer._dispatch(FieldActivation(stamp=Stamp(seq, seq / 30, trial), step=33 * seq + 33, x_min_rad=-3.0,
+                                             x_max_rad=0.0, samples=11, fields={"s": x}, nodes={"r": 0.0}))
+        assert ("trial", 4) in viewer.rec.times and ("frame", 1) in viewer.rec.times
+        assert [t for t in viewer.rec.times if t[0] == "trial"] == [("trial", 3), ("trial", 3), ("trial", 4)]
+        assert len(viewer.histories["s"].rows) == 1  # cleared at trial 4's first snapshot

@@ -1,8 +1,10 @@
 """viewer: everything on the bus, live in Rerun's web viewer (or an .rrd file, or another Rerun server).
 
 The one place that imports rerun. Callbacks only queue messages; the service's own thread logs them, so the
-timeline context (`frame`, `sim_time`, `step`) is set in one thread and a burst of messages never blocks a Zenoh
-thread. Camera frames come newest-only: the viewer skips frames rather than lag.
+timeline context (`trial`, `frame`, `sim_time`, `step`) is set in one thread and a burst of messages never
+blocks a Zenoh thread. Camera frames come newest-only: the viewer skips frames rather than lag. The `trial` timeline
+(stamp.trial) sits beside `frame` and `sim_time`, which restart in every trial: without it a looping robot's
+trials would all pile up on 0-2 s; the space x time pictures start afresh with each trial.
 """
 
 from __future__ import annotations
@@ -121,6 +123,7 @@ class ViewerService(Service):
         self.last_image_t = -1e9
         self.logged = 0
         self.snapshots = 0
+        self.activation_trial = -1
         self.handlers = {
             EdgeFeatures: self._edges, FlowFeatures: self._flow, Objects: self._objects,
             PointingEstimate: self._pointing, FieldActivation: self._activation, SaccadeCommand: self._saccade,
@@ -161,6 +164,7 @@ class ViewerService(Service):
 
     def _time(self, msg: Message, step: int | None = None) -> None:
         stamp = msg.stamp  # type: ignore[attr-defined]
+        self.rec.set_time("trial", sequence=stamp.trial)
         self.rec.set_time("frame", sequence=stamp.seq)
         self.rec.set_time("sim_time", duration=stamp.sim_time_s)
         if step is not None:
@@ -218,11 +222,13 @@ class ViewerService(Service):
 
     def _activation(self, m: FieldActivation) -> None:
         self._time(m, m.step)
-        self.snapshots = 0 if m.step == 0 else self.snapshots + 1
+        new_trial = m.step == 0 or m.stamp.trial != self.activation_trial
+        self.activation_trial = m.stamp.trial
+        self.snapshots = 0 if new_trial else self.snapshots + 1
         redraw = self.snapshots % self.config.spacetime_every == 0
         for name, values in m.fields.items():
             hist = self.histories.setdefault(name, History(self.config.history_rows))
-            if m.step == 0:
+            if new_trial:
                 hist.clear()
             hist.add(values)
             self.rec.log(f"fields/now/{name}", rr.BarChart(np.asarray(values, np.float32)))
@@ -234,7 +240,8 @@ class ViewerService(Service):
 
     def _saccade(self, m: SaccadeCommand) -> None:
         self._time(m, m.onset_step)
-        self.rec.log("events", rr.TextLog(f"saccade to {m.angle_rad:.3f} rad at step {m.onset_step} (trial {m.stamp.trial})"))
+        self.rec.log("events", rr.TextLog(f"saccade to {m.angle_rad:.3f} rad at step {m.onset_step} "
+                                          f"(trial {m.stamp.trial})"))
 
     def _gaze(self, m: EyeState) -> None:
         self._time(m)

@@ -1,0 +1,146 @@
+"""How a trial is scored: every saccade, where each landed, how long the eyes stayed on the ball, who won.
+
+Why its own module: the lock-step experiment and the live bench judge trials by the same rules, and those rules
+carry tolerances that the reports must state, so they live in one place with their numbers.
+
+- A saccade *lands* at the first settled eye state after the eyes moved for it (a frame after the command's
+  frame whose fixation angle changed or that is unsettled); its landing error is that frame's
+  SceneTruth.gaze_to_ball_deg. A saccade after which the eyes never moved (rejected by motor control, or the
+  trial ended first) has no landing.
+- The eyes are *on the ball* on a frame whose gaze_to_ball_deg is at most ON_BALL_DEG (5°); the *first
+  fixation* is the first such frame with the eyes settled; the on-ball share counts the frames from there to
+  the trial's end.
+- The *winner* of a saccade compares its commanded image angle with the ball's and the pointed place's angle
+  on the command's frame: within WINNER_TOL_RAD (0.35 rad, 20°) of the ball: "ball"; else within it of the
+  pointed place: "pointed place"; else "elsewhere". Where the hand points within SAME_PLACE_RAD (10°) of the
+  ball, the two are one place ("ball"), as in `congruent`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .observer import TrialRecord
+
+ON_BALL_DEG = 5.0
+WINNER_TOL_RAD = math.radians(20.0)
+SAME_PLACE_RAD = math.radians(10.0)
+RULES = {
+    "on_ball": f"gaze_to_ball_deg <= {ON_BALL_DEG:g} deg (SceneTruth), share counted from the first settled "
+               "frame on the ball to the trial's end",
+    "landing": "gaze_to_ball_deg at the first settled eye state after the eyes moved for the saccade",
+    "winner": f"commanded angle within {math.degrees(WINNER_TOL_RAD):g} deg of the ball's image angle: ball; "
+              f"else within it of the pointed place: pointed place; else elsewhere (pointing within "
+              f"{math.degrees(SAME_PLACE_RAD):g} deg of the ball: one place, the ball)",
+}
+
+
+def wrap(a: float) -> float:
+    """An angle difference into [-pi, pi[."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def winner(angle: float, ball: float | None, pointed: float | None, tol: float = WINNER_TOL_RAD) -> str | None:
+    """Which place a saccade commanded to `angle` went to: "ball", "pointed place" or "elsewhere"."""
+    if ball is None:
+        return None
+    if abs(wrap(angle - ball)) <= tol:
+        return "ball"
+    if pointed is not None and abs(wrap(pointed - ball)) >= SAME_PLACE_RAD and abs(wrap(angle - pointed)) <= tol:
+        return "pointed place"
+    return "elsewhere"
+
+
+def landing(trial: TrialRecord, after_seq: int, before_seq: int | None = None) -> tuple[int, float | None] | None:
+    """(seq, gaze-to-ball error) of the first settled frame once the eyes moved after frame `after_seq` and
+    before frame `before_seq` (the next saccade's); None when they did not move or never settled."""
+    seqs = [s for s in sorted(trial.gazes) if s > after_seq and (before_seq is None or s <= before_seq)]
+    start = trial.gazes.get(after_seq)
+    before = start.fixation_angle_rad if start is not None else None
+    moved = False
+    for seq in seqs:
+        g = trial.gazes[seq]
+        moved = moved or not g.settled or g.fixation_angle_rad != before
+        if moved and g.settled:
+            truth = trial.truths.get(seq)
+            return seq, truth.gaze_to_ball_deg if truth is not None else None
+    return None
+
+
+def pointed_angle(trial: TrialRecord, before_seq: int | None = None) -> float | None:
+    """Where the hand points: the pointed angle at hold (the last hold frame up to `before_seq`, else the last
+    frame), not a transport frame's, which follows the moving fingertip."""
+    seqs = [s for s in sorted(trial.truths) if trial.truths[s].pointed_angle_rad is not None]
+    upto = [s for s in seqs if before_seq is None or s <= before_seq]
+    held = [s for s in upto if trial.truths[s].phase == "hold"]
+    pick = held or upto or seqs
+    return trial.truths[pick[-1]].pointed_angle_rad if pick else None
+
+
+def saccades(trial: TrialRecord) -> list[dict[str, Any]]:
+    """Every saccade of the trial in order: when, where to, where the ball and the pointed place were, where
+    the eyes landed, and which place won."""
+    cmds = sorted(trial.saccades, key=lambda c: (c.stamp.seq, c.onset_step))
+    rows = []
+    for i, c in enumerate(cmds):
+        nxt = cmds[i + 1].stamp.seq if i + 1 < len(cmds) else None
+        truth = trial.truths.get(c.stamp.seq)
+        ball = truth.ball_angle_rad if truth is not None else None
+        pointed = pointed_angle(trial, c.stamp.seq)
+        land = landing(trial, c.stamp.seq, nxt)
+        rows.append({"seq": c.stamp.seq, "sim_time_s": c.stamp.sim_time_s, "onset_step": c.onset_step,
+                     "angle_rad": c.angle_rad, "ball_angle_rad": ball, "pointed_angle_rad": pointed,
+                     "landed_seq": land[0] if land else None, "landing_error_deg": land[1] if land else None,
+                     "winner": winner(c.angle_rad, ball, pointed)})
+    return rows
+
+
+def first_fixation(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> int | None:
+    """The first frame with the eyes settled on the ball (gaze_to_ball_deg <= tol_deg)."""
+    for seq in sorted(trial.truths):
+        err, g = trial.truths[seq].gaze_to_ball_deg, trial.gazes.get(seq)
+        if err is not None and err <= tol_deg and (g is None or g.settled):
+            return seq
+    return None
+
+
+def on_ball_share(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> float | None:
+    """The share of the frames from the first fixation on the ball to the trial's end still on the ball."""
+    start = first_fixation(trial, tol_deg)
+    if start is None:
+        return None
+    errs = [t.gaze_to_ball_deg for s, t in trial.truths.items() if s >= start and t.gaze_to_ball_deg is not None]
+    return sum(e <= tol_deg for e in errs) / len(errs) if errs else None
+
+
+def final_error_deg(trial: TrialRecord) -> float | None:
+    """Gaze to ball on the trial's last frame."""
+    return trial.truths[max(trial.truths)].gaze_to_ball_deg if trial.truths else None
+
+
+def second_hold_to_saccade_s(trial: TrialRecord) -> float | None:
+    """Two-object scenarios: seconds from the start of the second hold to the first saccade after it (None
+    without a second hold or a saccade after it)."""
+    starts, last = [], None
+    for seq in sorted(trial.truths):
+        phase = trial.truths[seq].phase
+        if phase == "hold" and last != "hold":
+            starts.append(seq)
+        last = phase
+    if len(starts) < 2:
+        return None
+    t0 = trial.truths[starts[1]].stamp.sim_time_s
+    later = [c.stamp.sim_time_s for c in trial.saccades if c.stamp.seq >= starts[1]]
+    return min(later) - t0 if later else None
+
+
+def on_pointed_share(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> float | None:
+    """Two-object scenarios: the share of frames after the first hold with the eyes on the object pointed at
+    now. It reads SceneTruth's `gaze_to_pointed_deg` where the scenario's truth carries one; proto v2 has no such
+    field yet, so this is None until the two-object scenario adds it."""
+    errs = [getattr(t, "gaze_to_pointed_deg", None) for s, t in sorted(trial.truths.items())
+            if t.phase in ("hold", "retract")]
+    errs = [e for e in errs if e is not None]
+    return sum(e <= tol_deg for e in errs) / len(errs) if errs else None
