@@ -17,7 +17,8 @@ from deixis_runtime.testing import free_port
 
 from .launcher import ProcessLauncher, ServiceFailed, wait_live
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, SCENARIOS
-from .runner import ExperimentConfig, Run, order_ok, table, to_jsonable
+from .report import order_ok, table, to_jsonable
+from .runner import ExperimentConfig, Run
 
 log = logging.getLogger("deixis.experiment")
 VIEWER_URL = "http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy"

@@ -24,6 +24,8 @@ from deixis_runtime.testing import wait_for
 from .launcher import Launcher, wait_live
 from .observer import Observer, TrialRecord
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, PAPER_ONSET_STEP
+from .report import order_ok, table, to_jsonable  # noqa: F401  (the runner's names before report.py)
+from .scoring import RULES
 from .stats import describe
 
 log = logging.getLogger("deixis.experiment")
@@ -107,11 +109,14 @@ class Run:
         self.launcher.stop("robot_sim")
         self.launcher.stop("fields")
         trials = [t for t in self.observer.snapshot() if t.frames]
-        result = summarise(name, trials, wall_s)
+        crossings = threshold_steps(record_dir, trials) if record_dir else None
+        result = summarise(name, trials, wall_s, crossings)
         if record_dir:
             result["replay"] = replay_check(record_dir, trials)
         if cfg.out and trials:
-            result["figure"] = str(figure(trials[0], cfg.out / f"figure2_{name}.png", name))
+            shown = median_trial(trials)
+            result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name))
+            result["figure_trial"] = shown.index
         return result
 
 
@@ -127,19 +132,37 @@ class Run:
             log.warning("not every frame's ack arrived within %.1f s; the summary may miss the last frames", timeout_s)
 
 
-def summarise(name: str, trials: list[TrialRecord], wall_s: float) -> dict[str, Any]:
+def summarise(name: str, trials: list[TrialRecord], wall_s: float,
+              crossings: dict[int, int | None] | None = None) -> dict[str, Any]:
+    """Per scenario: the first saccade's onset (the reset node's, as the table prints), the step s first crosses
+    threshold, every saccade with its landing, the on-ball share after the first fixation, and the winners."""
     rows = [t.summary() for t in trials]
+    for t, r in zip(trials, rows, strict=True):
+        if crossings is not None and t.index in crossings:
+            r["s_threshold_step"], r["s_threshold_from"] = crossings[t.index], "replay, step by step"
+        else:
+            r["s_threshold_step"], r["s_threshold_from"] = t.s_threshold_step(), "activation snapshots"
     onsets = [r["onset_step"] for r in rows if r["onset_step"] is not None]
     errors = [r["landing_error_deg"] for r in rows if r["landing_error_deg"] is not None]
+    every = [s for r in rows for s in r["saccade_list"]]
     winners = [r["winner"] for r in rows if r["winner"]]
     out: dict[str, Any] = {
         "scenario": name,
         "paper_onset_step": PAPER_ONSET_STEP.get(name),
+        "onset_is": "the reset node's onset of the first saccade (SaccadeCommand.onset_step), as in the table",
         "trials": len(rows),
         "saccades": len(onsets),
+        "saccades_total": len(every),
+        "saccades_per_trial": describe([r["saccades"] for r in rows]),
         "onset": describe(onsets),
+        "s_threshold_step": describe([r["s_threshold_step"] for r in rows]),
         "landing_error_deg": describe(errors),
+        "landing_error_every_saccade_deg": describe([s["landing_error_deg"] for s in every]),
+        "on_ball_share": describe([r["on_ball_share"] for r in rows]),
+        "final_error_deg": describe([r["final_error_deg"] for r in rows]),
+        "winners": {w: winners.count(w) for w in ("ball", "pointed place", "elsewhere")},
         "ball_share": winners.count("ball") / len(winners) if winners else None,
+        "rules": RULES,
         "wall_s": wall_s,
         "frames": sum(t.frames for t in trials),
         "per_trial": rows,
@@ -167,6 +190,29 @@ def replay_check(record_dir: Path, trials: list[TrialRecord]) -> dict[str, Any]:
     return {"checked": checked, "same_onset": same, "mismatches": mismatches}
 
 
+def threshold_steps(record_dir: Path, trials: list[TrialRecord]) -> dict[int, int | None]:
+    """Per trial with a record: the first step s crosses threshold, integrated again step by step."""
+    from .threshold import first_crossing
+
+    out = {}
+    for t in trials:
+        path = record_dir / f"trial{t.index}.json"
+        if path.exists():
+            out[t.index] = first_crossing(path)
+    return out
+
+
+def median_trial(trials: list[TrialRecord]) -> TrialRecord:
+    """The trial whose first onset is nearest the median onset (the lower index on a tie; trial 0 without
+    saccades), so Figure 2 shows a typical trial, not the first one."""
+    onsets = {t.index: t.first_saccade().onset_step for t in trials if t.first_saccade() is not None}
+    if not onsets:
+        return trials[0]
+    med = float(np.median(list(onsets.values())))
+    best = min(onsets, key=lambda k: (abs(onsets[k] - med), k))
+    return next(t for t in trials if t.index == best)
+
+
 def figure(trial: TrialRecord, path: Path, name: str) -> Path:
     from deixis_fields.figure import TrialHistory, plot_history
 
@@ -175,47 +221,6 @@ def figure(trial: TrialRecord, path: Path, name: str) -> Path:
     hist = TrialHistory(steps=h["steps"], fields=h["fields"], nodes=h["nodes"], coords=h["coords"],
                         onset=sac.onset_step if sac else -1, offset=-1,
                         landing=sac.angle_rad if sac else math.nan)
-    return plot_history(hist, path, title=f"{name}: fields as the service computed them")
-
-
-def table(results: list[dict[str, Any]]) -> str:
-    cols = ("scenario", "paper", "onset (median)", "95% CI", "n", "landing err", "ball won")
-    widths = (12, 6, 15, 15, 7, 12, 9)
-    lines = [_row(cols, widths)]
-    lines.append("-" * len(lines[0]))
-    for r in results:
-        o, err, share = r["onset"], r["landing_error_deg"].get("median"), r["ball_share"]
-        cells = (
-            r["scenario"],
-            str(r["paper_onset_step"] or "-"),
-            f"{o['median']:.0f}" if o.get("median") is not None else "none",
-            f"[{o['ci95'][0]:.0f}, {o['ci95'][1]:.0f}]" if o.get("ci95") else "-",
-            f"{r['saccades']}/{r['trials']}",
-            f"{err:.1f} deg" if err is not None else "-",
-            f"{100 * share:.0f} %" if share is not None else "-",
-        )
-        lines.append(_row(cells, widths))
-    return "\n".join(lines)
-
-
-def _row(cells: tuple[str, ...], widths: tuple[int, ...]) -> str:
-    return " ".join(f"{c:<{w}}" if i == 0 else f"{c:>{w}}" for i, (c, w) in enumerate(zip(cells, widths, strict=True)))
-
-
-def order_ok(results: list[dict[str, Any]]) -> bool | None:
-    med = {r["scenario"]: r["onset"].get("median") for r in results}
-    if not all(med.get(k) is not None for k in ("object", "congruent", "incongruent")):
-        return None
-    return bool(med["congruent"] < med["object"] < med["incongruent"])
-
-
-def to_jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: to_jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [to_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
+    onset = f"first saccade's onset at step {sac.onset_step}" if sac else "no saccade"
+    return plot_history(hist, path, title=f"{name}, trial {trial.index} (nearest the median onset): {onset}; "
+                                          "fields as the service computed them")

@@ -1,0 +1,68 @@
+"""The experiment's printed table and JSON: first-saccade onsets beside the paper's, and what came after.
+
+Why apart from the runner: the runner drives services; this only formats results (a dict per scenario from
+runner.summarise), so the CLI and the README's table read the same columns. The onset column is the reset
+node's onset of each trial's first saccade; `s > 0` is the step the saccade motor field first crossed
+threshold (median); `sacc/trial` counts every saccade; `on ball` is the median share of a trial's frames on the
+ball from its first fixation on it (scoring.RULES gives the tolerances).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+COLUMNS = ("scenario", "paper", "onset (median)", "95% CI", "n", "s > 0", "sacc/trial", "landing err",
+           "on ball", "won: ball/pointed/else")
+WIDTHS = (12, 6, 15, 12, 7, 7, 10, 12, 8, 22)
+
+
+def _num(d: dict[str, Any], key: str, fmt: str, none: str = "-") -> str:
+    v = d.get(key)
+    return fmt.format(v) if v is not None else none
+
+
+def table(results: list[dict[str, Any]]) -> str:
+    lines = [_row(COLUMNS, WIDTHS)]
+    lines.append("-" * len(lines[0]))
+    for r in results:
+        o, w = r["onset"], r.get("winners", {})
+        cells = (
+            r["scenario"],
+            str(r["paper_onset_step"] or "-"),
+            _num(o, "median", "{:.0f}", "none"),
+            f"[{o['ci95'][0]:.0f}, {o['ci95'][1]:.0f}]" if o.get("ci95") else "-",
+            f"{r['saccades']}/{r['trials']}",
+            _num(r.get("s_threshold_step", {}), "median", "{:.0f}"),
+            _num(r.get("saccades_per_trial", {}), "mean", "{:.2f}"),
+            _num(r["landing_error_deg"], "median", "{:.1f} deg"),
+            _num({"v": (r.get("on_ball_share") or {}).get("median")}, "v", "{:.0%}"),
+            f"{w.get('ball', 0)}/{w.get('pointed place', 0)}/{w.get('elsewhere', 0)}",
+        )
+        lines.append(_row(cells, WIDTHS))
+    return "\n".join(lines)
+
+
+def _row(cells: tuple[str, ...], widths: tuple[int, ...]) -> str:
+    return " ".join(f"{c:<{w}}" if i == 0 else f"{c:>{w}}" for i, (c, w) in enumerate(zip(cells, widths, strict=True)))
+
+
+def order_ok(results: list[dict[str, Any]]) -> bool | None:
+    med = {r["scenario"]: r["onset"].get("median") for r in results}
+    if not all(med.get(k) is not None for k in ("object", "congruent", "incongruent")):
+        return None
+    return bool(med["congruent"] < med["object"] < med["incongruent"])
+
+
+def to_jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: to_jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [to_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
