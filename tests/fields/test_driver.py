@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+
 from deixis_fields.driver import FrameDriver
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
@@ -96,3 +98,23 @@ def test_a_jump_in_sim_time_is_bounded():
         d.offer(m)
     out = d.process(d.ready()[0])
     assert out.model_step == 10**9 and d.skipped_steps == 10**9 - 100
+
+
+def test_a_parameter_set_is_finite_in_range_and_atomic():
+    import pytest
+
+    from deixis_fields.spec import SpecError
+
+    d = driver()
+    before = d.params()
+    for bad in ({"c_pa": float("nan")}, {"c_pa": float("inf")}, {"tau": 0.0}, {"c_pa": 3.0, "tau_p": 0.5}):
+        with pytest.raises(SpecError):
+            d.set_params(bad)
+        assert d.params() == before  # a refused set changes nothing, not even its valid part
+    for m in msgs(0):
+        d.offer(m)
+    d.process(d.ready()[0])
+    for m in msgs(30):
+        d.offer(m)
+    out = d.process(d.ready()[0])
+    assert out.model_step == 1000 and all(np.isfinite(v).all() for v in d.trial.activations().values())

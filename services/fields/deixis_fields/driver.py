@@ -201,9 +201,18 @@ class FrameDriver:
             self.record.write(Path(self.record_path.format(trial=self.trial_no)))
 
     def set_params(self, values: dict[str, float]) -> None:
+        """Change parameters live, all or none: a refused value leaves every parameter as it was."""
         with self.lock:
-            for name, value in values.items():
-                self.trial.set_param(str(name), float(value))
+            spec = self.trial.model
+            before = dict(spec.overrides)
+            try:
+                for name, value in values.items():
+                    self.trial.set_param(str(name), value)
+            except Exception:
+                spec.overrides.clear()
+                spec.overrides.update(before)
+                self.trial.engine.compile()
+                raise
 
     def params(self) -> dict[str, float]:
         with self.lock:

@@ -99,8 +99,9 @@ class Engine:
         smoothed: list[tuple[str, np.ndarray]] = []  # field, σ_q kernel
         for name, el in res["elements"].items():
             sl = self.slices[name]
-            if el["tau"] <= 0:
-                raise SpecError(f"{self.spec.source}: elements.{name}.tau must be > 0")
+            if not el["tau"] >= dt:  # Euler is stable only for Δt/τ <= 1 (NaN fails too)
+                raise SpecError(f"{self.spec.source}: elements.{name}.tau must be >= the time step {dt:g}, "
+                                f"got {el['tau']!r}")
             tau[sl], h[sl], beta[sl] = el["tau"], el["h"], el["beta"]
             q = el.get("noise", 0.0) * math.sqrt(dt)
             sigma = el.get("noise_sigma", 0.0) if el["kind"] == "field" else 0.0
@@ -150,9 +151,21 @@ class Engine:
             self.set_stimuli(self.stimuli)
 
     def set_param(self, name: str, value: float) -> None:
-        """Change one named parameter live: the spec re-resolves, coefficients recompile, state stays."""
+        """Change one named parameter live: the spec re-resolves, coefficients recompile, state stays.
+
+        Atomic: a value the model cannot run with (e.g. a time constant of 0) is refused and changes nothing.
+        """
+        old = self.spec.overrides.get(name)
         self.spec.set_param(name, value)
-        self.compile()
+        try:
+            self.compile()
+        except (SpecError, ValueError, FloatingPointError):
+            if old is None:
+                self.spec.overrides.pop(name, None)
+            else:
+                self.spec.overrides[name] = old
+            self.compile()
+            raise
 
     # ---------------------------------------------------------------- state
     def reset(self) -> None:

@@ -108,6 +108,7 @@ class FieldsService(Service):
         self.frames = 0
         self.saccades = 0
         self.timeouts = 0
+        self.integration_errors = 0
         self.sacc_out = self.bus.publisher(SACCADE)
         self.act_out = self.bus.publisher(ACTIVATION)
         self.ack_out = self.bus.publisher(ACK)
@@ -127,8 +128,11 @@ class FieldsService(Service):
             for frame in self.driver.ready():
                 try:
                     self._publish(self.driver.process(frame))
-                except Exception:  # never stall lock-step: the frame is acknowledged at the current step
-                    self.log.exception("frame %d could not be integrated; skipped", frame.stamp.seq)
+                except Exception as exc:  # never stall lock-step: the frame is acknowledged at the current step
+                    self.integration_errors += 1
+                    self.bus.rejections.warning(f"integrate:{type(exc).__name__}",
+                                                f"frame {frame.stamp.key} could not be integrated ({exc!r}); "
+                                                f"skipped ({self.integration_errors} so far)")
                     self.ack_out.put(StepAck(stamp=frame.stamp, service="fields",
                                              model_step=self.driver.trial.step))
 
@@ -174,6 +178,7 @@ class FieldsService(Service):
         base.update(frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
                     trial=self.driver.trial_no, model_step=self.driver.trial.step,
                     late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps,
-                    stale_trial=self.driver.stale_trial, landings=self.driver.flight.landings,
+                    stale_trial=self.driver.stale_trial, integration_errors=self.integration_errors,
+                    landings=self.driver.flight.landings,
                     foveated_frames=self.driver.foveated_frames)
         return base

@@ -197,6 +197,8 @@ class ModelSpec:
         """A live override; the caller recompiles (Engine.set_param does both)."""
         if name not in self.data.get("params", {}):
             raise SpecError(f"{self.source}: unknown parameter {name!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise SpecError(f"{self.source}: parameter {name!r} must be a finite number, got {value!r}")
         old = self.overrides.get(name)
         self.overrides[name] = float(value)
         try:
