@@ -2,18 +2,26 @@
 
 Serhan et al. (2018): the module "takes one dimensional input, turns into a point on a semicircle on 2D plane
 and sets the motor decoders of the robot's eyes to fixate that point". Here: the angle (in ]-pi, 0[, y up)
-becomes the pixel `semicircle_radius_px` from the image centre; the ray through that pixel finds the scene
-point seen there (the room and objects; the person's arm is looked through); pan and tilt are solved so the
-eye camera's optical axis passes through it. Every command is validated first (finite, in range, not sooner
-than `min_interval_s` after the last accepted one), so a bad command never reaches an actuator.
+becomes a target pixel (`aim_pixel`): the centroid of the seen object whose image angle is nearest the command,
+if one lies within `object_snap_tol_rad`, else the pixel `semicircle_radius_px` from the image centre (the
+paper's semicircle). Why the object first: a 1-D angle has no distance, so the semicircle lands on the object
+only when the object happens to sit on it (the paper's scenes put it there); the fields decide *which* object,
+perception knows *where* it is. The ray through the target pixel finds the scene point seen there (the room and
+objects; the person's arm is looked through); pan and tilt are solved so the eye camera's optical axis passes
+through it. Every command is validated first (finite, in range, not sooner than `min_interval_s` after the last
+accepted one), so a bad command never reaches an actuator.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
+
+from .camera import px_at_angle
 
 REASONS = ("nan", "out_of_range", "too_frequent")
 
@@ -28,12 +36,16 @@ class MotorConfig:
     joint_limit_rad: float = math.radians(30.0)
     settle_tol_rad: float = math.radians(0.5)
     settle_vel_rad_s: float = math.radians(5.0)
+    object_snap_tol_rad: float = 0.35
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.semicircle_radius_px) and self.semicircle_radius_px > 0):
             raise ValueError(f"semicircle_radius_px must be > 0, got {self.semicircle_radius_px!r}")
         if not (math.isfinite(self.min_interval_s) and self.min_interval_s >= 0):
             raise ValueError(f"min_interval_s must be >= 0, got {self.min_interval_s!r}")
+        if not (math.isfinite(self.object_snap_tol_rad) and 0 <= self.object_snap_tol_rad <= math.pi):
+            raise ValueError(f"object_snap_tol_rad must be in [0, pi] (0: always the semicircle), "
+                             f"got {self.object_snap_tol_rad!r}")
         if not 0 < self.joint_limit_rad <= math.radians(30.0):
             raise ValueError("joint_limit_rad must be in ]0, 30 deg] (the eyes' joint range)")
 
@@ -49,6 +61,7 @@ class SaccadeResult:
     pan_rad: float | None = None
     tilt_rad: float | None = None
     clipped: bool = False
+    aimed_at: str = "semicircle"
 
     def __bool__(self) -> bool:
         return self.accepted
@@ -81,18 +94,60 @@ class MotorControl:
         self.counts[reason] += 1
         return SaccadeResult(False, reason, float(angle_rad) if _is_number(angle_rad) else math.nan)
 
-    def accept(self, angle_rad: float, now_s: float, px: tuple[float, float], pan: float, tilt: float) -> SaccadeResult:
+    def accept(self, angle_rad: float, now_s: float, px: tuple[float, float], pan: float, tilt: float,
+               aimed_at: str = "semicircle") -> SaccadeResult:
         lim = self.config.joint_limit_rad
         cp, ct = min(lim, max(-lim, pan)), min(lim, max(-lim, tilt))
         self.counts["accepted"] += 1
         self.last_accepted_s = now_s
         self.fixation_angle_rad = float(angle_rad)
-        return SaccadeResult(True, "ok", float(angle_rad), px, cp, ct, clipped=(cp != pan or ct != tilt))
+        return SaccadeResult(True, "ok", float(angle_rad), px, cp, ct, clipped=(cp != pan or ct != tilt),
+                             aimed_at=aimed_at)
 
     def reset(self) -> None:
         self.last_accepted_s = None
         self.fixation_angle_rad = None
         self.counts = dict.fromkeys(("accepted", *REASONS), 0)
+
+
+class SeenObject(Protocol):
+    """What motor control needs of a seen object (deixis_proto.DetectedObject has it): its image angle around
+    the centre (y up) and its centroid in pixels of the current image (x right, y down)."""
+
+    name: str
+    angle_rad: float
+    px: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Aim:
+    """Where a command sends the eyes: the target pixel and what is there ("semicircle" or an object's name)."""
+
+    px: tuple[float, float]
+    aimed_at: str = "semicircle"
+
+
+def angle_gap(a: float, b: float) -> float:
+    """The unsigned difference of two angles, wrapped to [0, pi]."""
+    return abs(math.remainder(a - b, math.tau))
+
+
+def aim_pixel(angle_rad: float, seen: Sequence[SeenObject], centre_px: tuple[float, float], semicircle_px: float,
+              tol_rad: float) -> Aim:
+    """The target pixel of a command: the seen object nearest `angle_rad` within `tol_rad`, else the semicircle.
+
+    `seen` are the objects of the current image (pixels of that image); `semicircle_px` is the radius in that
+    image's pixels. Ties go to the first object (perception lists the largest first).
+    """
+    best: SeenObject | None = None
+    gap = tol_rad
+    for obj in seen:
+        g = angle_gap(float(obj.angle_rad), angle_rad)
+        if g <= gap and (best is None or g < gap):
+            best, gap = obj, g
+    if best is not None:
+        return Aim((float(best.px[0]), float(best.px[1])), best.name)
+    return Aim(px_at_angle(centre_px, angle_rad, semicircle_px))
 
 
 def _is_number(x: object) -> bool:

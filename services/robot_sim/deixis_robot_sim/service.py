@@ -14,6 +14,11 @@ as the fields service publishes a saccade before its ack of the same frame. A co
 sees it, counted (`stale_saccades` in info(), `skipped` on the saccade key) and logged at most once per
 period, since a restarted fields service or a burst at a trial boundary can send hundreds.
 
+Motor control aims at the object the command means: robot_sim subscribes to OBJECTS (perception) and keeps
+the few newest (sightings.py); a command uses the Objects stamped like itself, else the newest of this trial up
+to the frame shown, else none (the semicircle). In lock-step the command waits up to `objects_wait_s` for its
+frame's Objects when perception has been heard in this trial, so a run stays deterministic.
+
 Trials end after `max_frames` (0: the scenario's `duration_s`, or `duration_s` here); `trials` of them run
 (0: forever), each reset with seed + trial index. Rendering happens in run()'s thread, never in a callback.
 """
@@ -33,6 +38,7 @@ from deixis_proto import (
     ACK,
     CAMERA,
     GAZE,
+    OBJECTS,
     SACCADE,
     TRUTH,
     CameraFrame,
@@ -48,6 +54,7 @@ from deixis_runtime import Service, ServiceConfig
 
 from .motor import MotorConfig
 from .scenario import load_scenario
+from .sightings import Sightings
 from .simulation import Simulation
 
 CLOCKS = ("realtime", "lockstep")
@@ -79,11 +86,17 @@ class RobotSimConfig(ServiceConfig):
         default=None, metadata={"help": "end a trial this long after its first saccade (None: run the whole trial)"})
     semicircle_radius_px: float = field(default=80.0, metadata={"help": "motor control: semicircle radius"})
     min_saccade_interval_s: float = field(default=0.2, metadata={"help": "reject saccades sooner than this"})
+    object_snap_tol_rad: float = field(
+        default=0.35, metadata={"help": "aim at the seen object within this angle of a command (0: semicircle only)"})
+    objects_wait_s: float = field(
+        default=0.2, metadata={"help": "lock-step: wait this long for the command frame's objects"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.clock not in CLOCKS:
             raise ValueError(f"clock must be one of {CLOCKS}, got {self.clock!r}")
+        if not (math.isfinite(self.objects_wait_s) and self.objects_wait_s >= 0):
+            raise ValueError(f"objects_wait_s must be >= 0, got {self.objects_wait_s!r}")
         for name in ("fps", "lockstep_timeout_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -93,8 +106,12 @@ class RobotSimConfig(ServiceConfig):
         if self.end_after_saccade_s is not None and not (math.isfinite(self.end_after_saccade_s)
                                                          and self.end_after_saccade_s >= 0):
             raise ValueError(f"end_after_saccade_s must be >= 0, got {self.end_after_saccade_s!r}")
-        MotorConfig(self.semicircle_radius_px, self.min_saccade_interval_s)
+        self.motor_config()
         self.load()
+
+    def motor_config(self) -> MotorConfig:
+        return MotorConfig(self.semicircle_radius_px, self.min_saccade_interval_s,
+                           object_snap_tol_rad=self.object_snap_tol_rad)
 
     def load(self):
         """The scenario with this config's overrides (raises ValueError on a bad one)."""
@@ -137,6 +154,8 @@ class RobotSimService(Service):
         # on one thread in the order they were published (two callbacks would race).
         self._keys = {self.bus.key(ACK): ACK, self.bus.key(SACCADE): SACCADE}
         self._fields_sub = self.bus.session.declare_subscriber(f"{self.bus.prefix}/fields/*", self._on_fields)
+        self.sightings = Sightings()
+        self.bus.subscribe(OBJECTS, lambda msg: self.sightings.put(msg.stamp, msg.objects))
 
     def teardown(self) -> None:
         self._fields_sub.undeclare()
@@ -180,7 +199,7 @@ class RobotSimService(Service):
 
     def run(self) -> None:
         cfg: RobotSimConfig = self.config  # type: ignore[assignment]
-        motor = MotorConfig(cfg.semicircle_radius_px, cfg.min_saccade_interval_s)
+        motor = cfg.motor_config()
         sim = self._sim = Simulation(self.scenario, cfg.width, cfg.height, cfg.seed, motor, cfg.msaa_samples)
         base_seed = sim.seed
         n_frames = cfg.max_frames or max(1, math.floor(self.scenario.duration_s * cfg.fps + 1e-9) + 1)
@@ -252,6 +271,7 @@ class RobotSimService(Service):
 
     def _drain(self, sim: Simulation, apply: bool) -> None:
         """Hand queued saccade commands to the motor control (or drop them at a trial's start)."""
+        cfg: RobotSimConfig = self.config  # type: ignore[assignment]
         while True:
             try:
                 cmd = self._saccades.get_nowait()
@@ -260,12 +280,15 @@ class RobotSimService(Service):
             if not apply or cmd.stamp.trial != self.trial or cmd.stamp.seq > self.seq:
                 self._drop_stale(cmd)
                 continue
-            result = sim.command_saccade(cmd.angle_rad)
+            wait_s = cfg.objects_wait_s if cfg.clock == "lockstep" else 0.0
+            seen = self.sightings.for_command(cmd.stamp, (self.trial, self.seq), wait_s)
+            result = sim.command_saccade(cmd.angle_rad, seen)
             if result.accepted and self._saccade_frame is None:
                 self._saccade_frame = self.seq
             if result.accepted:
-                self.log.info("saccade to %.3f rad at t=%.3f s (frame %d, onset step %d)", cmd.angle_rad,
-                              sim.sim_time_s, self.seq, cmd.onset_step)
+                self.log.info("saccade to %.3f rad at t=%.3f s (frame %d, onset step %d): aimed at %s (%.1f, %.1f)",
+                              cmd.angle_rad, sim.sim_time_s, self.seq, cmd.onset_step, result.aimed_at,
+                              *result.target_px)
             else:
                 self.bus.counters.add(self.bus.key(SACCADE), "rejected")
                 self.bus.rejections.warning(f"saccade:{result.reason}",

@@ -7,7 +7,8 @@ Interface the team relies on (keep these names):
   sim.truth() -> dict                 # SceneTruth's fields except stamp
   sim.labels() -> dict                # more truth for datasets: actor, fingertip/wrist/elbow/target 3-D + px
   sim.eye_state() -> dict             # EyeState's fields except stamp
-  sim.command_saccade(angle_rad) -> SaccadeResult   # accepted, or the reason: nan / out_of_range / too_frequent
+  sim.command_saccade(angle_rad, objects=()) -> SaccadeResult   # accepted (aimed at a seen object or the
+                                      # semicircle), or the reason: nan / out_of_range / too_frequent
   sim.sim_time_s, sim.frame, sim.reset(seed=None), sim.load(scenario, seed=None), sim.close()
 
 Why a class with no bus: the dataset builder renders thousands of gestures in worker processes, the tests
@@ -23,15 +24,16 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from .camera import Pinhole, angle_between_deg, image_angle, px_at_angle
+from .camera import Pinhole, angle_between_deg, image_angle
 from .gesture import blend, phase_at
-from .motor import MotorConfig, MotorControl, SaccadeResult, fixation_angles
+from .motor import MotorConfig, MotorControl, SaccadeResult, SeenObject, aim_pixel, fixation_angles
 from .scenario import Scenario, load_scenario
 from .scene import CAMERA, EYE_JOINTS, SCENE_GROUPS, Poser, camera_of, clutter_positions, dress, load_model, plan
 from .scene import rest_camera as _rest_camera
@@ -224,19 +226,23 @@ class Simulation:
         }
 
     # --- motor control -------------------------------------------------------------------------------------
-    def command_saccade(self, angle_rad: float) -> SaccadeResult:
-        """The paper's motor control: validate, find the scene point on the semicircle, aim both eyes at it."""
+    def command_saccade(self, angle_rad: float, objects: Sequence[SeenObject] = ()) -> SaccadeResult:
+        """The paper's motor control: validate, pick the target pixel (the seen object nearest the angle within
+        the tolerance, else the semicircle; `objects` in pixels of the current image), aim both eyes at it."""
         reason = self.motor.check(angle_rad, self._t)
         if reason is not None:
             return self.motor.reject(angle_rad, reason)
         cam = self.camera()
-        px = px_at_angle(cam.centre_px, float(angle_rad), cam.ref_scale * self.motor.config.semicircle_radius_px)
+        cfg = self.motor.config
+        aim = aim_pixel(float(angle_rad), objects, cam.centre_px, cam.ref_scale * cfg.semicircle_radius_px,
+                        cfg.object_snap_tol_rad)
+        px = aim.px
         ray = cam.ray(px)
         geom = np.array([-1], dtype=np.int32)
         dist = mujoco.mj_ray(self.model, self.data, cam.pos, ray, SCENE_GROUPS, 1, -1, geom)
         point = cam.pos + (dist if dist > 0 else 5.0) * ray
         pan, tilt = fixation_angles(self.data.xmat[self._head_id].reshape(3, 3), cam.pos, point)
-        result = self.motor.accept(angle_rad, self._t, px, pan, tilt)
+        result = self.motor.accept(angle_rad, self._t, px, pan, tilt, aim.aimed_at)
         self._targets = np.array([result.tilt_rad, result.pan_rad, result.pan_rad])
         self.data.ctrl[:] = self._targets
         return result
