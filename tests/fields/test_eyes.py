@@ -88,8 +88,6 @@ def test_after_landing_on_the_ball_the_model_makes_no_second_saccade(seed):
 
 def test_without_the_rules_the_old_peak_drives_a_saccade_to_where_nothing_is():
     """The rules are what keeps the gaze: off, the self-sustained peaks of the old view saccade again."""
-    extra = 0
     for seed in range(6):
         saccades, _ = run(driver(seed=seed, settle_s=0.0, fovea_radius_px=0.0, release=()), 3 * FPS, edge=BALL)
-        extra += len(saccades) > 1
-    assert extra >= 3
+        assert len(saccades) > 1, seed
