@@ -1,0 +1,212 @@
+"""`deixis bench live`: the robot as a user runs it, looping in real time, judged from a separate bus client.
+
+Why: the lock-step experiment scores trials that end after the first saccade in the scene the model was tuned
+on; a user's `deixis up` loops for minutes, makes many saccades and meets other scenes. This starts the same
+services as `deixis up` (each `deixis service NAME` in its own process, on a router of its own), robot_sim
+looping a scenario in real time, and observes only what crosses the bus: per trial every saccade, where the
+eyes were on every frame (SceneTruth.gaze_to_ball_deg), and which trials each stage answered. Phases, each
+with every service started afresh (so trial ids restart at 0 in all of them):
+
+- `scenario`: the scenario as shipped (default congruent);
+- `ball_elsewhere`: the same with the ball at another image angle and distance (robot_sim's overrides);
+- `two_objects`: run when robot_sim has a scenario of that name (the share of frames on the object pointed
+  at now, the time from the second hold to the next saccade); otherwise the output says it was not run.
+
+The trial in progress when a phase stops is left out. The scoring rules and tolerances are scoring.RULES.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from deixis_proto import ACK, EDGES, FLOW, GAZE, OBJECTS, POINTING, SACCADE, TRUTH
+from deixis_runtime import Bus, BusConfig, Router
+from deixis_runtime.testing import free_port, wait_for
+
+from . import scoring
+from .launcher import ProcessLauncher, ServiceFailed, wait_live
+from .observer import Observer, TrialRecord
+from .runner import STAGES
+from .stats import describe
+
+log = logging.getLogger("deixis.bench.live")
+TWO_OBJECTS = "two_objects"
+# which message type shows that a stage answered a trial's frames
+STAGE_TYPES = {"robot_sim": "SceneTruth", "perception": "Objects", "features": "EdgeFeatures",
+               "gesture_nets": "PointingEstimate", "fields": "StepAck"}
+GOALS = {"on_ball_share": 0.9, "final_error_deg": 5.0, "on_pointed_share": 0.8}
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="deixis bench live", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="wall time robot_sim runs in each phase")
+    ap.add_argument("--scenario", default="congruent", help="robot_sim's scenario to loop")
+    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--ball-angle-rad", type=float, default=-1.2, help="ball_elsewhere: the ball's image angle")
+    ap.add_argument("--ball-distance-px", type=float, default=120.0,
+                    help="ball_elsewhere: the ball's distance from the image centre")
+    ap.add_argument("--phases", default="scenario,ball_elsewhere,two_objects", help="comma-separated subset")
+    ap.add_argument("--viewer", action="store_true", help="run the viewer too (on free ports), as `deixis up` does")
+    ap.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE", help="a service setting")
+    ap.add_argument("--logs", default=None, help="folder for the services' logs (default: a temporary one)")
+    return ap.parse_args(argv)
+
+
+def bench(argv: list[str]) -> dict[str, Any]:
+    from .cli import parse_settings
+
+    a = parse(argv)
+    settings = parse_settings(a.set)
+    logs = Path(a.logs) if a.logs else Path(tempfile.mkdtemp(prefix="deixis-live-"))
+    sim = {"clock": "realtime", "fps": a.fps, "trials": 0, **settings.get("robot_sim", {})}
+    wanted = [p for p in a.phases.split(",") if p]
+    phases: dict[str, Any] = {}
+    if "scenario" in wanted:
+        phases["scenario"] = run_phase("scenario", {**sim, "scenario": a.scenario}, a, settings, logs)
+    if "ball_elsewhere" in wanted:
+        moved = {**sim, "scenario": a.scenario, "ball_angle_rad": a.ball_angle_rad,
+                 "ball_distance_px": a.ball_distance_px}
+        phases["ball_elsewhere"] = run_phase("ball_elsewhere", moved, a, settings, logs)
+    if TWO_OBJECTS in wanted:
+        from deixis_robot_sim.scenario import BUILTIN
+
+        if TWO_OBJECTS in BUILTIN:
+            phases[TWO_OBJECTS] = run_phase(TWO_OBJECTS, {**sim, "scenario": TWO_OBJECTS}, a, settings, logs)
+        else:
+            phases[TWO_OBJECTS] = {"run": False, "why": f"robot_sim has no scenario named {TWO_OBJECTS!r} "
+                                                        f"(built-in: {', '.join(BUILTIN)})"}
+    return {"commit": commit(), "seconds_per_phase": a.seconds, "fps": a.fps, "scenario": a.scenario,
+            "goals": {"on_ball_share_after_first_fixation": f">= {GOALS['on_ball_share']:.0%}",
+                      "final_gaze_error_deg": f"median <= {GOALS['final_error_deg']:g}",
+                      "trials_seen_by_each_stage": "all equal",
+                      "on_pointed_share (two_objects)": f">= {GOALS['on_pointed_share']:.0%}"},
+            "rules": scoring.RULES, "phases": phases, "logs": str(logs)}
+
+
+def run_phase(name: str, sim: dict[str, Any], a: argparse.Namespace, settings: dict[str, dict[str, Any]],
+              logs: Path) -> dict[str, Any]:
+    """Every service afresh, robot_sim looping for `a.seconds`, then the figures of the complete trials."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = Router((endpoint,))
+    launcher = ProcessLauncher(endpoint, logs / name)
+    bus = Bus.open(BusConfig(connect=(endpoint,)), "bench-live")
+    obs = Observer()
+    try:
+        for topic in (TRUTH, GAZE, SACCADE, ACK, OBJECTS, EDGES, FLOW, POINTING):
+            bus.subscribe(topic, obs.add)
+        stages = [*STAGES, "fields"]
+        for stage in stages:
+            launcher.start(stage, settings.get(stage, {}))
+        if a.viewer:
+            launcher.start("viewer", {"grpc_port": free_port(), "web_port": free_port(), **settings.get("viewer", {})})
+        wait_live(bus, stages, 120, launcher)
+        launcher.start("robot_sim", sim)
+        wait_live(bus, ["robot_sim"], 60, launcher)
+        t0 = time.monotonic()
+        wait_for(lambda: _failed(launcher) or time.monotonic() - t0 >= a.seconds, a.seconds + 5, interval_s=0.2,
+                 what=f"{a.seconds:g} s of the {name} phase")
+        wall_s = time.monotonic() - t0
+        launcher.stop("robot_sim")
+        _drain(obs)
+    except ServiceFailed as e:
+        return {"run": False, "why": f"a service failed: {e}"}
+    finally:
+        launcher.stop_all()
+        bus.close()
+        router.close()
+    out = figures(obs, sim)
+    out["wall_s"] = wall_s
+    return out
+
+
+def _failed(launcher: ProcessLauncher) -> bool:
+    dead = launcher.failed()
+    if dead:
+        raise ServiceFailed("; ".join(f"{k} exited: {v}" for k, v in dead.items()))
+    return False
+
+
+def _drain(obs: Observer, quiet_s: float = 0.5, timeout_s: float = 5.0) -> None:
+    """robot_sim has stopped: let the stages answer its last frames, until nothing new arrived for `quiet_s`
+    (in real time a stage may skip frames, so "every frame answered" is not a condition to wait for)."""
+    last: list[Any] = [None, time.monotonic()]
+
+    def quiet() -> bool:
+        now, counts = time.monotonic(), obs.seen()
+        if counts != last[0]:
+            last[:] = [counts, now]
+        return now - last[1] >= quiet_s
+
+    try:
+        wait_for(quiet, timeout_s, interval_s=0.1, what="the stages' last answers")
+    except TimeoutError:
+        log.warning("messages still arriving %.1f s after robot_sim stopped", timeout_s)
+
+
+def figures(obs: Observer, sim: dict[str, Any]) -> dict[str, Any]:
+    """The phase's figures over its complete trials (the last trial seen, cut off by the stop, is left out)."""
+    all_trials = [t for t in obs.snapshot() if t.frames]
+    trials = all_trials[:-1]
+    rows = [_row(t) for t in trials]
+    shares = [r["on_ball_share"] for r in rows]
+    finals = [r["final_error_deg"] for r in rows]
+    share, final = describe(shares), describe(finals)
+    out: dict[str, Any] = {
+        "run": True, "robot_sim": {k: v for k, v in sim.items() if k not in ("clock", "trials")},
+        "trials": len(trials), "trials_left_out": len(all_trials) - len(trials),
+        "frames": sum(t.frames for t in trials),
+        "saccades_per_trial": describe([r["saccades"] for r in rows]),
+        "saccades_the_eyes_made_per_trial": describe([r["saccades_moved"] for r in rows]),
+        "trials_reaching_the_ball": sum(r["first_fixation_seq"] is not None for r in rows),
+        "on_ball_share_after_first_fixation": share,
+        "on_ball_goal_met": share["median"] is not None and share["median"] >= GOALS["on_ball_share"],
+        "final_gaze_error_deg": final,
+        "final_error_goal_met": final["median"] is not None and final["median"] <= GOALS["final_error_deg"],
+        "first_landing_error_deg": describe([r["first_landing_error_deg"] for r in rows]),
+        "every_landing_error_deg": describe([e for r in rows for e in r["landing_errors_deg"]]),
+        **stage_agreement(obs, [t.index for t in trials]),
+        "per_trial": rows,
+    }
+    if sim.get("scenario") == TWO_OBJECTS:
+        pointed = [scoring.on_pointed_share(t) for t in trials]
+        out["on_pointed_share"] = describe(pointed)
+        if all(p is None for p in pointed):
+            out["on_pointed_share_note"] = "SceneTruth carries no gaze_to_pointed_deg: not measurable yet"
+        out["second_hold_to_saccade_s"] = describe([scoring.second_hold_to_saccade_s(t) for t in trials])
+    return out
+
+
+def _row(t: TrialRecord) -> dict[str, Any]:
+    s = scoring.saccades(t)
+    return {"trial": t.index, "frames": t.frames, "saccades": len(s),
+            "saccades_moved": sum(r["landed_seq"] is not None for r in s),
+            "first_fixation_seq": scoring.first_fixation(t),
+            "on_ball_share": scoring.on_ball_share(t), "final_error_deg": scoring.final_error_deg(t),
+            "first_landing_error_deg": s[0]["landing_error_deg"] if s else None,
+            "landing_errors_deg": [r["landing_error_deg"] for r in s if r["landing_error_deg"] is not None],
+            "winners": [r["winner"] for r in s]}
+
+
+def stage_agreement(obs: Observer, trials: list[int]) -> dict[str, Any]:
+    """How many of the complete trials each stage answered at least one frame of; all equal is the goal."""
+    seen = obs.seen()
+    per = {stage: sorted(set(seen.get(kind, {})) & set(trials)) for stage, kind in STAGE_TYPES.items()}
+    return {"trials_seen_by_stage": {k: len(v) for k, v in per.items()},
+            "stages_agree": len({tuple(v) for v in per.values()}) == 1,
+            "frames_answered_by_stage": {stage: sum(n for k, n in seen.get(kind, {}).items() if k in trials)
+                                         for stage, kind in STAGE_TYPES.items()}}
+
+
+def commit() -> str | None:
+    """The checkout's commit (with `-dirty` when it has changes), so figures name what they measured."""
+    try:
+        return subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True,
+                              cwd=Path(__file__).parent, timeout=5).stdout.strip() or None
+    except (OSError, subprocess.SubprocessError):
+        return None
