@@ -1,27 +1,68 @@
-"""A new trial (seq back to 0) is paired afresh, not taken for duplicates of the last trial's frames."""
+"""Trials are told apart by the stamp's trial id, never by "seq went back to 0"."""
 
 from __future__ import annotations
 
-from deixis_gesture_nets.pairing import Pairer
+import logging
+from types import SimpleNamespace
+
+from deixis_gesture_nets.pairing import Pair, Pairer
+from deixis_gesture_nets.service import GestureNetsService
+from deixis_proto import Stamp
 
 
-def test_a_second_trial_with_seq_from_0_is_answered():
+def both(p: Pairer, key: tuple[int, int], t: float = 0.0) -> list[Pair]:
+    return [*p.add_edges(key, f"e{key}", t), *p.add_flow(key, f"f{key}", t)]
+
+
+def test_a_second_trial_with_seq_from_0_is_answered() -> None:
     p = Pairer(max_wait_s=1.0)
     for seq in range(5):
-        assert [x.seq for x in p.add_edges(seq, f"e{seq}", 0.0)] == []
-        (pair,) = p.add_flow(seq, f"f{seq}", 0.0)
-        assert (pair.seq, pair.complete) == (seq, True)
-    assert p.add_edges(3, "again", 0.0) == [] and p.duplicates == 1  # a resend in the same trial
-    assert p.add_edges(0, "e0'", 1.0) == []
-    (pair,) = p.add_flow(0, "f0'", 1.0)
-    assert (pair.seq, pair.edges, pair.flow, pair.complete) == (0, "e0'", "f0'", True)
+        (pair,) = both(p, (0, seq))
+        assert (pair.key, pair.complete) == ((0, seq), True)
+    assert p.add_edges((0, 3), "again", 0.0) == [] and p.duplicates == 1  # a resend in the same trial
+    (pair,) = both(p, (1, 0), 1.0)
+    assert (pair.trial, pair.seq, pair.edges, pair.flow) == (1, 0, "e(1, 0)", "f(1, 0)")
+    assert (p.trial, p.trials) == (1, 2)
 
 
-def test_pending_edges_of_the_old_trial_are_answered_when_a_new_one_starts():
+def test_a_missed_frame_0_does_not_drop_the_next_trial() -> None:
+    """The old rule waited for seq 0 to start a trial; frames 1.. of a new trial looked like resends."""
+    p = Pairer(max_wait_s=1.0)
+    for seq in range(5):
+        both(p, (0, seq))
+    answered = [pair.key for seq in range(1, 5) for pair in both(p, (1, seq))]
+    assert answered == [(1, s) for s in range(1, 5)] and p.duplicates == 0
+
+
+def test_a_half_of_an_older_trial_is_dropped_and_counted() -> None:
+    p = Pairer(max_wait_s=1.0)
+    both(p, (2, 0))
+    assert both(p, (1, 7)) == [] and p.stale_trial == 2  # its edges and its flow, each counted
+    (pair,) = both(p, (2, 1))
+    assert pair.key == (2, 1)
+
+
+def test_pending_edges_of_the_old_trial_are_answered_when_a_new_one_starts() -> None:
     p = Pairer(max_wait_s=10.0)
     for seq in range(3):
-        p.add_edges(seq, f"e{seq}", 0.0)
-        p.add_flow(seq, f"f{seq}", 0.0)
-    p.add_edges(3, "e3", 0.0)  # its flow never comes
-    out = p.add_edges(0, "new", 0.5)
-    assert [(x.seq, x.edges, x.complete) for x in out] == [(3, "e3", False)]
+        both(p, (0, seq))
+    p.add_edges((0, 3), "e3", 0.0)  # its flow never comes
+    out = p.add_edges((1, 0), "new", 0.5)
+    assert [(x.key, x.edges, x.complete) for x in out] == [((0, 3), "e3", False)]
+    assert p.add_flow((0, 3), "late", 0.6) == [] and p.stale_trial == 1
+
+
+def test_after_a_pause_frames_far_behind_the_newest_are_skipped() -> None:
+    """Frames more than `max_lag_s` (stamp time) behind the newest of their trial are skipped, counted; an
+    older trial's last frames, answered when the new trial starts, are not."""
+    shell = SimpleNamespace(config=SimpleNamespace(max_lag_s=1.0), skipped_stale=0, _skipping=0,
+                            newest=(3, 10.0), log=logging.getLogger("test"))
+
+    def pair(trial: int, t: float) -> Pair:
+        return Pair((trial, round(t * 30)), SimpleNamespace(stamp=Stamp(seq=round(t * 30), sim_time_s=t,
+                                                                        trial=trial)), None, False)
+
+    stale = GestureNetsService.stale
+    assert [stale(shell, pair(3, t)) for t in (2.0, 8.5, 9.5, 10.0)] == [True, True, False, False]
+    assert shell.skipped_stale == 2 and shell._skipping == 0
+    assert not stale(shell, pair(2, 0.0))

@@ -1,4 +1,4 @@
-"""The service shell on a real loopback Zenoh router: one PointingEstimate per frame, paired by seq."""
+"""The service shell on a real loopback Zenoh router: one PointingEstimate per frame, paired by (trial, seq)."""
 
 import numpy as np
 import pytest
@@ -79,6 +79,8 @@ def test_config_rejects_bad_values() -> None:
         GestureNetsConfig(pair_wait_s=0)
     with pytest.raises(ValueError, match="edge_min_strength"):
         GestureNetsConfig(edge_min_strength=-1.0)
+    with pytest.raises(ValueError, match="max_lag_s"):
+        GestureNetsConfig(max_lag_s=0)
 
 
 def test_params_query_reads_and_sets_thresholds() -> None:
@@ -95,3 +97,29 @@ def test_params_query_reads_and_sets_thresholds() -> None:
             [bad] = client.query(key, {"edge_min_strength": -1})
             assert "error" in bad and svc.pointer.thresholds.edge_min_strength == 0.5
             assert svc.info()["answered"] == 0
+
+
+def test_answers_keep_their_trial_and_an_older_trial_is_counted_not_answered() -> None:
+    """Two trials by stamp.trial (the second without its frame 0), then a late frame of the first one."""
+    edges = np.zeros(196, np.float32)
+    with loopback() as net:
+        feats = net.bus("features")
+        edges_pub, flow_pub = feats.publisher(EDGES), feats.publisher(FLOW)
+        rec = Recorder(net.bus("recorder"), POINTING)
+        with running(GestureNetsService, net.bus("gesture_nets")) as svc:
+            wait_for(lambda: edges_pub.matched and flow_pub.matched, 5, what="gesture_nets subscribed")
+            sent = [(0, s) for s in range(3)] + [(1, s) for s in range(1, 4)]
+            for trial, seq in sent:
+                stamp = Stamp(seq=seq, sim_time_s=seq / 30, trial=trial)
+                edges_pub.put(EdgeFeatures(stamp=stamp, values=edges.tolist()))
+                flow_pub.put(FlowFeatures(stamp=stamp, valid=False, values=[]))
+            msgs = rec.wait(len(sent), timeout_s=10)
+            # the two topics call back on two threads: trial 1's edges may overtake trial 0's last flow, which is
+            # then stale (counted) and its frame answered from its edges; so count from here
+            before = svc.info()["stale_trial"]
+            stale = Stamp(seq=5, sim_time_s=0.2, trial=0)
+            edges_pub.put(EdgeFeatures(stamp=stale, values=edges.tolist()))
+            wait_for(lambda: svc.info()["stale_trial"] == before + 1, 5, what="the stale frame counted")
+            info = svc.info()
+    assert sorted(m.stamp.key for m in msgs) == sent and len(msgs) == len(sent)
+    assert (info["trial"], info["answered"], info["duplicates"]) == (1, len(sent), 0)

@@ -1,12 +1,16 @@
-"""Pairs the edge and flow features of one camera frame by its sequence number.
+"""Pairs the edge and flow features of one camera frame by its stamp's key, (trial, seq).
 
 Why: the edge and flow messages of a frame travel separately and may arrive in either order, so the service
 must wait for both halves before it answers that frame, exactly once. A frame whose flow never comes (lost, or a
 features stage that skipped it) is still answered, from its edges alone, once it is `max_wait_s` old or newer
-frames have overtaken it; a flow half without its edges is dropped when it goes stale. A new trial (seq back to
-0 after higher frames, as robot_sim starts each trial) forgets the old trial's frames, answering what was
-pending from its edges. Pure: no bus, a clock passed in, thread-safe, because the two subscriptions call back
-on different threads.
+frames have overtaken it; a flow half without its edges is dropped when it goes stale.
+
+Why the trial in the key: "seq went back to 0" is not a trial boundary one can trust (a missed frame 0 made
+the old rule take a whole trial for resends of the last one's frames and drop it). The stamp carries its trial,
+so the state is keyed on (trial, seq): a half of an older trial than the current one is dropped and counted
+(`stale_trial`), never logged line by line; a half of a newer trial answers what was pending of the old trial
+from its edges alone and forgets the old trial's record of answered frames. Pure: no bus, a clock passed in,
+thread-safe, because the two subscriptions call back on different threads.
 """
 
 from __future__ import annotations
@@ -15,69 +19,83 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
+Key = tuple[int, int]  # (trial, seq), as `Stamp.key`
+
 
 @dataclass
 class Pair:
     """One frame's halves: `edges` is the EdgeFeatures message; `flow` the FlowFeatures message or None."""
 
-    seq: int
+    key: Key
     edges: Any
     flow: Any
     complete: bool
 
+    @property
+    def trial(self) -> int:
+        return self.key[0]
+
+    @property
+    def seq(self) -> int:
+        return self.key[1]
+
 
 class Pairer:
-    """Collects halves by seq; `add_*` and `expire` return the frames that are ready, oldest first."""
+    """Collects halves by (trial, seq); `add_*` and `expire` return the frames that are ready, oldest first."""
 
     def __init__(self, max_wait_s: float = 0.5, max_pending: int = 64) -> None:
         if max_wait_s <= 0 or max_pending < 1:
             raise ValueError("max_wait_s must be > 0 and max_pending >= 1")
         self.max_wait_s = max_wait_s
         self.max_pending = max_pending
-        self._edges: dict[int, tuple[float, Any]] = {}
+        self.trial = -1  # the current trial: the newest seen
+        self._edges: dict[int, tuple[float, Any]] = {}  # by seq, within the current trial
         self._flow: dict[int, tuple[float, Any]] = {}
         self._done: set[int] = set()
-        self._high = -1
         self._lock = threading.Lock()
         self.unpaired_flow = 0
         self.edges_only = 0
         self.duplicates = 0
+        self.stale_trial = 0
+        self.trials = 0
 
-    def _new_trial(self, seq: int) -> list[Pair]:
-        """Seq back at 0 (or far behind): the old trial's pending edges are answered and its state forgotten."""
-        if not (self._high > 0 and (seq == 0 or seq < self._high - self.max_pending)):
-            self._high = max(self._high, seq)
-            return []
-        out = [Pair(s, edges, None, False) for s, (_, edges) in sorted(self._edges.items())]
+    def _enter(self, trial: int) -> tuple[bool, list[Pair]]:
+        """(whether a half of `trial` is taken, the old trial's frames answered if `trial` starts a new one)."""
+        if trial < self.trial:
+            self.stale_trial += 1
+            return False, []
+        if trial == self.trial:
+            return True, []
+        out = [Pair((self.trial, s), edges, None, False) for s, (_, edges) in sorted(self._edges.items())]
         self.edges_only += len(out)
         self._edges.clear()
         self._flow.clear()
         self._done.clear()
-        self._high = seq
-        return out
+        self.trial = trial
+        self.trials += 1
+        return True, out
 
-    def add_edges(self, seq: int, msg: Any, now_s: float) -> list[Pair]:
+    def add_edges(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
+        return self._add(key, msg, now_s, self._edges, self._flow, edges_first=True)
+
+    def add_flow(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
+        return self._add(key, msg, now_s, self._flow, self._edges, edges_first=False)
+
+    def _add(self, key: Key, msg: Any, now_s: float, mine: dict[int, tuple[float, Any]],
+             other: dict[int, tuple[float, Any]], edges_first: bool) -> list[Pair]:
+        trial, seq = int(key[0]), int(key[1])
         with self._lock:
-            out = self._new_trial(seq)
-            if seq in self._done or seq in self._edges:
+            taken, out = self._enter(trial)
+            if not taken:
+                return out
+            if seq in self._done or seq in mine:
                 self.duplicates += 1
                 return out
-            if seq in self._flow:
-                _, flow = self._flow.pop(seq)
-                return [*out, self._finish(Pair(seq, msg, flow, True)), *self._expire(now_s)]
-            self._edges[seq] = (now_s, msg)
-            return [*out, *self._expire(now_s)]
-
-    def add_flow(self, seq: int, msg: Any, now_s: float) -> list[Pair]:
-        with self._lock:
-            out = self._new_trial(seq)
-            if seq in self._done or seq in self._flow:
-                self.duplicates += 1
-                return out
-            if seq in self._edges:
-                _, edges = self._edges.pop(seq)
-                return [*out, self._finish(Pair(seq, edges, msg, True)), *self._expire(now_s)]
-            self._flow[seq] = (now_s, msg)
+            if seq in other:
+                _, half = other.pop(seq)
+                edges, flow = (msg, half) if edges_first else (half, msg)
+                return [*out, self._finish(Pair((trial, seq), edges, flow, True)), *self._expire(now_s)]
+            mine[seq] = (now_s, msg)
             return [*out, *self._expire(now_s)]
 
     def expire(self, now_s: float) -> list[Pair]:
@@ -100,7 +118,7 @@ class Pairer:
             if now_s - t >= self.max_wait_s or newest - seq >= self.max_pending:
                 del self._edges[seq]
                 self.edges_only += 1
-                out.append(self._finish(Pair(seq, edges, None, False)))
+                out.append(self._finish(Pair((self.trial, seq), edges, None, False)))
         for seq in sorted(self._flow):
             t, _ = self._flow[seq]
             if now_s - t >= self.max_wait_s or newest - seq >= self.max_pending:

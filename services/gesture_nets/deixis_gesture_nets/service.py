@@ -1,9 +1,17 @@
 """The gesture_nets service: edge + flow features of each frame in, one PointingEstimate per frame out.
 
-A thin shell over `Pointer`: the two feature halves of a frame are paired by `stamp.seq` (see `pairing`), the
-networks run in the service's own thread, never on a Zenoh callback thread, and every frame that had edges gets
-exactly one answer stamped with that frame, "no gesture" included. Flow `valid=False` (first frame, a gap)
-means no flow estimate for that frame, never a pretend stillness.
+A thin shell over `Pointer`: the two feature halves of a frame are paired by `stamp.key`, (trial, seq) (see
+`pairing`; a half of an older trial is dropped and counted), the networks run in the service's own thread,
+never on a Zenoh callback thread, and every frame answered gets exactly one answer stamped with that frame
+(its trial included), "no gesture" included. Flow `valid=False` (first frame, a gap) means no flow estimate
+for that frame, never a pretend stillness.
+
+Why frames can be skipped: after a pause (the process stopped and continued, a stalled machine) the halves
+that queued up meanwhile arrive in a burst; answering them all in order would feed the fields stale pointing
+while the newest frames wait. A frame whose stamp time is more than `max_lag_s` behind the newest frame seen of
+its trial is skipped and counted (`skipped_stale`; one log line per run of skips): a slow consumer drops old
+frames rather than growing a queue. In lock-step runs one frame is in flight at a time and a burst of frames
+published at once spans well under `max_lag_s`, so every frame is answered there.
 """
 
 from __future__ import annotations
@@ -28,6 +36,8 @@ class GestureNetsConfig(ServiceConfig):
 
     weights_dir: str = field(default="", metadata={"help": "folder with edge.pt, flow.pt, pointer.json ('' = shipped)"})
     pair_wait_s: float = field(default=0.5, metadata={"help": "answer a frame from its edges alone after this"})
+    max_lag_s: float = field(default=1.0, metadata={
+        "help": "skip a frame this far (stamp time) behind the newest of its trial, as after a pause"})
     edge_min_strength: float | None = field(
         default=None, metadata={"help": "edge strength that counts as pointing (None = the shipped calibration)"}
     )
@@ -39,6 +49,8 @@ class GestureNetsConfig(ServiceConfig):
         super().__post_init__()
         if not self.pair_wait_s > 0:
             raise ValueError(f"pair_wait_s must be > 0, got {self.pair_wait_s}")
+        if not (np.isfinite(self.max_lag_s) and self.max_lag_s > 0):
+            raise ValueError(f"max_lag_s must be > 0, got {self.max_lag_s}")
         for name in ("edge_min_strength", "flow_min_strength"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value >= 0):
@@ -62,18 +74,28 @@ class GestureNetsService(Service):
         self.pairer = Pairer(max_wait_s=cfg.pair_wait_s)
         self.ready: queue.Queue[Pair] = queue.Queue()
         self.answered = 0
+        self.skipped_stale = 0
+        self._skipping = 0  # skips in the current run of them
+        self.newest: tuple[int, float] = (-1, float("-inf"))  # (trial, stamp time) of the newest half seen
         self.out = self.bus.publisher(POINTING)
         self.bus.subscribe(EDGES, self.on_edges)
         self.bus.subscribe(FLOW, self.on_flow)
         self.bus.queryable(params_key(self.name, self.bus.prefix), self.on_params)
         self.log.info("weights %s, thresholds %s", cfg.weights_dir or "shipped", self.pointer.thresholds)
 
+    def _saw(self, stamp: Any) -> None:
+        seen = (stamp.trial, stamp.sim_time_s)
+        if seen > self.newest:  # a benign race between the two callback threads: at worst one skip less
+            self.newest = seen
+
     def on_edges(self, msg: EdgeFeatures) -> None:
-        for pair in self.pairer.add_edges(msg.stamp.seq, msg, time.monotonic()):
+        self._saw(msg.stamp)
+        for pair in self.pairer.add_edges(msg.stamp.key, msg, time.monotonic()):
             self.ready.put(pair)
 
     def on_flow(self, msg: FlowFeatures) -> None:
-        for pair in self.pairer.add_flow(msg.stamp.seq, msg, time.monotonic()):
+        self._saw(msg.stamp)
+        for pair in self.pairer.add_flow(msg.stamp.key, msg, time.monotonic()):
             self.ready.put(pair)
 
     def on_params(self, request: dict[str, Any]) -> dict[str, Any]:
@@ -90,11 +112,14 @@ class GestureNetsService(Service):
         return {**values, "answered": self.answered, "edges_only": self.pairer.edges_only}
 
     def info(self) -> dict[str, Any]:
-        """`deixis status`: frames answered, answered without flow, halves dropped, the thresholds."""
+        """`deixis status`: frames answered, answered without flow, halves dropped (unpaired, of an older
+        trial, skipped after a pause), the current trial and the thresholds."""
         t = self.pointer.thresholds
-        return {**super().info(), "answered": self.answered, "edges_only": self.pairer.edges_only,
-                "unpaired_flow": self.pairer.unpaired_flow, "edge_min_strength": t.edge_min_strength,
-                "flow_min_strength": t.flow_min_strength}
+        p = self.pairer
+        return {**super().info(), "answered": self.answered, "edges_only": p.edges_only,
+                "unpaired_flow": p.unpaired_flow, "stale_trial": p.stale_trial, "duplicates": p.duplicates,
+                "skipped_stale": self.skipped_stale, "trial": p.trial, "trials": p.trials,
+                "edge_min_strength": t.edge_min_strength, "flow_min_strength": t.flow_min_strength}
 
     def run(self) -> None:
         while not self.stopping.is_set():
@@ -104,11 +129,27 @@ class GestureNetsService(Service):
                 for late in self.pairer.expire(time.monotonic()):
                     self.ready.put(late)
                 continue
+            if self.stale(pair):
+                continue
             try:
                 self.out.put(self.answer(pair))
                 self.answered += 1
             except Exception:
-                self.log.exception("frame %d: could not answer", pair.seq)
+                self.log.exception("frame %s: could not answer", pair.key)
+
+    def stale(self, pair: Pair) -> bool:
+        """Whether `pair` lags the newest frame of its trial by more than `max_lag_s` (then it is skipped)."""
+        trial, newest_t = self.newest
+        lag = newest_t - pair.edges.stamp.sim_time_s if pair.trial == trial else 0.0
+        if lag > self.config.max_lag_s:  # type: ignore[attr-defined]
+            self.skipped_stale += 1
+            self._skipping += 1
+            return True
+        if self._skipping:
+            self.log.warning("skipped %d frames more than %.1f s behind the newest (after a pause); %d in all",
+                             self._skipping, self.config.max_lag_s, self.skipped_stale)  # type: ignore[attr-defined]
+            self._skipping = 0
+        return False
 
     def answer(self, pair: Pair) -> PointingEstimate:
         edges = np.asarray(pair.edges.values, dtype=np.float32)
