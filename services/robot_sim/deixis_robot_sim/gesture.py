@@ -32,6 +32,8 @@ def phase_at(scn: Scenario, t_s: float) -> tuple[str, float]:
     eps = 1e-9  # frame times are sums of 1/fps: 15 x (1/30) must count as 0.5 s
     if scn.gesture == "rest" or t_s < scn.onset_s - eps:
         return "rest", 0.0
+    if scn.switch_s is not None and t_s >= scn.switch_s - eps:
+        return ("transport", 1.0) if t_s - scn.switch_s < scn.transport_s - eps else ("hold", 1.0)
     t = t_s - scn.onset_s
     if t < scn.transport_s - eps:
         return "transport", min_jerk(t / scn.transport_s)
@@ -42,6 +44,13 @@ def phase_at(scn: Scenario, t_s: float) -> tuple[str, float]:
     if t < scn.retract_s - eps:
         return "retract", 1.0 - min_jerk(t / scn.retract_s)
     return "rest", 0.0
+
+
+def switch_blend(scn: Scenario, t_s: float) -> float | None:
+    """After a scenario's `switch_s`: the blend in [0, 1] from the first hold pose to the second; None before."""
+    if scn.switch_s is None or t_s < scn.switch_s - 1e-9:
+        return None
+    return min_jerk((t_s - scn.switch_s) / scn.transport_s)
 
 
 def unit(v: np.ndarray) -> np.ndarray:

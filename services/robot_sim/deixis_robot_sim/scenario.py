@@ -22,7 +22,7 @@ TARGETS = ("ball", "table", "direction")
 HANDS = ("right", "left")
 SLEEVES = ("long", "short")
 BACKGROUNDS = ("plain", "checker", "gradient", "noise")
-BUILTIN = ("object", "congruent", "incongruent")
+BUILTIN = ("object", "congruent", "incongruent", "two_objects")
 DISTRACTORS = ("none", "sway", "idle_hand")
 HAND_SHAPES = ("index", "whole", "bent")
 REACH_FROM = ("line", "table")
@@ -128,6 +128,10 @@ class Scenario:
     `idle_hand`), a sinusoid of `distractor_amp_m` at `distractor_hz`. hand_shape: `index` (extended index
     finger), `whole` (all fingers extended), `bent` (the index tip curled 15 degrees; with a
     `direction` target the hand is aimed so that the line from the curled tip to the target is the pointed angle).
+    object2_angle_rad: a second ball on the table at that image angle, `object2_distance_px` from the centre, of
+    colour `object2_rgb` (None: no second object). switch_s: with a second object, the time at which the held
+    hand turns from its first target to the second object (a minimum-jerk move of `transport_s`), then holds to
+    the end (None: one gesture).
     reach_from: where a pointing hand starts. `line` (a natural reach): retracted back along the pointing line,
     the knuckle `reach_px[0]` reference px behind its hold place in the image (against the pointed direction),
     `reach_px[1]` across it (counter-clockwise positive), `reach_depth_m` farther from the camera (towards the
@@ -144,6 +148,11 @@ class Scenario:
     ball_radius_m: float = 0.035
     ball_rgb: RGB = (0.1, 0.25, 0.9)
     ball_visible: bool = True
+    object2_angle_rad: float | None = None
+    object2_distance_px: float = 80.0
+    object2_radius_m: float = 0.035
+    object2_rgb: RGB = (0.15, 0.7, 0.2)
+    switch_s: float | None = None
     gesture: str = "point"
     target: str = "ball"
     pointed_angle_rad: float | None = None
@@ -199,9 +208,25 @@ class Scenario:
         if self.hold_s is not None and self.hold_s < 0:
             raise ValueError("hold_s must be >= 0 or None (hold to the end)")
         object.__setattr__(self, "ball_rgb", _rgb("ball_rgb", self.ball_rgb))
+        object.__setattr__(self, "object2_rgb", _rgb("object2_rgb", self.object2_rgb))
+        self._check_second_object()
         object.__setattr__(self, "hand_px", tuple(float(x) for x in self.hand_px))
         object.__setattr__(self, "rest_px", tuple(float(x) for x in self.rest_px))
         object.__setattr__(self, "reach_px", tuple(float(x) for x in self.reach_px))
+
+    def _check_second_object(self) -> None:
+        a = self.object2_angle_rad
+        if a is not None and not (math.isfinite(a) and -math.pi < a < 0):
+            raise ValueError(f"object2_angle_rad must lie in ]-pi, 0[ (the table) or be unset, got {a!r}")
+        _positive(self, "object2_distance_px", "object2_radius_m")
+        if self.switch_s is not None:
+            if a is None or self.gesture != "point":
+                raise ValueError("switch_s needs a pointing gesture and a second object (object2_angle_rad)")
+            if self.hold_s is not None:
+                raise ValueError("switch_s and hold_s exclude each other (after the switch the hand holds to the end)")
+            if not (math.isfinite(self.switch_s) and self.switch_s >= self.onset_s + self.transport_s):
+                raise ValueError(f"switch_s must come after the first reach ends "
+                                 f"({self.onset_s + self.transport_s:g} s), got {self.switch_s!r}")
 
     @property
     def aims_at(self) -> float | None:

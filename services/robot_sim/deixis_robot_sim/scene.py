@@ -52,6 +52,8 @@ class Layout:
     shoulder: np.ndarray
     idle_shoulder: np.ndarray
     idle_hand: HandPose
+    ball2: np.ndarray | None = None  # the second object, if the scenario has one
+    hold2: HandPose | None = None  # the hand pointing at it, after the scenario's switch_s
 
 
 def rest_camera(model: mujoco.MjModel, data: mujoco.MjData, width: int, height: int) -> Pinhole:
@@ -121,6 +123,7 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
     mujoco.mju_mulQuat(model.geom_quat[model.geom("point_thumb").id], qz, q)
     _resize(model, "idle_palm", (a.palm_m / 2 + 0.02, 0.042 * th, 0.02 * th), (a.palm_m / 2 + 0.02, 0, 0))
     _resize(model, "ball", (scn.ball_radius_m,), (0, 0, 0))
+    _resize(model, "ball2", (scn.object2_radius_m,), (0, 0, 0))
 
     mat = {n: model.material(n).id for n in ("mat_skin", "mat_sleeve", "mat_shirt", "mat_table")}
     model.mat_rgba[mat["mat_skin"]] = (*a.skin_rgb, 1)
@@ -131,6 +134,7 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
     for g in ("point_fore", "idle_fore"):
         model.geom_matid[model.geom(g).id] = forearm_mat
     model.geom_rgba[model.geom("ball").id] = (*scn.ball_rgb, 1)
+    model.geom_rgba[model.geom("ball2").id] = (*scn.object2_rgb, 1)
 
     wall = model.material(WALL_MATERIALS[scn.background.family]).id
     model.geom_matid[model.geom("wall").id] = wall
@@ -156,6 +160,10 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
     c, k = cam.centre_px, cam.ref_scale
     ball = _on_table(cam, px_at_angle(c, scn.ball_angle_rad, k * scn.ball_distance_px), TABLE_Z + scn.ball_radius_m,
                      "ball_angle_rad / ball_distance_px (the ball)")
+    ball2 = None
+    if scn.object2_angle_rad is not None:
+        ball2 = _on_table(cam, px_at_angle(c, scn.object2_angle_rad, k * scn.object2_distance_px),
+                          TABLE_Z + scn.object2_radius_m, "object2_angle_rad / object2_distance_px (the second object)")
     hs = 1.0 if scn.actor.handedness == "right" else -1.0  # the person's right is +y, the image's left
     knuckle = cam.pos + scn.hand_depth_m * cam.ray((c[0] + k * scn.hand_px[0], c[1] + k * scn.hand_px[1]))
     target: np.ndarray | None
@@ -176,6 +184,7 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
     if scn.target == "direction" and scn.hand_shape == "bent":
         aim = _aim_curled_tip(cam, scn, knuckle, target, hs * roll)
     hold = HandPose.make(knuckle, aim, hs * roll)
+    hold2 = HandPose.make(knuckle, ball2 - knuckle, hs * roll) if ball2 is not None and scn.switch_s else None
     rest_knuckle = _on_table(cam, (c[0] - hs * k * scn.rest_px[0], c[1] + k * scn.rest_px[1]), TABLE_Z + 0.02,
                              "rest_px (the resting hand)")
     rest = HandPose.make(rest_knuckle, np.array([-1.0, -0.35 * hs, -0.08]))
@@ -188,13 +197,13 @@ def plan(cam: Pinhole, scn: Scenario, rng: np.random.Generator) -> Layout:
 
     a = scn.actor
     base = SHOULDER * np.array([1, hs, 1]) + np.asarray(a.shoulder_offset_m)
-    wrists = [p.knuckle - a.palm_m * p.direction for p in (rest, hold)]
+    wrists = [p.knuckle - a.palm_m * p.direction for p in (rest, hold, hold2) if p is not None]
     shoulder = reachable_shoulder(base, wrists, a.upper_arm_m, a.forearm_m)
     lean = shoulder - base
     idle_base = SHOULDER * np.array([1, -hs, 1]) + np.asarray(a.shoulder_offset_m) + lean
     idle_wrist = idle.knuckle - (a.palm_m + 0.04) * idle.direction
     idle_shoulder = reachable_shoulder(idle_base, [idle_wrist], a.upper_arm_m, a.forearm_m)
-    return Layout(ball, target, rest, hold, shoulder, idle_shoulder, idle)
+    return Layout(ball, target, rest, hold, shoulder, idle_shoulder, idle, ball2, hold2)
 
 
 def _aim_curled_tip(cam: Pinhole, scn: Scenario, knuckle: np.ndarray, target: np.ndarray,
@@ -276,7 +285,7 @@ def _reach_along(cam: Pinhole, knuckle: np.ndarray, u: np.ndarray, min_depth_m: 
 def clutter_positions(cam: Pinhole, scn: Scenario, layout: Layout, rng: np.random.Generator) -> list[np.ndarray]:
     """Up to three table objects in view, clear of the ball and the target."""
     out: list[np.ndarray] = []
-    keep_clear = [layout.ball] + ([layout.target] if layout.target is not None else [])
+    keep_clear = [layout.ball] + [p for p in (layout.target, layout.ball2) if p is not None]
     for _ in range(200):
         if len(out) >= scn.background.clutter:
             break
@@ -293,7 +302,8 @@ class Poser:
 
     def __init__(self, model: mujoco.MjModel, scn: Scenario) -> None:
         self.model, self.scn = model, scn
-        self.mocap = {n: int(model.body(n).mocapid[0]) for n in (*PERSON, "ball", "clutter0", "clutter1", "clutter2")}
+        self.mocap = {n: int(model.body(n).mocapid[0]) for n in (*PERSON, "ball", "ball2", "clutter0", "clutter1",
+                                                                  "clutter2")}
         self.side = 1.0 if scn.actor.handedness == "right" else -1.0
 
     def put(self, data: mujoco.MjData, body: str, pos: np.ndarray, rot: np.ndarray | None = None) -> None:
@@ -304,6 +314,7 @@ class Poser:
 
     def static(self, data: mujoco.MjData, layout: Layout, clutter: list[np.ndarray], rng: np.random.Generator) -> None:
         self.put(data, "ball", layout.ball if self.scn.ball_visible else HIDDEN)
+        self.put(data, "ball2", layout.ball2 if layout.ball2 is not None else HIDDEN)
         for i in range(3):
             pos = clutter[i] if i < len(clutter) else HIDDEN
             yaw = rng.uniform(-math.pi, math.pi)

@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from .camera import Pinhole, angle_between_deg, image_angle
-from .gesture import blend, phase_at
+from .gesture import blend, phase_at, switch_blend
 from .motor import MotorConfig, MotorControl, SaccadeResult, SeenObject, aim_pixel, fixation_angles
 from .scenario import Scenario, load_scenario
 from .scene import CAMERA, EYE_JOINTS, SCENE_GROUPS, Poser, camera_of, clutter_positions, dress, load_model, plan
@@ -122,7 +122,17 @@ class Simulation:
 
     def _pose_person(self) -> None:
         _, s = phase_at(self.scenario, self._t)
-        self._poser.person(self.data, self.layout, blend(self.layout.rest, self.layout.hold, s), self._t)
+        pose = blend(self.layout.rest, self.layout.hold, s)
+        s2 = switch_blend(self.scenario, self._t)
+        if s2 is not None and self.layout.hold2 is not None:
+            pose = blend(self.layout.hold, self.layout.hold2, s2)
+        self._poser.person(self.data, self.layout, pose, self._t)
+
+    def pointed_target(self) -> np.ndarray | None:
+        """The world point the hand points at now: the first target, the second object after `switch_s`."""
+        if switch_blend(self.scenario, self._t) is not None and self.layout.ball2 is not None:
+            return self.layout.ball2
+        return self.layout.target
 
     # --- camera --------------------------------------------------------------------------------------------
     def camera(self) -> Pinhole:
@@ -176,7 +186,8 @@ class Simulation:
         if self.scenario.gesture != "none":
             tip = cam.project(self.fingertip())
             tip_px = (float(tip[0]), float(tip[1])) if tip else None
-            target = cam.project(self.layout.target) if self.layout.target is not None else None
+            aimed = self.pointed_target()
+            target = cam.project(aimed) if aimed is not None else None
             if phase in ("transport", "hold", "retract") and tip and target:
                 pointed = image_angle(tip, target)
         return {
@@ -199,8 +210,9 @@ class Simulation:
         elbow = 2.0 * self.data.xpos[fore] - wrist  # the forearm body sits midway between elbow and wrist
         points = {"fingertip": self.fingertip(), "wrist": wrist, "elbow": elbow,
                   "knuckle": wrist + a.palm_m * self.data.xmat[hand].reshape(3, 3)[:, 0]}
-        if self.layout.target is not None:
-            points["target"] = self.layout.target
+        aimed = self.pointed_target()
+        if aimed is not None:
+            points["target"] = aimed
         out: dict[str, Any] = {"actor_id": a.actor_id, "handedness": a.handedness, "seed": self.seed,
                                "frame": self.frame, "sim_time_s": self._t}
         for name, p in points.items():
@@ -246,3 +258,26 @@ class Simulation:
         self._targets = np.array([result.tilt_rad, result.pan_rad, result.pan_rad])
         self.data.ctrl[:] = self._targets
         return result
+
+    def objects(self) -> list[dict[str, Any]]:
+        """Truth per object on the table, beyond SceneTruth's one ball: name, pixel, image angle around the
+        current centre, the gaze's angle to it, and whether the hand points at it now (`pointed`)."""
+        cam = self.camera()
+        aimed = self.pointed_target()
+        phase, _ = phase_at(self.scenario, self._t)
+        pointing = phase in ("transport", "hold")
+        out = []
+        for name, p in (("ball", self.layout.ball), ("object2", self.layout.ball2)):
+            if p is None:
+                continue
+            px = cam.project(p) or cam.centre_px
+            out.append({"name": name, "px": (float(px[0]), float(px[1])), "angle_rad": image_angle(cam.centre_px, px),
+                        "gaze_deg": angle_between_deg(cam.gaze, p - cam.pos),
+                        "pointed": bool(pointing and aimed is not None and np.allclose(aimed, p))})
+        return out
+
+    def pointed(self) -> dict[str, Any]:
+        """What SceneTruth would need for two-object scenes (proto v2 has no place for it): the name of the object
+        pointed at now (None: none) and the gaze's angle to it, `gaze_to_pointed_deg`."""
+        hit = next((o for o in self.objects() if o["pointed"]), None)
+        return {"pointed_object": hit["name"] if hit else None, "gaze_to_pointed_deg": hit["gaze_deg"] if hit else None}

@@ -59,6 +59,10 @@
       <geom name="clutter2" type="box" size="0.05 0.02 0.015" rgba="0.8 0.4 0.7 1" group="1"
             contype="0" conaffinity="0"/>
     </body>
+    <!-- A second object (a scenario's object2_*), under the floor unless a scenario places it. -->
+    <body name="ball2" mocap="true" pos="0 0 -5">
+      <geom name="ball2" type="sphere" size="0.035" rgba="0.15 0.7 0.2 1" group="1" contype="0" conaffinity="0"/>
+    </body>
 
     <!-- The robot: a fixed head pitched down, an eye-tilt link, two eyes that pan. The left-eye camera sits
          where the pan and tilt axes cross, so turning the eyes rotates the camera without moving it. -->

@@ -1,0 +1,92 @@
+"""The two-object scene: a blue and a green ball, the hand points at the blue one, holds, then at the green one.
+Perception (two colour specs) sees both all along; the truth says which is pointed at; a saccade lands on either."""
+
+from __future__ import annotations
+
+import math
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import pytest
+
+from deixis_perception import PerceptionParams, detect_objects
+from deixis_robot_sim.scenario import load_scenario
+from deixis_robot_sim.simulation import Simulation
+
+TWO = PerceptionParams(objects=("ball:h100-130:s120-255:v40-255", "green:h45-80:s120-255:v40-255"))
+BLUE, GREEN = -2 * math.pi / 3, -math.pi / 4
+FPS = 30.0
+
+
+@pytest.fixture(scope="module")
+def run():
+    """Every 5th frame of the whole 4-s trial: perception's objects, SceneTruth's fields, the pointed truth."""
+    sim = Simulation("two_objects")
+    out = []
+    try:
+        for n in range(121):
+            if n % 5 == 0:
+                out.append((n, detect_objects(sim.render(), TWO), sim.truth(), sim.pointed()))
+            sim.advance(1 / FPS)
+    finally:
+        sim.close()
+    return out
+
+
+def test_perception_sees_both_objects_in_every_frame(run):
+    for n, objs, _, _ in run:
+        by = {o.name: o for o in objs}
+        assert set(by) == {"ball", "green"}, (n, objs)
+        assert abs(by["ball"].angle_rad - BLUE) < 0.02 and abs(by["green"].angle_rad - GREEN) < 0.02
+        assert all(abs(o.distance_px - 80.0) < 2.0 for o in objs)
+
+
+def test_the_hand_points_at_the_blue_ball_then_at_the_green_one(run):
+    for n, _, truth, pointed in run:
+        t = n / FPS
+        if 0.3 < t < 2.0:
+            assert truth["phase"] == "hold" and pointed["pointed_object"] == "ball"
+            assert math.degrees(abs(truth["pointed_angle_rad"] - BLUE)) < 3.0
+        elif t >= 2.35:
+            assert truth["phase"] == "hold" and pointed["pointed_object"] == "object2"
+            assert math.degrees(abs(truth["pointed_angle_rad"] - GREEN)) < 3.0
+        assert pointed["gaze_to_pointed_deg"] > 10.0, "the eyes at rest are on neither"
+
+
+@pytest.mark.parametrize("name, angle", [("ball", BLUE), ("green", GREEN)])
+def test_a_saccade_lands_on_either_object(name, angle):
+    sim = Simulation("two_objects")
+    try:
+        for _ in range(75):  # 2.5 s: the hand holds the green ball
+            sim.advance(1 / FPS)
+        objs = detect_objects(sim.render(), TWO)
+        r = sim.command_saccade(angle + 0.15, objs)
+        assert r.aimed_at == name
+        for _ in range(15):
+            sim.advance(1 / FPS)
+        on = {o["name"]: o["gaze_deg"] for o in sim.objects()}
+        assert on["ball" if name == "ball" else "object2"] < 1.0
+        assert sim.pointed()["pointed_object"] == "object2"
+    finally:
+        sim.close()
+
+
+def test_the_second_gesture_is_checked():
+    with pytest.raises(ValueError, match="second object"):
+        load_scenario("congruent", switch_s=1.0)
+    with pytest.raises(ValueError, match="hold_s"):
+        load_scenario("two_objects", hold_s=0.5)
+    with pytest.raises(ValueError, match="after the first reach"):
+        load_scenario("two_objects", switch_s=0.1)
+    with pytest.raises(ValueError, match="object2_angle_rad"):
+        load_scenario("two_objects", object2_angle_rad=0.5)
+
+
+def test_one_object_scenes_have_no_second_object():
+    sim = Simulation("congruent")
+    try:
+        assert sim.layout.ball2 is None and sim.layout.hold2 is None
+        assert [o["name"] for o in sim.objects()] == ["ball"]
+    finally:
+        sim.close()
