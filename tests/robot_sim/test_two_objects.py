@@ -90,3 +90,10 @@ def test_one_object_scenes_have_no_second_object():
         assert [o["name"] for o in sim.objects()] == ["ball"]
     finally:
         sim.close()
+
+
+def test_the_service_takes_the_scenario_by_name():
+    from deixis_robot_sim.service import RobotSimConfig
+
+    scn = RobotSimConfig(scenario="two_objects").load()
+    assert scn.name == "two_objects" and scn.switch_s == 2.0 and scn.object2_angle_rad == pytest.approx(GREEN)
