@@ -40,6 +40,8 @@ TWO_OBJECTS = "two_objects"
 # which message type shows that a stage answered a trial's frames
 STAGE_TYPES = {"robot_sim": "SceneTruth", "perception": "Objects", "features": "EdgeFeatures",
                "gesture_nets": "PointingEstimate", "fields": "StepAck"}
+# the two-object scenario's colours for perception (its scenario file names them: the blue ball, a green one)
+TWO_OBJECTS_PERCEPTION = {"objects": "ball:h100-130:s120-255:v40-255,green:h45-80:s120-255:v40-255"}
 GOALS = {"on_ball_share": 0.9, "final_error_deg": 5.0, "on_pointed_share": 0.8}
 
 
@@ -77,7 +79,8 @@ def bench(argv: list[str]) -> dict[str, Any]:
         from deixis_robot_sim.scenario import BUILTIN
 
         if TWO_OBJECTS in BUILTIN:
-            phases[TWO_OBJECTS] = run_phase(TWO_OBJECTS, {**sim, "scenario": TWO_OBJECTS}, a, settings, logs)
+            two = {**settings, "perception": {**TWO_OBJECTS_PERCEPTION, **settings.get("perception", {})}}
+            phases[TWO_OBJECTS] = run_phase(TWO_OBJECTS, {**sim, "scenario": TWO_OBJECTS}, a, two, logs)
         else:
             phases[TWO_OBJECTS] = {"run": False, "why": f"robot_sim has no scenario named {TWO_OBJECTS!r} "
                                                         f"(built-in: {', '.join(BUILTIN)})"}
@@ -178,8 +181,20 @@ def figures(obs: Observer, sim: dict[str, Any]) -> dict[str, Any]:
         out["on_pointed_share"] = describe(pointed)
         if all(p is None for p in pointed):
             out["on_pointed_share_note"] = "SceneTruth carries no gaze_to_pointed_deg: not measurable yet"
-        out["second_hold_to_saccade_s"] = describe([scoring.second_hold_to_saccade_s(t) for t in trials])
+        hold2 = second_hold_s()
+        out["second_hold_starts_s"] = hold2
+        out["second_hold_to_saccade_s"] = describe([scoring.second_hold_to_saccade_s(t, hold2) for t in trials])
+        out["on_ball_note"] = "the hand turns to the second object: on-ball figures are not this phase's goal"
     return out
+
+
+def second_hold_s() -> float | None:
+    """When the two-object scenario's second hold begins: its switch time plus the hand's transport."""
+    from deixis_robot_sim.scenario import load_scenario
+
+    sc = load_scenario(TWO_OBJECTS)
+    switch = getattr(sc, "switch_s", None)
+    return None if switch is None else switch + sc.transport_s
 
 
 def _row(t: TrialRecord) -> dict[str, Any]:

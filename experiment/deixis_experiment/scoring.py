@@ -120,20 +120,22 @@ def final_error_deg(trial: TrialRecord) -> float | None:
     return trial.truths[max(trial.truths)].gaze_to_ball_deg if trial.truths else None
 
 
-def second_hold_to_saccade_s(trial: TrialRecord) -> float | None:
+def second_hold_to_saccade_s(trial: TrialRecord, hold2_s: float | None = None) -> float | None:
     """Two-object scenarios: seconds from the start of the second hold to the first saccade after it (None
-    without a second hold or a saccade after it)."""
-    starts, last = [], None
-    for seq in sorted(trial.truths):
-        phase = trial.truths[seq].phase
-        if phase == "hold" and last != "hold":
-            starts.append(seq)
-        last = phase
-    if len(starts) < 2:
-        return None
-    t0 = trial.truths[starts[1]].stamp.sim_time_s
-    later = [c.stamp.sim_time_s for c in trial.saccades if c.stamp.seq >= starts[1]]
-    return min(later) - t0 if later else None
+    without a second hold or a saccade after it). `hold2_s`: the second hold's sim time where the scenario
+    says it (its switch, then a transport); else the second time the truth's phase enters "hold"."""
+    if hold2_s is None:
+        starts, last = [], None
+        for seq in sorted(trial.truths):
+            phase = trial.truths[seq].phase
+            if phase == "hold" and last != "hold":
+                starts.append(trial.truths[seq].stamp.sim_time_s)
+            last = phase
+        if len(starts) < 2:
+            return None
+        hold2_s = starts[1]
+    later = [c.stamp.sim_time_s for c in trial.saccades if c.stamp.sim_time_s >= hold2_s - 1e-9]
+    return min(later) - hold2_s if later else None
 
 
 def on_pointed_share(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> float | None:

@@ -100,3 +100,14 @@ def test_describe_has_a_reproducible_ci():
     d = describe([300, 400, 500, 600, 700])
     assert d["median"] == 500 and d["n"] == 5 and d["ci95"][0] <= 500 <= d["ci95"][1]
     assert describe([300, 400, 500, 600, 700]) == d and describe([])["median"] is None
+
+
+def test_second_hold_from_the_scenario_timing():
+    obs = Observer()
+    for seq in range(10):
+        obs.add(truth(seq, "hold", BALL))  # one long hold: the switch is not in the phase
+    obs.add(saccade(2, BALL, 300))
+    obs.add(saccade(8, -0.5, 900))
+    (t,) = obs.snapshot()
+    assert math.isclose(scoring.second_hold_to_saccade_s(t, hold2_s=6 / 30), 2 / 30)
+    assert scoring.second_hold_to_saccade_s(t) is None and scoring.second_hold_to_saccade_s(t, 9 / 30) is None
