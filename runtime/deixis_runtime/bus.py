@@ -141,7 +141,7 @@ class Bus:
 
     @classmethod
     def open(cls, cfg: BusConfig, name: str = "deixis") -> Bus:
-        return cls(open_session(cfg), cfg.prefix, name)
+        return cls(open_session(cfg, name), cfg.prefix, name)
 
     def key(self, topic: Topic) -> str:
         return topic.key(self.prefix)
@@ -192,7 +192,9 @@ class Bus:
                 request = msgpack.unpackb(query.payload.to_bytes()) if query.payload is not None else {}
                 if not isinstance(request, dict):
                     raise ValueError("request must be a msgpack map")
-                query.reply(query.key_expr, msgpack.packb(handler(request)))
+                # On our own key, not the query's: a wildcard query (`info/*`) gets one reply per service,
+                # where replies on the query's one key would be consolidated into one.
+                query.reply(key, msgpack.packb(handler(request)))
             except Exception as e:
                 self.counters.add(key, "rejected")
                 self.rejections.warning(key, f"query rejected: {e}")

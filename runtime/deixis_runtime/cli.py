@@ -1,4 +1,4 @@
-"""The `deixis` command: router, up, status, service, bench, and the sub-commands services register."""
+"""The `deixis` command: router, up, status, service, certs, bench, and the sub-commands services register."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import sys
 from typing import Any
 
 from . import registry
+from .certs import OPERATOR, CertsError
 from .config import BusConfig, ConfigError, flatten
 from .logsetup import setup_logging
 from .session import BusUnreachable
@@ -17,14 +18,21 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 
 
 def _cmd_router(args: argparse.Namespace) -> int:
+    from .launch_options import check_endpoint
     from .router import serve
 
     setup_logging(args.log_level, "router")
-    return serve(tuple(args.listen.split(",")))
+    try:
+        listen = tuple(check_endpoint(ep, "--listen") for ep in args.listen.split(","))
+    except ConfigError as e:
+        sys.stderr.write(f"deixis router: {e}\n")
+        return 2
+    return serve(listen, args.certs if args.secure else None, args.prefix)
 
 
 def _cmd_up(args: argparse.Namespace) -> int:
-    from .supervisor import up
+    from .launch_options import resolve
+    from .supervisor import port_taken, up
 
     setup_logging(args.log_level, "up")
     known = registry.service_names(include_optional=True)
@@ -33,22 +41,56 @@ def _cmd_up(args: argparse.Namespace) -> int:
     if unknown:
         sys.stderr.write(f"deixis up: unknown service(s) {', '.join(unknown)}; known: {', '.join(known)}\n")
         return 2
-    return up(services, args.listen, not args.no_router, config=args.config)
+    try:
+        opts = resolve(args.listen, args.secure, args.certs, args.config, services, known)
+    except ConfigError as e:
+        sys.stderr.write(f"deixis up: {e}\n")
+        return 2
+    if not args.no_router and port_taken(opts.endpoint):
+        addr = opts.endpoint.split("/", 1)[1]
+        sys.stderr.write(
+            f"deixis up: {addr} is already taken (a router this did not start?); stop it, pick another "
+            f"--listen, or join it with --no-router\n"
+        )
+        return 2
+    return up(services, opts.endpoint, not args.no_router, config=args.config, certs_dir=opts.certs_dir)
 
 
 def _cmd_status(args: argparse.Namespace) -> int:
     from .status import format_rows, status
 
     try:
-        rows = status(
-            BusConfig(
-                connect=tuple(args.connect.split(",")), connect_timeout_s=args.timeout_s, prefix=args.prefix
-            )
+        cfg = BusConfig(
+            connect=tuple(args.connect.split(",")), connect_timeout_s=args.timeout_s, prefix=args.prefix,
+            secure=args.secure, certs_dir=args.certs, identity=args.identity,
         )
-    except (BusUnreachable, ConfigError) as e:
+    except ValueError as e:
+        sys.stderr.write(f"deixis status: --connect: {e}\n")
+        return 2
+    try:
+        rows = status(cfg)
+    except (BusUnreachable, ConfigError, CertsError) as e:
         sys.stderr.write(f"deixis status: {e}\n")
         return 3
     print(json.dumps(rows, indent=2) if args.json else format_rows(rows))
+    return 0
+
+
+def _cmd_certs(args: argparse.Namespace) -> int:
+    from .access import describe
+    from .certs import make_certs
+
+    names = registry.service_names(include_optional=True) + [n for n in args.identities.split(",") if n]
+    if args.policy:
+        print("\n".join(describe(names)))
+        return 0
+    try:
+        written = make_certs(args.out, names, [h for h in args.router_hosts.split(",") if h], args.force)
+    except CertsError as e:
+        sys.stderr.write(f"deixis certs: {e}\n")
+        return 2
+    kept = "" if written else " (all already there; --force makes new ones)"
+    print(f"{args.out}: CA and certificates for router, operator, {', '.join(names)}{kept}")
     return 0
 
 
@@ -85,6 +127,9 @@ def parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("router", help="run a Zenoh router (the local stand-in for zenohd)")
     r.add_argument("--listen", default=DEFAULT_ENDPOINT, help="endpoints, comma-separated")
+    r.add_argument("--secure", action="store_true", help="TLS only, mutual auth, the access policy")
+    r.add_argument("--certs", default="certs", help="folder of `deixis certs` (with --secure)")
+    r.add_argument("--prefix", default="deixis", help="key prefix the access policy guards")
     r.add_argument("--log-level", default="INFO")
     r.set_defaults(func=_cmd_router)
 
@@ -93,6 +138,10 @@ def parser() -> argparse.ArgumentParser:
     u.add_argument("--listen", default=DEFAULT_ENDPOINT, help="router endpoint the services connect to")
     u.add_argument("--no-router", action="store_true", help="use a router that is already running")
     u.add_argument("--config", default=None, help="TOML file with a table per service")
+    u.add_argument("--secure", action="store_true",
+                   help="TLS with mutual auth and access control (also `secure = true` in the file's [bus])")
+    u.add_argument("--certs", default=None,
+                   help="certs folder (default: [bus] certs_dir, else certs/; made if missing)")
     u.add_argument("--log-level", default="INFO")
     u.set_defaults(func=_cmd_up)
 
@@ -101,7 +150,20 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--prefix", default="deixis")
     s.add_argument("--timeout-s", type=float, default=2.0)
     s.add_argument("--json", action="store_true")
+    s.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
+    s.add_argument("--certs", default="certs", help="folder of `deixis certs`")
+    s.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
     s.set_defaults(func=_cmd_status)
+
+    c = sub.add_parser("certs", help="make a CA and a certificate per service identity and the operator")
+    c.add_argument("--out", default="certs", help="folder to write (kept out of git)")
+    c.add_argument("--router-hosts", default="localhost,127.0.0.1",
+                   help="names and addresses clients dial to reach the router, comma-separated")
+    c.add_argument("--identities", default="",
+                   help="extra identities beside every registered service and the operator, comma-separated")
+    c.add_argument("--force", action="store_true", help="a new CA and new certificates for all")
+    c.add_argument("--policy", action="store_true", help="print the access policy the router enforces")
+    c.set_defaults(func=_cmd_certs)
 
     sv = sub.add_parser(
         "service", help="run one service in the foreground (NAME --help lists its settings)", add_help=False

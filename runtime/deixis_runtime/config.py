@@ -45,6 +45,14 @@ class BusConfig:
     lease_ms: int = field(
         default=2000, metadata={"help": "link lease: a hung peer is declared gone after it"}
     )
+    secure: bool = field(
+        default=False,
+        metadata={"help": "TLS with mutual authentication (tcp/ endpoints become tls/); certs from certs_dir"},
+    )
+    certs_dir: str = field(default="certs", metadata={"help": "folder of `deixis certs` (CA, cert per identity)"})
+    identity: str = field(
+        default="", metadata={"help": "certificate identity (CN) to present; empty: the service's own name"}
+    )
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -60,6 +68,16 @@ class BusConfig:
             raise ValueError(f"prefix {self.prefix!r} must be a plain key like 'deixis'")
         if self.connect_timeout_s < 0:
             raise ValueError("connect_timeout_s must be >= 0")
+        if self.secure:
+            plain = [ep for ep in (*self.connect, *self.listen) if ep.split("/", 1)[0] not in ("tcp", "tls")]
+            if plain:
+                raise ValueError(f"secure: endpoint {plain[0]!r} cannot carry TLS (use tcp/ or tls/)")
+
+    def endpoints(self, eps: tuple[str, ...]) -> tuple[str, ...]:
+        """`eps` as this config dials them: over TLS when secure (tcp/host:port becomes tls/host:port)."""
+        if not self.secure:
+            return eps
+        return tuple("tls/" + ep.split("/", 1)[1] if ep.startswith("tcp/") else ep for ep in eps)
 
 
 @dataclass(frozen=True)
@@ -146,7 +164,9 @@ def coerce(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
-def _read_file(path: str, section: str | None) -> dict[str, Any]:
+def _read_file(path: str, section: str | None, tables: frozenset[str] = frozenset()) -> dict[str, Any]:
+    """The settings of `section` in a TOML file: its top-level keys, its own table, and the tables in `tables`
+    (the nested settings every service shares, e.g. `[bus]`); other services' tables are not its business."""
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text())
@@ -154,12 +174,17 @@ def _read_file(path: str, section: str | None) -> dict[str, Any]:
         raise ConfigError(f"config file {path}: not found") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"config file {path}: not valid TOML: {e}") from None
-    if section and isinstance(data.get(section), dict):
-        merged = {k: v for k, v in data[section].items()}
-        if "bus" in data and "bus" not in merged:
-            merged["bus"] = data["bus"]
-        return merged
-    return data
+    if not section:
+        return data
+    merged = {k: v for k, v in data.items() if not isinstance(v, dict) or k in tables}
+    own = data.get(section)
+    if isinstance(own, dict):
+        for k, v in own.items():
+            if isinstance(v, dict) and isinstance(merged.get(k), dict):
+                merged[k] = {**merged[k], **v}  # [robot_sim.bus] over the shared [bus]
+            else:
+                merged[k] = v
+    return merged
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -234,7 +259,8 @@ def load_config(cls: type[C], argv: list[str] | None, service: str, env: dict[st
     known = {name: tp for name, tp, _ in flat_fields(cls)}
     config_file = args.pop("config", None) or env.get(f"DEIXIS_{service.upper()}_CONFIG")
     if config_file:
-        for k, v in flatten(_read_file(config_file, service)).items():
+        tables = frozenset(f.name for f in dataclasses.fields(cls) if _is_dataclass_type(_hints(cls)[f.name]))
+        for k, v in flatten(_read_file(config_file, service, tables)).items():
             if k not in known:
                 raise ConfigError(
                     f"config file {config_file}: unknown key {k!r} (known: {', '.join(sorted(known))})"

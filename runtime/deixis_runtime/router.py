@@ -1,28 +1,56 @@
-"""`deixis router`: a Zenoh session in router mode, the local stand-in for zenohd (same topology as compose)."""
+"""`deixis router`: a Zenoh session in router mode, the local stand-in for zenohd (same topology as compose).
+
+Secured (`certs_dir` given), it listens over TLS only, admits only clients with a certificate of our CA
+(mutual TLS), and enforces the access policy of access.py by each link's certificate common name.
+"""
 
 from __future__ import annotations
 
+import json
 import logging
 import signal
 import threading
+from collections.abc import Iterable
 
 import zenoh
 
+from .access import access_control
+from .certs import ROUTER, CertsError
 from .config import BusConfig
-from .session import zenoh_config
+from .session import _plain, zenoh_config
 
 log = logging.getLogger("deixis.router")
 
 DEFAULT_LISTEN = ("tcp/127.0.0.1:7447",)
 
 
+def router_config(
+    listen: tuple[str, ...], lease_ms: int = 2000, certs_dir: str | None = None, prefix: str = "deixis",
+    identities: Iterable[str] | None = None,
+) -> zenoh.Config:
+    """The router's zenoh.Config; with `certs_dir`, TLS listen endpoints, mutual auth and the access policy."""
+    cfg = BusConfig(mode="router", connect=(), listen=listen, lease_ms=lease_ms, secure=certs_dir is not None,
+                    certs_dir=certs_dir or "certs", identity=ROUTER)
+    z = zenoh_config(cfg, ROUTER)
+    if certs_dir is not None:
+        if identities is None:
+            from .registry import service_names
+
+            identities = service_names(include_optional=True)
+        z.insert_json5("access_control", json.dumps(access_control(identities, prefix)))
+    return z
+
+
 class Router:
     """A running router; a context manager that closes it."""
 
-    def __init__(self, listen: tuple[str, ...] = DEFAULT_LISTEN, lease_ms: int = 2000) -> None:
-        cfg = BusConfig(mode="router", connect=(), listen=listen, lease_ms=lease_ms)
+    def __init__(
+        self, listen: tuple[str, ...] = DEFAULT_LISTEN, lease_ms: int = 2000, certs_dir: str | None = None,
+        prefix: str = "deixis", identities: Iterable[str] | None = None,
+    ) -> None:
         self.listen = listen
-        self.session = zenoh.open(zenoh_config(cfg))
+        self.secure = certs_dir is not None
+        self.session = zenoh.open(router_config(listen, lease_ms, certs_dir, prefix, identities))
 
     @property
     def zid(self) -> str:
@@ -38,18 +66,22 @@ class Router:
         self.close()
 
 
-def serve(listen: tuple[str, ...] = DEFAULT_LISTEN) -> int:
-    """Run a router until SIGTERM / SIGINT."""
+def serve(listen: tuple[str, ...] = DEFAULT_LISTEN, certs_dir: str | None = None, prefix: str = "deixis") -> int:
+    """Run a router until SIGTERM / SIGINT; 3 if it cannot listen, 2 if its certificates are missing."""
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
     try:
-        router = Router(listen)
+        router = Router(listen, certs_dir=certs_dir, prefix=prefix)
+    except CertsError as e:
+        log.error("%s", e)
+        return 2
     except zenoh.ZError as e:
-        log.error("cannot start the router on %s: %s", ", ".join(listen), e)
+        log.error("cannot start the router on %s: %s", ", ".join(listen), _plain(e))
         return 3
     try:
-        log.info("router %s listening on %s", router.zid, ", ".join(listen))
+        how = " over TLS with mutual auth and access control" if router.secure else ""
+        log.info("router %s listening on %s%s", router.zid, ", ".join(listen), how)
         stop.wait()
         return 0
     finally:

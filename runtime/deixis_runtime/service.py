@@ -19,8 +19,10 @@ import time
 from typing import Any, ClassVar
 
 from .bus import Bus
+from .certs import CertsError
 from .config import ConfigError, ServiceConfig, load_config
 from .logsetup import setup_logging
+from .router_watch import RouterWatch
 from .session import BusUnreachable
 
 
@@ -38,6 +40,7 @@ class Service:
         self.started_at = time.time()
         self._thread: threading.Thread | None = None
         self._token: Any = None
+        self._watch: RouterWatch | None = None
         self.failed: BaseException | None = None
 
     # --- to override -------------------------------------------------------------------------------------
@@ -67,9 +70,15 @@ class Service:
         prefix = self.bus.prefix
         self.bus.queryable(f"{prefix}/info/{self.name}", lambda _req: self.info())
         self._token = self.bus.session.liveliness().declare_token(f"{prefix}/alive/{self.name}")
-        self.log.info("%s up (pid %d, prefix %s)", self.name, os.getpid(), prefix)
+        if self.config.bus.mode == "client":
+            self._watch = RouterWatch(self.bus.session, self.log).start()
+        how = ", over TLS" if self.config.bus.secure else ""
+        self.log.info("%s up (pid %d, prefix %s%s)", self.name, os.getpid(), prefix, how)
 
     def _end(self) -> None:
+        if self._watch is not None:
+            self._watch.stop()
+            self._watch = None
         try:
             self.teardown()
         finally:
@@ -113,7 +122,8 @@ class Service:
 
     @classmethod
     def main(cls, argv: list[str] | None = None) -> int:
-        """Run in the foreground until SIGTERM / SIGINT; 0 on a clean stop, 1 if run() failed, 2 bad config."""
+        """Run in the foreground until SIGTERM / SIGINT; 0 on a clean stop, 1 if run() failed, 2 bad config
+        (`deixis up` does not restart it: it would fail the same way), 3 bus unreachable."""
         try:
             cfg = load_config(cls.config_cls, argv, cls.name)
         except ConfigError as e:
@@ -122,6 +132,9 @@ class Service:
         setup_logging(cfg.log_level, cls.name)
         try:
             bus = Bus.open(cfg.bus, cls.name)
+        except CertsError as e:
+            sys.stderr.write(f"deixis {cls.name}: bad config: {e}\n")
+            return 2
         except BusUnreachable as e:
             logging.getLogger(f"deixis.{cls.name}").error("%s", e)
             return 3

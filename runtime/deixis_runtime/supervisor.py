@@ -1,8 +1,11 @@
 """`deixis up`: the router and every registered service, each in its own OS process, supervised.
 
 Each child's output is prefixed with its name; a child that exits on its own is restarted with exponential
-backoff (reset once it has stayed up for a while); SIGINT / SIGTERM stop everything within `stop_timeout_s`
-(SIGTERM, then SIGKILL for what is left).
+backoff (reset once it has stayed up for a while), except one that exits with CONFIG_ERROR (a bad setting
+fails the same way every time: it stays stopped, and `deixis up` ends with 2 once nothing else is left);
+SIGINT / SIGTERM stop everything within `stop_timeout_s` (SIGTERM, then SIGKILL for what is left).
+`deixis up` refuses to start when its router's port is already taken, rather than letting its services join a
+bus it did not start.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ from dataclasses import dataclass, field
 
 log = logging.getLogger("deixis.up")
 
+CONFIG_ERROR = 2  # the exit status of a service that stopped on a bad setting (Service.main)
+
 
 @dataclass
 class Child:
@@ -30,6 +35,7 @@ class Child:
     started_at: float = 0.0
     next_start: float = 0.0
     backoff_s: float = 0.5
+    given_up: bool = False
     pumps: list[threading.Thread] = field(default_factory=list)
 
 
@@ -91,6 +97,8 @@ class Supervisor:
     def poll_once(self) -> None:
         now = time.monotonic()
         for c in self.children:
+            if c.given_up:
+                continue
             if c.proc is None:
                 if now >= c.next_start:
                     self._spawn(c)
@@ -101,6 +109,10 @@ class Supervisor:
                     c.backoff_s = 0.5
                 continue
             c.proc = None
+            if rc == CONFIG_ERROR:
+                c.given_up = True
+                log.error("%s stopped on a configuration error (exit %d); not restarting it", c.name, rc)
+                continue
             c.restarts += 1
             c.next_start = now + c.backoff_s
             log.warning("%s exited with %s; restart %d in %.1f s", c.name, rc, c.restarts, c.backoff_s)
@@ -115,6 +127,10 @@ class Supervisor:
                     self._spawn(c)
             while not self.stopping.wait(0.2):
                 self.poll_once()
+                services = [c for c in self.children if c.name != "router"]
+                if services and all(c.given_up for c in services):
+                    log.error("every service stopped on a configuration error; stopping")
+                    return CONFIG_ERROR
             return 0
         finally:
             self.stop_all()
@@ -141,19 +157,29 @@ def python_cmd(*args: str) -> list[str]:
     return [sys.executable, "-m", "deixis_runtime.cli", *args]
 
 
+def port_taken(endpoint: str) -> bool:
+    """Whether something already accepts connections on `endpoint`'s address (another router, say)."""
+    return _port_open(endpoint, 0.3)
+
+
 def up(
     services: list[str],
     listen: str,
     with_router: bool,
     extra: dict[str, list[str]] | None = None,
     config: str | None = None,
+    certs_dir: str | None = None,
 ) -> int:
-    """Start the router (unless an external one is used) and `services`, and supervise them until stopped."""
+    """Start the router (unless an external one is used) and `services`, and supervise them until stopped.
+
+    With `certs_dir`, the router and every service run secured (TLS, mutual auth, the access policy).
+    """
     extra = extra or {}
     children: list[Child] = []
     sup = Supervisor(children)
+    secure = ["--secure", "--certs", certs_dir] if certs_dir else []
     if with_router:
-        router = Child("router", python_cmd("router", "--listen", listen))
+        router = Child("router", python_cmd("router", "--listen", listen, *secure))
         children.append(router)
         sup.start(router)
         if not _port_open(listen, 10.0):
@@ -162,6 +188,8 @@ def up(
             return 3
     for name in services:
         argv = python_cmd("service", name, "--bus.connect", listen)
+        if certs_dir:
+            argv += ["--bus.secure", "true", "--bus.certs-dir", certs_dir]
         if config:
             argv += ["--config", config]
         children.append(Child(name, argv + extra.get(name, [])))

@@ -43,21 +43,29 @@ def wait_for(
 
 
 class Net:
-    """A loopback router and the client buses opened on it; closes them all."""
+    """A loopback router and the client buses opened on it; closes them all.
 
-    def __init__(self, prefix: str = "deixis") -> None:
+    With `certs_dir` (a folder of `deixis certs`), the router is the secured one (TLS, mutual auth, access
+    policy) and each bus presents the certificate of its identity (its name unless `identity` says otherwise).
+    """
+
+    def __init__(self, prefix: str = "deixis", certs_dir: str | None = None) -> None:
         self.port = free_port()
-        self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        self.certs_dir = certs_dir
+        scheme = "tls" if certs_dir else "tcp"
+        self.endpoint = f"{scheme}/127.0.0.1:{self.port}"
         self.prefix = prefix
-        self.router = Router((self.endpoint,))
+        self.router = Router((self.endpoint,), certs_dir=certs_dir, prefix=prefix)
         self.buses: list[Bus] = []
 
     @property
     def bus_config(self) -> BusConfig:
-        return BusConfig(mode="client", connect=(self.endpoint,), prefix=self.prefix, connect_timeout_s=5)
+        secure = {"secure": True, "certs_dir": self.certs_dir} if self.certs_dir else {}
+        return BusConfig(mode="client", connect=(self.endpoint,), prefix=self.prefix, connect_timeout_s=5, **secure)
 
-    def bus(self, name: str = "test") -> Bus:
-        b = Bus.open(self.bus_config, name)
+    def bus(self, name: str = "test", identity: str = "") -> Bus:
+        cfg = replace(self.bus_config, identity=identity) if identity else self.bus_config
+        b = Bus.open(cfg, name)
         self.buses.append(b)
         return b
 
@@ -68,8 +76,8 @@ class Net:
 
 
 @contextlib.contextmanager
-def loopback(prefix: str = "deixis") -> Iterator[Net]:
-    net = Net(prefix)
+def loopback(prefix: str = "deixis", certs_dir: str | None = None) -> Iterator[Net]:
+    net = Net(prefix, certs_dir)
     try:
         yield net
     finally:

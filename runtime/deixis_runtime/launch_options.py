@@ -1,0 +1,71 @@
+"""What `deixis up` decides before it starts anything: the endpoint, whether it runs secured, and with which certs.
+
+Why apart from the supervisor: these are the checks that must fail with one line and exit 2 before a single
+process starts (a malformed endpoint, a port another router holds, certificates that are missing), and the
+secured profile may come from a flag or from the config file's `[bus]` table, which `deixis up` reads itself.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .certs import CertsError, Identity, make_certs
+from .config import ConfigError
+
+DEFAULT_CERTS = "certs"
+
+
+@dataclass(frozen=True)
+class LaunchOptions:
+    """The endpoint services dial, and the certs folder when the profile is secured (None: plain TCP)."""
+
+    endpoint: str
+    certs_dir: str | None = None
+
+
+def _bus_table(config: str | None) -> dict:
+    if not config:
+        return {}
+    try:
+        data = tomllib.loads(Path(config).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"config file {config}: not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"config file {config}: not valid TOML: {e}") from None
+    bus = data.get("bus", {})
+    return bus if isinstance(bus, dict) else {}
+
+
+def check_endpoint(endpoint: str, flag: str) -> str:
+    """`endpoint` if it is `proto/host:port`; else ConfigError naming the flag and an example."""
+    proto, sep, addr = endpoint.partition("/")
+    host, colon, port = addr.rpartition(":")
+    if not sep or proto not in ("tcp", "tls") or not colon or not host or not port.isdigit():
+        raise ConfigError(f"{flag}: {endpoint!r} is not an endpoint like tcp/127.0.0.1:7447")
+    return endpoint
+
+
+def resolve(
+    listen: str, secure_flag: bool, certs_flag: str | None, config: str | None, services: list[str],
+    identities: list[str],
+) -> LaunchOptions:
+    """The launch options from the flags and the config file's `[bus]` table (flags win); makes the
+    certificates in the certs folder when the profile is secured and they are not there yet."""
+    check_endpoint(listen, "--listen")
+    bus = _bus_table(config)
+    secure = secure_flag or bool(bus.get("secure", False))
+    if not secure:
+        if listen.startswith("tls/"):
+            raise ConfigError("--listen: a tls/ endpoint needs --secure")
+        return LaunchOptions(listen)
+    certs_dir = certs_flag or str(bus.get("certs_dir", DEFAULT_CERTS))
+    endpoint = "tls/" + listen.split("/", 1)[1]
+    missing = [n for n in ("router", "operator", *services) if not Identity(Path(certs_dir), n).cert.is_file()]
+    if missing:
+        try:
+            make_certs(certs_dir, identities)
+        except CertsError as e:
+            raise ConfigError(str(e)) from None
+    return LaunchOptions(endpoint, certs_dir)
