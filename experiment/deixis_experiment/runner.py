@@ -222,5 +222,5 @@ def figure(trial: TrialRecord, path: Path, name: str) -> Path:
                         onset=sac.onset_step if sac else -1, offset=-1,
                         landing=sac.angle_rad if sac else math.nan)
     onset = f"first saccade's onset at step {sac.onset_step}" if sac else "no saccade"
-    return plot_history(hist, path, title=f"{name}, trial {trial.index} (nearest the median onset): {onset}; "
-                                          "fields as the service computed them")
+    return plot_history(hist, path, title=f"{name}, trial {trial.index} (the one nearest the median onset)\n"
+                                          f"{onset}; fields as the service computed them")

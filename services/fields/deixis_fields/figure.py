@@ -104,7 +104,7 @@ def plot_history(hist: TrialHistory, path: str | Path, title: str = "") -> Path:
     axes[-1].set_xlabel("model step (1 step = 1 ms)")
     axes[-1].set_ylabel("node activation")
     axes[-1].legend(fontsize=7, ncol=4)
-    fig.suptitle(title or f"saccade onset {hist.onset}, landing {hist.landing:.3f}")
+    fig.suptitle(title or f"saccade onset {hist.onset}, landing {hist.landing:.3f}", fontsize=10)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
