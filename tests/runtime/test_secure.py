@@ -1,0 +1,123 @@
+"""The secured bus on loopback: mutual TLS, the router's access policy by certificate common name, the operator.
+
+Each check says who tried what, and that the router let through exactly what access.py allows.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import pytest
+import zenoh
+
+from deixis_proto import CAMERA, SACCADE, SaccadeCommand, Stamp, encode
+from deixis_runtime import Bus, BusConfig, BusUnreachable, Service
+from deixis_runtime.access import access_control, publishes
+from deixis_runtime.certs import CertsError, Identity, make_certs
+from deixis_runtime.registry import service_names
+from deixis_runtime.testing import loopback, wait_for
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("certs")
+    make_certs(folder, service_names(include_optional=True))
+    return str(folder)
+
+
+class _Echo(Service):
+    name = "fields"
+
+
+def _saccade(seq: int = 0) -> bytes:
+    return encode(SaccadeCommand(stamp=Stamp(seq, 0.0), angle_rad=-0.5, onset_step=1))
+
+
+def test_certs_have_the_identity_as_common_name_and_keys_are_private(certs, tmp_path):
+    with pytest.raises(CertsError, match="deixis certs --out"):
+        Identity(tmp_path / "none", "fields").check()
+    for name in ("fields", "operator", "router"):
+        subject = subprocess.run(["openssl", "x509", "-noout", "-subject", "-in", f"{certs}/{name}.pem"],
+                                 capture_output=True, text=True).stdout
+        assert subject.replace(" ", "").strip().endswith(f"CN={name}")
+        assert os.stat(f"{certs}/{name}.key").st_mode & 0o077 == 0
+
+
+def test_policy_is_deny_by_default_and_only_fields_may_command_the_eyes():
+    acl = access_control(service_names(include_optional=True))
+    assert acl["default_permission"] == "deny" and acl["enabled"]
+    puts = {r["id"].split(":")[0]: r["key_exprs"] for r in acl["rules"] if r["messages"] == ["put"]}
+    assert [n for n, keys in puts.items() if "deixis/fields/saccade" in keys] == ["fields"]
+    assert sorted(n for n, keys in puts.items() if "deixis/robot_sim/camera/left" in keys) == ["camera", "robot_sim"]
+    assert "operator" not in puts
+    queries = [r["id"].split(":")[0] for r in acl["rules"] if r["messages"] == ["query"]]
+    assert queries == ["operator"]
+    assert publishes("camera") == ("robot_sim/camera/left",)
+
+
+def test_only_fields_moves_the_eyes_and_only_the_operator_queries(certs):
+    with loopback(certs_dir=certs) as net:
+        sim = net.bus("robot_sim")
+        got: list[bytes] = []
+        sub = sim.session.declare_subscriber(sim.key(SACCADE), lambda s: got.append(s.payload.to_bytes()))
+        fields, perception, operator = net.bus("fields"), net.bus("perception"), net.bus("op", "operator")
+        fields.queryable("deixis/fields/params", lambda req: {"ok": True, "req": req})
+        wait_for(lambda: operator.query("deixis/fields/params"), 5, interval_s=0.1, what="the params queryable")
+        for bus in (perception, operator, fields):
+            bus.session.put(bus.key(SACCADE), _saccade())
+        wait_for(lambda: got, 5, what="the fields' saccade")
+        assert len(got) == 1  # perception's and the operator's were dropped at the router
+        change = {"set": {"tau": 2.0}}
+        assert operator.query("deixis/fields/params", change) == [{"ok": True, "req": change}]
+        assert perception.query("deixis/fields/params", change) == []  # never reaches fields
+        frames: list[bytes] = []
+        sub2 = sim.session.declare_subscriber(sim.key(CAMERA), lambda s: frames.append(b""))
+        perception_sub = perception.session.declare_subscriber(perception.key(CAMERA),
+                                                              lambda s: frames.append(s.payload.to_bytes()))
+        fields.session.put(fields.key(CAMERA), b"not yours")
+        sim.session.put(sim.key(CAMERA), b"frame")
+        wait_for(lambda: b"frame" in frames, 5, what="robot_sim's frame at perception")
+        assert b"not yours" not in frames
+        for s in (sub, sub2, perception_sub):
+            s.undeclare()
+
+
+def test_unauthenticated_and_plain_clients_are_refused(certs):
+    with loopback(certs_dir=certs) as net:
+        port = net.endpoint.rsplit(":", 1)[1]
+        for endpoint, tls in ((net.endpoint, {"root_ca_certificate": f"{certs}/ca.pem"}),
+                              (f"tcp/127.0.0.1:{port}", None)):
+            c = zenoh.Config()
+            c.insert_json5("mode", '"client"')
+            c.insert_json5("connect/endpoints", json.dumps([endpoint]))
+            if tls:
+                c.insert_json5("transport/link/tls", json.dumps(tls))
+            with pytest.raises(zenoh.ZError):
+                zenoh.open(c).close()
+        cfg = BusConfig(connect=(net.endpoint,), secure=True, certs_dir=certs, identity="stranger",
+                        connect_timeout_s=0)
+        with pytest.raises(CertsError, match="no certificate for identity 'stranger'"):
+            Bus.open(cfg)
+        with pytest.raises(BusUnreachable, match="over TLS as 'fields'"):  # our cert, but no router there
+            Bus.open(BusConfig(connect=("tcp/127.0.0.1:1",), secure=True, certs_dir=certs, connect_timeout_s=0),
+                     "fields")
+
+
+def test_secure_turns_tcp_endpoints_into_tls():
+    cfg = BusConfig(connect=("tcp/10.0.0.1:7447",), secure=True)
+    assert cfg.endpoints(cfg.connect) == ("tls/10.0.0.1:7447",)
+    with pytest.raises(ValueError, match="cannot carry TLS"):
+        BusConfig(connect=("udp/10.0.0.1:7447",), secure=True)
+
+
+def test_service_runs_secured_and_the_operator_sees_it(certs):
+    with loopback(certs_dir=certs) as net:
+        svc = _Echo(_Echo.config_cls(bus=net.bus_config), net.bus("fields")).start()
+        try:
+            operator = net.bus("status", "operator")
+            rows = wait_for(lambda: operator.query("deixis/info/*"), 5, interval_s=0.1, what="fields' info")
+            assert [r["name"] for r in rows] == ["fields"]
+        finally:
+            svc.stop()
