@@ -8,9 +8,9 @@ from deixis_runtime.cli import main
 def test_make_train_evaluate(tmp_path, capsys) -> None:
     data, weights = tmp_path / "d", tmp_path / "w"
     assert main(["gestures", "make-dataset", "--out", str(data), "--actors", "1", "--gestures-per-actor", "3",
-                 "--negatives-per-actor", "2", "--seed", "5", "--quiet"]) == 0
+                 "--negatives-per-actor", "2", "--eye-negatives-per-actor", "2", "--seed", "5", "--quiet"]) == 0
     config = json.loads(data.with_suffix(".json").read_text())
-    assert config["config"]["seed"] == 5 and config["clips"] == 5
+    assert config["config"]["seed"] == 5 and config["clips"] == 7
     assert main(["gestures", "train", "--data", str(data), "--out", str(weights), "--epochs", "5",
                  "--weight-decay", "1e-5", "--lr-drops", "0", "--quiet"]) == 0
     meta = json.loads((weights / "pointer.json").read_text())
@@ -22,6 +22,10 @@ def test_make_train_evaluate(tmp_path, capsys) -> None:
     assert main(["gestures", "evaluate", "--data", str(data), "--weights", str(weights), "--json", "--quiet"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["all"]["edge"]["hold"]["frames"] > 0
+    assert {k: v["frames"] for k, v in result["all"]["false_gesture"].items()} == {
+        "nobody": 4, "rest": 4, "poised": 2, "saccade": 4, "ball": 4}
+    assert main(["gestures", "evaluate", "--data", str(data), "--weights", str(weights), "--quiet"]) == 0
+    assert "false gesture (said on frames where nobody points): nobody" in capsys.readouterr().out
 
 
 def test_missing_dataset_is_one_clear_line(tmp_path, capsys) -> None:

@@ -10,9 +10,16 @@ from deixis_robot_sim.randomize import sample_actor, sample_gesture
 def test_a_dataset_built_in_parts_equals_one_built_at_once() -> None:
     whole = plan_clips(DatasetConfig(actors=4, gestures_per_actor=3, negatives_per_actor=2))
     part = plan_clips(DatasetConfig(actors=2, first_actor=2, gestures_per_actor=3, negatives_per_actor=2))
-    assert whole[10:] == part
+    assert whole[14:] == part  # 3 + 2 + 2 eye-turned clips per actor
     assert len({c.gesture for c in whole}) == len(whole)
     assert plan_clips(DatasetConfig(actors=2, seed=1)) != plan_clips(DatasetConfig(actors=2, seed=2))
+
+
+def test_every_actor_gets_each_kind_of_negative() -> None:
+    clips = plan_clips(DatasetConfig(actors=2, gestures_per_actor=2, negatives_per_actor=2, eye_negatives_per_actor=4))
+    for actor in (0, 1):
+        kinds = [c.kind for c in clips if c.actor == actor]
+        assert kinds == ["point", "point", "rest", "none", "saccade", "ball", "saccade", "ball"]
 
 
 def test_held_out_family_is_drawn_less_often() -> None:

@@ -8,11 +8,12 @@ from deixis_gesture_nets.training import TrainConfig, split_gestures, targets, t
 
 def test_small_set_has_every_phase_and_negatives(small_set) -> None:
     frames, meta = small_set
-    assert meta["clips"] == 24 and meta["config"]["seed"] == 987 and len(frames) == meta["frames"]
+    assert meta["clips"] == 30 and meta["config"]["seed"] == 987 and len(frames) == meta["frames"]
     assert frames.is_phase("transport").any() and frames.is_phase("hold").any()
     assert frames.is_phase("none").any() and frames.is_phase("rest").any()
     assert np.all(frames.angle_rad[frames.pointing] < 0)  # pointing down toward the table, y up
     assert frames.flow_valid.all()  # each kept frame is rendered after its previous one: real flow
+    assert (frames.view == 1).any() and (frames.view == 2).any()  # after a saccade, the ball fixated
     has_hand = ~frames.is_phase("none")
     assert np.isfinite(frames.motion_px[has_hand]).all() and np.isnan(frames.motion_px[~has_hand]).all()
 
@@ -49,11 +50,15 @@ def test_learning_rate_drops_go_on_from_the_best_epoch(small_set) -> None:
 def test_targets_teach_silence_where_nobody_points(small_set) -> None:
     frames, _ = small_set
     _, t_edge, used = targets(frames, "edge")
-    quiet = frames.is_phase("none", "rest")[used]
+    quiet = (frames.is_phase("none", "rest") | (frames.view != 0))[used]
     assert np.all(t_edge[quiet] == 0) and np.all(t_edge[~quiet].max(axis=1) > 0.7)
+    assert used[frames.poised].all() and used[frames.view != 0].all()
+    _, _, used_without = targets(frames, "edge", silent_poised=False)
+    assert not used_without[frames.poised].any() and frames.poised.any()
     _, t_flow, used = targets(frames, "flow")
     hold = frames.is_phase("hold")[used]
     assert np.all(t_flow[hold] == 0)
+    assert np.all(t_flow[(frames.view != 0)[used]] == 0)  # a pointing hand seen after a saccade: silence
     assert not frames.is_phase("retract")[used].any()
 
 

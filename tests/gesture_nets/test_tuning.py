@@ -54,7 +54,8 @@ def test_mirrored_frames_mirror_the_code() -> None:
     f = Frames(edges=rng.random((n, 196), dtype=np.float32), flow=rng.random((n, 392), dtype=np.float32),
                flow_valid=np.ones(n, bool), angle_rad=np.radians([-30.0, -90.0, -170.0]).astype(np.float32),
                phase=np.full(n, 3), fingertip_px=np.array([[10.0, 5.0]] * n), motion_px=np.zeros(n),
-               actor=np.zeros(n), gesture=np.arange(n), family=np.zeros(n), t_frac=np.zeros(n))
+               actor=np.zeros(n), gesture=np.arange(n), family=np.zeros(n), t_frac=np.zeros(n),
+               view=np.zeros(n))
     m = f.mirrored()
     assert np.allclose(np.degrees(m.angle_rad), [-150.0, -90.0, -10.0], atol=1e-4)
     assert m.fingertip_px[0, 0] == 309.0

@@ -30,6 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.add_argument("--first-actor", type=int, default=0, help="id of the first actor (build a dataset in parts)")
     d.add_argument("--gestures-per-actor", type=int, default=22, help="pointing gestures per actor")
     d.add_argument("--negatives-per-actor", type=int, default=2, help="no-hand and rest clips per actor")
+    d.add_argument("--eye-negatives-per-actor", type=int, default=2,
+                   help="clips per actor with the eyes turned away (after a saccade, the ball fixated)")
     d.add_argument("--fps", type=float, default=30.0, help="camera frame rate of the clips")
     d.add_argument("--transport-frames", type=int, default=5, help="transport frames kept per clip")
     d.add_argument("--workers", type=int, default=1, help="rendering processes")
@@ -47,7 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
     e.add_argument("--folds", type=int, default=3)
     e.add_argument("--no-controls", action="store_true", help="skip the shuffled-label control")
-    e.add_argument("--weights", default=None, help="score these weights on the whole dataset (no training)")
+    e.add_argument("--weights", default=None,
+                   help="score these weights on the whole dataset (no training; 'shipped' for the shipped ones)")
     e.add_argument("--save", default=None, help="also write the figures to this JSON file")
     e.add_argument("--json", action="store_true", help="print one JSON object")
     _train_args(e)
@@ -135,7 +138,8 @@ def _make_dataset(args: argparse.Namespace) -> int:
 
     _setup(args.quiet)
     cfg = DatasetConfig(actors=args.actors, first_actor=args.first_actor, gestures_per_actor=args.gestures_per_actor,
-                        negatives_per_actor=args.negatives_per_actor, fps=args.fps,
+                        negatives_per_actor=args.negatives_per_actor,
+                        eye_negatives_per_actor=args.eye_negatives_per_actor, fps=args.fps,
                         transport_frames=args.transport_frames, workers=args.workers, seed=args.seed)
     start = time.perf_counter()
     frames, meta = make_dataset(cfg, progress=not args.quiet)
@@ -166,14 +170,15 @@ def _train(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     from .evaluation import SplitConfig, cross_validate, score
     from .pointer import Pointer
-    from .report import check_targets, table
+    from .report import check_targets, table, weights_table
 
     _setup(args.quiet)
     cfg = _train_config(args)
     frames, _ = _load(args.data)
     start = time.perf_counter()
     if args.weights:
-        result = {"weights": args.weights, "all": score(Pointer.load(args.weights), frames, None, SplitConfig())}
+        folder = None if args.weights == "shipped" else args.weights
+        result = {"weights": args.weights, "all": score(Pointer.load(folder), frames, None, SplitConfig())}
     else:
         split = SplitConfig(folds=args.folds, seed=args.seed)
         result = cross_validate(frames, split, cfg, controls=not args.no_controls,
@@ -183,9 +188,12 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.save:
         Path(args.save).parent.mkdir(parents=True, exist_ok=True)
         Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
-    if args.json or args.weights:
+    if args.json:
         json.dump(result, sys.stdout, indent=2, sort_keys=True)
         print()
+    elif args.weights:
+        print(weights_table(result["all"]))
+        print(f"({result['seconds']:.0f} s)")
     else:
         print(table(result))
         print(f"({result['seconds']:.0f} s)")

@@ -5,7 +5,9 @@ a `FlowTracker`, the very functions the features service runs live, at the live 
 search radius is in pixels per frame, so a dataset at another rate would teach another motion scale). Actors,
 angles and backgrounds come from `deixis_robot_sim.randomize`, which places the hand first and the target where
 the finger points, so labels are uniform and the hand stays in the fovea. `rest` and `none` clips (the hand at rest,
-nobody) are the negatives that teach silence. Every random draw comes from the dataset seed.
+nobody) are the negatives that teach silence, and so are the eye-turned clips of `negatives` (after a saccade,
+the ball fixated), the frames the closed loop sees once the robot has looked away from the hand. Every random
+draw comes from the dataset seed.
 
 Which frames: a clip's frames are near duplicates of each other, so what the networks learn from is the number
 of distinct gestures, not frames. Each clip keeps a few frames (a rest frame, transport frames spread over the
@@ -25,7 +27,9 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from .frames import PHASE_CODE, Frames
+from .frames import Frames
+from .negatives import EYE_KINDS, plan_eye_clip, render_eye_clip
+from .recorder import Recorder
 
 MAX_REDRAWS = 20
 FAMILIES = ("plain", "checker", "gradient", "noise")  # robot_sim's background families, id = index
@@ -43,6 +47,8 @@ class DatasetConfig:
     first_actor: int = field(default=0, metadata={"help": "id of the first actor (extend a dataset in parts)"})
     gestures_per_actor: int = field(default=22, metadata={"help": "pointing clips per actor"})
     negatives_per_actor: int = field(default=2, metadata={"help": "rest and no-person clips per actor"})
+    eye_negatives_per_actor: int = field(default=2, metadata={
+        "help": "clips per actor with the eyes turned away: after a saccade, the ball fixated (alternating)"})
     fps: float = field(default=30.0, metadata={"help": "camera frame rate (the live camera's)"})
     transport_frames: int = field(default=5, metadata={"help": "transport frames kept per clip"})
     hold_frames: int = field(default=2, metadata={"help": "hold frames kept per clip"})
@@ -56,8 +62,10 @@ class DatasetConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.actors < 1 or self.first_actor < 0 or self.gestures_per_actor < 0 or self.negatives_per_actor < 0:
-            raise ValueError("actors >= 1, gestures_per_actor >= 0 and negatives_per_actor >= 0 are required")
+        if (self.actors < 1 or self.first_actor < 0 or self.gestures_per_actor < 0 or self.negatives_per_actor < 0
+                or self.eye_negatives_per_actor < 0):
+            raise ValueError("actors >= 1 and gestures_per_actor, negatives_per_actor, eye_negatives_per_actor >= 0 "
+                             "are required")
         if not (math.isfinite(self.fps) and self.fps > 0) or self.workers < 1:
             raise ValueError("fps > 0 and workers >= 1 are required")
         if min(self.transport_frames, self.hold_frames, self.rest_frames, self.negative_frames) < 0:
@@ -88,11 +96,12 @@ def plan_clips(cfg: DatasetConfig) -> list[Clip]:
     the clips an 80-actor dataset would hold for them: a dataset can be built in parts and concatenated.
     """
     clips = []
-    per_actor = cfg.gestures_per_actor + cfg.negatives_per_actor
+    per_actor = cfg.gestures_per_actor + cfg.negatives_per_actor + cfg.eye_negatives_per_actor
     for a in range(cfg.first_actor, cfg.first_actor + cfg.actors):
         gid = a * per_actor
         rng = np.random.default_rng([cfg.seed, a])
-        kinds = ["point"] * cfg.gestures_per_actor + [("rest", "none")[i % 2] for i in range(cfg.negatives_per_actor)]
+        kinds = (["point"] * cfg.gestures_per_actor + [("rest", "none")[i % 2] for i in range(cfg.negatives_per_actor)]
+                 + [EYE_KINDS[i % 2] for i in range(cfg.eye_negatives_per_actor)])
         for kind in kinds:
             family = cfg.families[int(rng.choice(len(cfg.families), p=cfg.family_weights))]
             clips.append(Clip(a, gid, kind, family, int(rng.integers(0, 2**31 - 1))))
@@ -123,16 +132,17 @@ def kept_frames(scn: Any, cfg: DatasetConfig, rng: np.random.Generator) -> list[
 def render_clip(clip: Clip, cfg: DatasetConfig) -> Frames:
     """Render the kept frames of a clip, each after its previous frame so that its flow is real.
 
-    Features come from the features core (the live service's functions); labels from the scene's truth.
+    Features come from the features core (the live service's functions, through `Recorder`); labels from the
+    scene's truth. Eye-turned clips (`saccade`, `ball`) are rendered by `negatives.render_eye_clip`.
     """
-    from deixis_features.edges import edge_features
-    from deixis_features.flow import FlowTracker
-    from deixis_features.params import FeatureParams
     from deixis_robot_sim.randomize import sample_actor, sample_gesture
     from deixis_robot_sim.simulation import Simulation
 
     actor = sample_actor(np.random.default_rng([cfg.seed, clip.actor, 0]), f"actor{clip.actor}")
     rng = np.random.default_rng(clip.seed)
+    family = FAMILIES.index(clip.family)
+    if clip.kind in EYE_KINDS:
+        return render_eye_clip(plan_eye_clip(rng, actor, clip.family, clip.kind), clip, cfg, rng, family)
     for _ in range(MAX_REDRAWS):
         scn = sample_gesture(rng, actor, clip.family, kind=clip.kind)
         sim = Simulation(scn, width=cfg.width, height=cfg.height)
@@ -140,54 +150,23 @@ def render_clip(clip: Clip, cfg: DatasetConfig) -> Frames:
         # target has no image, so the scene's truth has no pointed angle. Such a draw is replaced.
         if scn.gesture != "point" or sim.rest_camera.project(sim.layout.target) is not None:
             break
+        sim.close()
     else:
         raise RuntimeError(f"clip {clip}: no drawable target in {MAX_REDRAWS} draws")
     keep = kept_frames(scn, cfg, rng)
     renders = sorted(set(keep) | {n - 1 for n in keep})
-    params = FeatureParams()
-    tracker = FlowTracker(params)
+    rec = Recorder()
     dt = 1.0 / cfg.fps
-    rows: dict[str, list[Any]] = {k: [] for k in ("edges", "flow", "valid", "angle", "phase", "tip", "motion",
-                                                  "t_frac")}
-    prev_tip: tuple[int, Any] = (-2, None)
     now = 0
     try:
         for n in renders:
             if n > now:
                 sim.advance((n - now) * dt)
                 now = n
-            rgb = sim.render()
-            truth = sim.truth()
-            flow = tracker.update(rgb, n)
-            tip = truth["fingertip_px"]
-            if n in keep:
-                rows["edges"].append(edge_features(rgb, params))
-                rows["flow"].append(flow if flow is not None else np.zeros(392, np.float32))
-                rows["valid"].append(flow is not None)
-                angle = truth["pointed_angle_rad"]
-                rows["angle"].append(np.nan if angle is None else angle)
-                rows["phase"].append(PHASE_CODE[truth["phase"]])
-                rows["tip"].append((np.nan, np.nan) if tip is None else tip)
-                moved = np.nan
-                if prev_tip[0] == n - 1 and tip is not None and prev_tip[1] is not None:
-                    moved = math.hypot(tip[0] - prev_tip[1][0], tip[1] - prev_tip[1][1])
-                rows["motion"].append(moved)
-                rows["t_frac"].append(_t_frac(scn, n * dt, truth["phase"]))
-            prev_tip = (n, tip)
+            rec.see(sim, n, keep=n in keep, t_frac=_t_frac(scn, n * dt, sim.truth()["phase"]))
     finally:
         sim.close()
-    count = len(rows["edges"])
-    return Frames(
-        edges=np.asarray(rows["edges"], dtype=np.float32).reshape(count, 196),
-        flow=np.asarray(rows["flow"], dtype=np.float32).reshape(count, 392),
-        flow_valid=np.asarray(rows["valid"], dtype=bool), angle_rad=np.asarray(rows["angle"], dtype=np.float32),
-        phase=np.asarray(rows["phase"], dtype=np.int8),
-        fingertip_px=np.asarray(rows["tip"], dtype=np.float32).reshape(count, 2),
-        motion_px=np.asarray(rows["motion"], dtype=np.float32),
-        actor=np.full(count, clip.actor, dtype=np.int32), gesture=np.full(count, clip.gesture, dtype=np.int32),
-        family=np.full(count, FAMILIES.index(clip.family), dtype=np.int8),
-        t_frac=np.asarray(rows["t_frac"], dtype=np.float32),
-    )
+    return rec.frames(clip.actor, clip.gesture, family)
 
 
 def _t_frac(scn: Any, t: float, phase: str) -> float:

@@ -20,7 +20,7 @@ from .baseline import FingertipBaseline, shuffled_control
 from .frames import Frames
 from .metrics import strength_ratio, summary
 from .pointer import Pointer, Thresholds, calibrate
-from .training import TrainConfig, predict, train
+from .training import TrainConfig, edge_quiet, predict, train
 from .tuning import decode
 
 log = logging.getLogger(__name__)
@@ -79,15 +79,17 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
     transport = frames.is_phase("transport") & frames.pointing
     late = transport & (frames.t_frac >= 1 / 3)
     moving = transport & frames.flow_valid & (np.nan_to_num(frames.motion_px) >= cfg.motion_px)
-    rest = frames.is_phase("rest", "none") & frames.flow_valid
+    rest = frames.is_phase("rest", "none") & frames.flow_valid & (frames.view == 0)
     g = frames.gesture
     th = pointer.thresholds
     said = (e_str >= th.edge_min_strength) | (frames.flow_valid & (f_str >= th.flow_min_strength))
     pct = lambda rows: float(100.0 * said[rows].mean()) if rows.any() else float("nan")  # noqa: E731
+    ahead = frames.view == 0
     out: dict[str, Any] = {
-        "detect": {"none_said_gesture_pct": pct(frames.is_phase("none")),
-                   "rest_said_gesture_pct": pct(frames.is_phase("rest")),
+        "detect": {"none_said_gesture_pct": pct(frames.is_phase("none") & ahead),
+                   "rest_said_gesture_pct": pct(frames.is_phase("rest") & ahead),
                    "hold_said_gesture_pct": pct(hold), "transport_said_gesture_pct": pct(transport)},
+        "false_gesture": false_gesture(said, frames),
         "edge": {"hold": summary(e_ang[hold], frames.angle_rad[hold], g[hold]),
                  "hold_said": summary(e_ang[hold & said], frames.angle_rad[hold & said], g[hold & said]),
                  "transport": summary(e_ang[transport], frames.angle_rad[transport], g[transport]),
@@ -110,18 +112,30 @@ def score(pointer: Pointer, frames: Frames, baseline: FingertipBaseline | None, 
     return out
 
 
+def false_gesture(said: np.ndarray, frames: Frames) -> dict[str, dict[str, float]]:
+    """Per negative kind (`Frames.negative_kinds`: nobody, rest, poised, saccade, ball): frames, % said "gesture".
+
+    Why per kind: each is a situation of the closed loop in which the pointing field must get no input, and a
+    low rate on one (nobody) says nothing of another (the eyes turned away from a pointing hand)."""
+    out = {}
+    for kind, rows in frames.negative_kinds().items():
+        out[kind] = {"frames": int(rows.sum()),
+                     "said_pct": float(100.0 * said[rows].mean()) if rows.any() else float("nan")}
+    return out
+
+
 def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.99) -> Pointer:
     """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames.
 
     The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest;
-    for the edge net only a hand at rest in a clip that never points, `Frames.still`: the raised hand before a
-    natural reach looks like pointing in one still image). The pointer's `meta["nets"]` says how each net's
-    training went (epochs run, best epoch, its validation error, seconds, rows).
+    for the edge net the frames it learnt silence on, `training.edge_quiet`). The pointer's `meta["nets"]` says
+    how each net's training went (epochs run, best epoch, its validation error, seconds, rows). Frames with the
+    eyes turned away (after a saccade, the ball fixated) are quiet frames for both nets.
     """
     runs = {kind: train(frames, kind, cfg, progress=progress) for kind in ("edge", "flow")}
     edge, flow = runs["edge"].net, runs["flow"].net
-    quiet = frames.is_phase("none", "rest")
-    e_str = decode(predict(edge, frames.edges[frames.still]))[1]
+    quiet = frames.is_phase("none", "rest") | (frames.view != 0)
+    e_str = decode(predict(edge, frames.edges[edge_quiet(frames, cfg.edge_silent_poised)]))[1]
     f_str = decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1]
     thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=calibrate(f_str, quantile))
     nets = {kind: {"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,

@@ -16,6 +16,10 @@ import numpy as np
 
 PHASES = ("none", "rest", "transport", "hold", "retract")
 PHASE_CODE = {p: i for i, p in enumerate(PHASES)}
+# Where the eyes look: ahead (their rest pose, the hand near the fovea's centre), turned by a saccade to a point
+# on the motor semicircle (the hand off the centre), or fixating the ball (the ball in the fovea's centre).
+VIEWS = ("ahead", "saccade", "ball")
+VIEW_CODE = {v: i for i, v in enumerate(VIEWS)}
 
 
 @dataclass
@@ -25,7 +29,8 @@ class Frames:
     edges (N,196) and flow (N,392) float32; flow_valid (N,) False on a gesture's first frame; angle_rad (N,)
     the truth image-plane pointed angle (NaN where nobody points); phase (N,) codes into PHASES; fingertip_px
     (N,2) (NaN without a hand); motion_px (N,) fingertip displacement since the previous frame; actor, gesture
-    (N,) ids; family (N,) the lighting/background family id; t_frac (N,) the frame's fraction of its phase.
+    (N,) ids; family (N,) the lighting/background family id; t_frac (N,) the frame's fraction of its phase;
+    view (N,) codes into VIEWS (where the eyes look; a frame with the eyes turned away is a negative).
     """
 
     edges: np.ndarray
@@ -39,6 +44,7 @@ class Frames:
     gesture: np.ndarray
     family: np.ndarray
     t_frac: np.ndarray
+    view: np.ndarray
 
     def __post_init__(self) -> None:
         n = len(self.edges)
@@ -63,17 +69,38 @@ class Frames:
 
     @property
     def pointing(self) -> np.ndarray:
-        """Rows whose truth has a pointed angle and a pointing phase (transport or hold)."""
-        return self.is_phase("transport", "hold") & np.isfinite(self.angle_rad)
+        """Rows whose truth has a pointed angle and a pointing phase (transport or hold), the eyes ahead."""
+        return self.is_phase("transport", "hold") & np.isfinite(self.angle_rad) & (self.view == 0)
 
     @property
     def still(self) -> np.ndarray:
         """Rows where nobody points and no gesture is on its way: no person, or a hand at rest in a clip that never
-        points. The rest frames before a reach are not among them: robot_sim's natural reach starts with the hand
-        raised and retracted along the pointing line, ready to point, which one still image cannot tell from
-        pointing; the edge net neither learns silence from them nor calibrates its threshold on them."""
-        pointing_clips = np.unique(self.gesture[self.is_phase("transport", "hold", "retract")])
-        return self.is_phase("none") | (self.is_phase("rest") & ~np.isin(self.gesture, pointing_clips))
+        points, and every frame with the eyes turned away (after a saccade, the ball fixated), whatever the person
+        does. The rest frames before a reach (`poised`) are not among them: they are a choice of the training
+        (`TrainConfig.edge_silent_poised`)."""
+        return self.is_phase("none") | self._rest_clip() | (self.view != 0)
+
+    @property
+    def poised(self) -> np.ndarray:
+        """Rest frames of clips that point, the eyes ahead: robot_sim's natural reach starts (and a retract ends)
+        with the hand raised, retracted 45-90 px back along the pointing line, ready to point but not pointing."""
+        return self.is_phase("rest") & (self.view == 0) & np.isin(self.gesture, self._pointing_clips())
+
+    def _pointing_clips(self) -> np.ndarray:
+        return np.unique(self.gesture[self.is_phase("transport", "hold", "retract") & (self.view == 0)])
+
+    def _rest_clip(self) -> np.ndarray:
+        return self.is_phase("rest") & (self.view == 0) & ~np.isin(self.gesture, self._pointing_clips())
+
+    def negative_kinds(self) -> dict[str, np.ndarray]:
+        """The kinds of frame on which nobody points, each a row mask: the issue's false-gesture sets.
+
+        nobody: no person, eyes ahead; rest: the hand lying at rest in a clip that never points, eyes ahead;
+        poised: the raised hand before a reach (or after its retract), eyes ahead; saccade: the eyes turned to a
+        point on the motor semicircle (the person points and holds, rests or is absent); ball: the eyes
+        fixating the ball (nobody, or the hand at rest)."""
+        return {"nobody": self.is_phase("none") & (self.view == 0), "rest": self._rest_clip(), "poised": self.poised,
+                "saccade": self.view == VIEW_CODE["saccade"], "ball": self.view == VIEW_CODE["ball"]}
 
     @staticmethod
     def concat(parts: list[Frames]) -> Frames:
@@ -114,10 +141,13 @@ class Frames:
         if not npz.is_file():
             raise FileNotFoundError(f"no dataset at {npz}: run `deixis gestures make-dataset` first")
         with np.load(npz) as data:
-            missing = {f.name for f in fields(Frames)} - set(data.files)
-            if missing:
-                raise ValueError(f"dataset {npz} lacks arrays {sorted(missing)}")
-            frames = Frames(**{f.name: data[f.name] for f in fields(Frames)})
+            arrays = {f.name: data[f.name] for f in fields(Frames) if f.name in data.files}
+        if "view" not in arrays and "edges" in arrays:  # a dataset from before the eyes turned: all ahead
+            arrays["view"] = np.zeros(len(arrays["edges"]), dtype=np.int8)
+        missing = {f.name for f in fields(Frames)} - set(arrays)
+        if missing:
+            raise ValueError(f"dataset {npz} lacks arrays {sorted(missing)}")
+        frames = Frames(**arrays)
         meta_path = path.with_suffix(".json")
         config = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
         return frames, config

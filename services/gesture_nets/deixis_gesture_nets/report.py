@@ -14,6 +14,8 @@ import numpy as np
 
 from .metrics import improvement_pct
 
+NEGATIVE_KINDS = ("nobody", "rest", "poised", "saccade", "ball")  # Frames.negative_kinds, in the issue's order
+HIGHER_IS_BETTER = ("octant_pct", "side_pct", "hold_said_gesture_pct", "transport_said_gesture_pct")
 # (label, path into a held-out set's figures, comparison, bound)
 TARGETS = (
     ("edge hold median <= 12 deg", ("edge", "hold", "median_deg"), "<=", 12.0),
@@ -22,6 +24,7 @@ TARGETS = (
     ("flow transport median <= 25 deg", ("flow", "transport", "median_deg"), "<=", 25.0),
     ("flow moving mean <= 25 deg", ("flow", "moving", "mean_deg"), "<=", 25.0),
     ("flow rest/moving strength < 0.25", ("flow", "rest_over_moving_strength"), "<", 0.25),
+    *((f"false gesture, {kind} <= 5 %", ("false_gesture", kind, "said_pct"), "<=", 5.0) for kind in NEGATIVE_KINDS),
 )
 ROWS = (
     ("edge", "hold"), ("edge", "hold_said"), ("edge", "transport"), ("edge", "transport_late"),
@@ -41,12 +44,13 @@ def _get(d: dict[str, Any], path: tuple[str, ...]) -> float:
 
 
 def fold_mean(result: dict[str, Any], set_name: str, path: tuple[str, ...]) -> tuple[float, float]:
-    """(mean over folds, worst fold) of one figure of one held-out set; worst = max for errors."""
+    """(mean over folds, worst fold) of one figure of one held-out set; worst = max for errors and false
+    gestures, min for the shares that should be high."""
     values = [_get(f.get(set_name, {}), path) for f in result["folds"]]
     values = [v for v in values if math.isfinite(v)]
     if not values:
         return float("nan"), float("nan")
-    worst = min(values) if path[-1].endswith("pct") else max(values)
+    worst = min(values) if path[-1] in HIGHER_IS_BETTER else max(values)
     return float(np.mean(values)), float(worst)
 
 
@@ -69,6 +73,29 @@ def check_targets(result: dict[str, Any], set_name: str = "actors") -> list[dict
     return out
 
 
+def false_gesture_line(result: dict[str, Any], set_name: str, worst_fold: bool = True) -> str:
+    """'false gesture: nobody 1.2 % [2.0] (3000 frames), ...': fold mean, worst fold, frames per fold."""
+    parts = []
+    for kind in NEGATIVE_KINDS:
+        mean, worst = fold_mean(result, set_name, ("false_gesture", kind, "said_pct"))
+        frames, _ = fold_mean(result, set_name, ("false_gesture", kind, "frames"))
+        if math.isfinite(mean):
+            bracket = f" [{worst:.1f}]" if worst_fold else ""
+            parts.append(f"{kind} {mean:.1f} %{bracket} ({frames:.0f} frames)")
+    return "false gesture (said on frames where nobody points): " + (", ".join(parts) or "no negative frames")
+
+
+def weights_table(scored: dict[str, Any]) -> str:
+    """Fixed weights scored on a whole dataset (`evaluate --weights`): accuracy beside the false gestures."""
+    result = {"folds": [{"all": scored}]}
+    lines = [f"{'net':<10}{'phase':<16}" + "".join(f"{c:>12}" for c in COLUMNS)]
+    for net, phase in (("edge", "hold"), ("edge", "hold_said"), ("flow", "transport"), ("flow", "moving")):
+        vals = [fold_mean(result, "all", (net, phase, c))[0] for c in COLUMNS]
+        lines.append(f"{net:<10}{phase:<16}" + "".join(f"{v:>12.1f}" for v in vals))
+    lines.append(false_gesture_line(result, "all", worst_fold=False))
+    return "\n".join(lines)
+
+
 def table(result: dict[str, Any]) -> str:
     """Fold means of every row of every held-out set, then the target checks."""
     sets = [s for s in ("actors", "angle_band", "family") if any(s in f for f in result["folds"])]
@@ -87,6 +114,7 @@ def table(result: dict[str, Any]) -> str:
                ("none_said_gesture_pct", "rest_said_gesture_pct", "hold_said_gesture_pct",
                 "transport_said_gesture_pct")}
         lines.append("'gesture' said on: " + ", ".join(f"{k.split('_')[0]} {v:.0f} %" for k, v in det.items()))
+        lines.append(false_gesture_line(result, s))
     lines.append("== targets (held-out actors, fold mean; worst fold in brackets)")
     for t in check_targets(result):
         mark = "MET " if t["met"] else "MISS"

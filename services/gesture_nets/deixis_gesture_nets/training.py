@@ -64,6 +64,8 @@ class TrainConfig:
     full_motion_px: float = field(default=8.0, metadata={"help": "flow target reaches full length at this speed"})
     edge_from_frac: float = field(default=1.0, metadata={
         "help": "edge net skips this first share of a reach (1: hold frames only; the flow net reads the reach)"})
+    edge_silent_poised: bool = field(default=True, metadata={
+        "help": "the edge net learns silence on the raised hand before a reach too (Frames.poised)"})
     mirror: bool = field(default=True, metadata={"help": "add every frame's mirror image (x -> -x) to training"})
     seed: int = 0
 
@@ -82,23 +84,34 @@ class TrainConfig:
                            weight_decay=0.0, lr_drops=0, seed=seed)
 
 
-def targets(frames: Frames, kind: str, full_motion_px: float = 8.0,
-            edge_from_frac: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def edge_quiet(frames: Frames, silent_poised: bool = True) -> np.ndarray:
+    """The frames the edge net learns silence on and its threshold is calibrated on: `Frames.still`, and the
+    raised hand before a reach (`Frames.poised`) unless `silent_poised` is False.
+
+    Why the poised hand too: after a saccade the hand sits off the fovea's centre and must read as silence; the
+    poised hand, 45-90 px back along the pointing line, is the same picture with the eyes ahead, so one rule
+    (a hand near the centre at the end of a reach points, a hand elsewhere does not) covers both."""
+    return frames.still | (frames.poised if silent_poised else np.zeros(len(frames), dtype=bool))
+
+
+def targets(frames: Frames, kind: str, full_motion_px: float = 8.0, edge_from_frac: float = 1.0,
+            silent_poised: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(inputs, targets (N,8), used-row mask) for the `kind` net. Retract frames are never used.
 
     Edge: pointing frames -> code(angle), except the first `edge_from_frac` of a reach (by default all of it: a
     hand on its way along the pointing line is not yet the pointing posture, and training on it cost 1.3° of
     hold median on 2000 gestures); no-hand frames and the hand at rest in clips that never point
-    (`Frames.still`) -> zeros (the raised hand before a reach is not used). Flow: only frames with valid flow;
-    transport frames -> code(angle) * min(1, motion/full_motion_px); rest, hold and no-hand frames -> zeros.
+    (`Frames.still`, every frame with the eyes turned away included) -> zeros, and so the raised hand before a
+    reach (`Frames.poised`) unless `silent_poised` is False. Flow: only frames with valid flow; transport
+    frames -> code(angle) * min(1, motion/full_motion_px); rest, hold, no-hand and eye-turned frames -> zeros.
     """
     pointing = frames.pointing
-    quiet = frames.is_phase("none", "rest")
+    quiet = frames.is_phase("none", "rest") | (frames.view != 0)
     code = np.zeros((len(frames), 8), dtype=np.float32)
     code[pointing] = encode(frames.angle_rad[pointing])
     if kind == "edge":
         early = frames.is_phase("transport") & (frames.t_frac < edge_from_frac)
-        used = (pointing & ~early) | frames.still
+        used = (pointing & ~early) | edge_quiet(frames, silent_poised)
         return frames.edges[used], code[used], used
     if kind == "flow":
         transport = frames.is_phase("transport") & pointing
@@ -138,7 +151,7 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
     torch.manual_seed(cfg.seed)
     if cfg.mirror:
         frames = Frames.concat([frames, frames.mirrored()])
-    x_all, t_all, used = targets(frames, kind, cfg.full_motion_px, cfg.edge_from_frac)
+    x_all, t_all, used = targets(frames, kind, cfg.full_motion_px, cfg.edge_from_frac, cfg.edge_silent_poised)
     if len(x_all) < 2:
         raise ValueError(f"not enough usable frames to train the {kind} net ({len(x_all)})")
     val = split_gestures(frames.gesture[used], cfg.val_fraction, cfg.seed)
