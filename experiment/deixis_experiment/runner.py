@@ -1,4 +1,8 @@
-"""The paper's experiment through the whole pipeline: each scenario in lock-step, its first saccade measured.
+"""The paper's experiment through the whole pipeline: each scenario in lock-step, every saccade measured.
+
+The first saccade's onset is what the paper reports and what the table prints; every later saccade, where each
+landed and the on-ball share after the first fixation are scored too (scoring.py), since a robot that reaches
+the ball and then leaves it has not done its job.
 
 Per scenario, the fields service and robot_sim start fresh (so their trial counters and seeds line up: trial k
 uses seed + k in both), the perception, features and gesture_nets services stay up throughout. robot_sim

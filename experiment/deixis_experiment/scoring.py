@@ -3,10 +3,11 @@
 Why its own module: the lock-step experiment and the live bench judge trials by the same rules, and those rules
 carry tolerances that the reports must state, so they live in one place with their numbers.
 
-- A saccade *lands* at the first settled eye state after the eyes moved for it (a frame after the command's
-  frame whose fixation angle changed or that is unsettled); its landing error is that frame's
-  SceneTruth.gaze_to_ball_deg. A saccade after which the eyes never moved (rejected by motor control, or the
-  trial ended first) has no landing.
+- A saccade *lands* where the eye movement it caused settles: a movement runs from a frame that is unsettled
+  or whose fixation angle changed to the next settled frame, and belongs to the earliest unmatched command
+  stamped before it began (the others stamped before it got none: motor control refused them, or a real-time
+  burst predated the one movement). Its landing error is that frame's SceneTruth.gaze_to_ball_deg; a command
+  the eyes never moved for has no landing.
 - The eyes are *on the ball* on a frame whose gaze_to_ball_deg is at most ON_BALL_DEG (5°); the *first
   fixation* is the first such frame with the eyes settled; the on-ball share counts the frames from there to
   the trial's end.
@@ -30,7 +31,8 @@ SAME_PLACE_RAD = math.radians(10.0)
 RULES = {
     "on_ball": f"gaze_to_ball_deg <= {ON_BALL_DEG:g} deg (SceneTruth), share counted from the first settled "
                "frame on the ball to the trial's end",
-    "landing": "gaze_to_ball_deg at the first settled eye state after the eyes moved for the saccade",
+    "landing": "gaze_to_ball_deg where the eye movement the saccade caused settled (the movement goes to the "
+               "earliest unmatched command stamped before it began)",
     "winner": f"commanded angle within {math.degrees(WINNER_TOL_RAD):g} deg of the ball's image angle: ball; "
               f"else within it of the pointed place: pointed place; else elsewhere (pointing within "
               f"{math.degrees(SAME_PLACE_RAD):g} deg of the ball: one place, the ball)",
@@ -53,20 +55,38 @@ def winner(angle: float, ball: float | None, pointed: float | None, tol: float =
     return "elsewhere"
 
 
-def landing(trial: TrialRecord, after_seq: int, before_seq: int | None = None) -> tuple[int, float | None] | None:
-    """(seq, gaze-to-ball error) of the first settled frame once the eyes moved after frame `after_seq` and
-    before frame `before_seq` (the next saccade's); None when they did not move or never settled."""
-    seqs = [s for s in sorted(trial.gazes) if s > after_seq and (before_seq is None or s <= before_seq)]
-    start = trial.gazes.get(after_seq)
-    before = start.fixation_angle_rad if start is not None else None
-    moved = False
-    for seq in seqs:
+def movements(trial: TrialRecord) -> list[tuple[int, int]]:
+    """The eyes' movements as (first seq, settled seq): from a frame that is unsettled or whose fixation angle
+    changed to the next settled frame; one still moving at the trial's end is left out."""
+    out: list[tuple[int, int]] = []
+    start, prev = None, None
+    for i, seq in enumerate(sorted(trial.gazes)):
         g = trial.gazes[seq]
-        moved = moved or not g.settled or g.fixation_angle_rad != before
-        if moved and g.settled:
-            truth = trial.truths.get(seq)
-            return seq, truth.gaze_to_ball_deg if truth is not None else None
-    return None
+        if start is None and i > 0 and (not g.settled or g.fixation_angle_rad != prev):
+            start = seq
+        if start is not None and g.settled:
+            out.append((start, seq))
+            start = None
+        prev = g.fixation_angle_rad
+    return out
+
+
+def landings(trial: TrialRecord) -> dict[int, int]:
+    """Which movement each saccade command caused: command index (by seq) -> the seq where the eyes settled.
+
+    A movement belongs to the earliest command not yet matched that was stamped before it began; the other
+    commands stamped before it got no movement (motor control takes the first and refuses the next ones within
+    its minimum interval; in real time a burst of commands may all predate the one movement).
+    """
+    cmds = sorted(range(len(trial.saccades)), key=lambda i: (trial.saccades[i].stamp.seq, i))
+    pending = list(cmds)
+    out: dict[int, int] = {}
+    for start, settled in movements(trial):
+        before = [i for i in pending if trial.saccades[i].stamp.seq < start]
+        if before:
+            out[before[0]] = settled
+            pending = [i for i in pending if i not in before]
+    return out
 
 
 def pointed_angle(trial: TrialRecord, before_seq: int | None = None) -> float | None:
@@ -81,18 +101,20 @@ def pointed_angle(trial: TrialRecord, before_seq: int | None = None) -> float | 
 
 def saccades(trial: TrialRecord) -> list[dict[str, Any]]:
     """Every saccade of the trial in order: when, where to, where the ball and the pointed place were, where
-    the eyes landed, and which place won."""
-    cmds = sorted(trial.saccades, key=lambda c: (c.stamp.seq, c.onset_step))
+    the eyes landed (None: the eyes did not move for it), and which place won."""
+    order = sorted(range(len(trial.saccades)), key=lambda i: (trial.saccades[i].stamp.seq, i))
+    landed = landings(trial)
     rows = []
-    for i, c in enumerate(cmds):
-        nxt = cmds[i + 1].stamp.seq if i + 1 < len(cmds) else None
+    for i in order:
+        c = trial.saccades[i]
         truth = trial.truths.get(c.stamp.seq)
         ball = truth.ball_angle_rad if truth is not None else None
         pointed = pointed_angle(trial, c.stamp.seq)
-        land = landing(trial, c.stamp.seq, nxt)
+        seq = landed.get(i)
+        at = trial.truths.get(seq) if seq is not None else None
         rows.append({"seq": c.stamp.seq, "sim_time_s": c.stamp.sim_time_s, "onset_step": c.onset_step,
                      "angle_rad": c.angle_rad, "ball_angle_rad": ball, "pointed_angle_rad": pointed,
-                     "landed_seq": land[0] if land else None, "landing_error_deg": land[1] if land else None,
+                     "landed_seq": seq, "landing_error_deg": at.gaze_to_ball_deg if at is not None else None,
                      "winner": winner(c.angle_rad, ball, pointed)})
     return rows
 

@@ -111,3 +111,17 @@ def test_second_hold_from_the_scenario_timing():
     (t,) = obs.snapshot()
     assert math.isclose(scoring.second_hold_to_saccade_s(t, hold2_s=6 / 30), 2 / 30)
     assert scoring.second_hold_to_saccade_s(t) is None and scoring.second_hold_to_saccade_s(t, 9 / 30) is None
+
+
+def test_a_burst_of_commands_before_one_movement_lands_once():
+    """Real time: the fields service may send commands stamped while the eyes already move; the movement belongs
+    to the first, the others got none."""
+    obs = Observer()
+    for seq in range(16):
+        obs.add(truth(seq, "hold", BALL, err=15 if seq < 13 else 0.5))
+        obs.add(gaze(seq, None if seq < 11 else BALL, settled=seq not in (11, 12)))
+    for seq in (10, 11, 12):
+        obs.add(saccade(seq, BALL, 300 + seq))
+    (t,) = obs.snapshot()
+    assert [r["landed_seq"] for r in t.summary()["saccade_list"]] == [13, None, None]
+    assert scoring.movements(t) == [(11, 13)]
