@@ -78,3 +78,62 @@ def _try_bus(endpoint: str) -> Bus | None:
 def _rows(bus: Bus, n: int):
     rows = live_services(bus, timeout_s=0.5)
     return rows if len(rows) >= n and all(r.get("pid") for r in rows) else None
+
+
+def test_up_refuses_a_port_another_router_holds():
+    from deixis_runtime import Router
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with Router((endpoint,)):
+        r = run("up", "--services", "perception", "--listen", endpoint, timeout=30)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "is already taken" in lines[0] and "--no-router" in lines[0]
+
+
+def test_malformed_endpoints_are_one_line_errors():
+    r = run("up", "--listen", "127.0.0.1:7613")
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "deixis up: --listen: '127.0.0.1:7613' is not an endpoint like tcp/127.0.0.1:7447")
+    r = run("status", "--connect", "127.0.0.1:7612")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "tcp/127.0.0.1:7447" in r.stderr
+
+
+def test_up_stops_a_service_that_fails_on_its_config_instead_of_restarting_it(tmp_path):
+    """The shared file's [bus] reaches every service; a bad key in perception's own table stops perception only."""
+    f = tmp_path / "deixis.toml"
+    f.write_text('[bus]\nlease_ms = 2000\n[viewer]\ngrpc_port = 9876\n[perception]\nno_such_key = 1\n')
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    up = subprocess.Popen([*DEIXIS, "up", "--services", "perception", "--listen", endpoint, "--config", str(f)],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert up.wait(60) == 2
+    finally:
+        if up.poll() is None:
+            os.killpg(up.pid, signal.SIGKILL)
+    out = up.stdout.read()
+    assert "unknown key 'no_such_key'" in out and "not restarting it" in out and "restart 1" not in out
+
+
+def test_up_secure_makes_certs_and_runs_every_service_over_tls(tmp_path):
+    certs = tmp_path / "certs"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    up = subprocess.Popen([*DEIXIS, "up", "--secure", "--certs", str(certs), "--services", "perception",
+                           "--listen", endpoint], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          start_new_session=True)
+    try:
+        tls = endpoint.replace("tcp/", "tls/")
+
+        def listed():
+            r = run("status", "--connect", tls, "--secure", "--certs", str(certs), "--json", "--timeout-s", "1")
+            return r.returncode == 0 and [row["name"] for row in json.loads(r.stdout)] == ["perception"]
+
+        wait_for(listed, 60, interval_s=0.5, what="perception live over TLS")
+        assert run("status", "--connect", endpoint, "--timeout-s", "0.5").returncode == 3  # no plain TCP
+        up.send_signal(signal.SIGTERM)
+        assert up.wait(10) == 0
+    finally:
+        if up.poll() is None:
+            os.killpg(up.pid, signal.SIGKILL)
+    out = up.stdout.read()
+    assert "over TLS with mutual auth and access control" in out and (certs / "operator.pem").is_file()

@@ -85,3 +85,18 @@ def test_replace():
     assert cfg.rate_hz == 3 and cfg.bus.prefix == "x"
     with pytest.raises(ConfigError, match="unknown setting"):
         replace(cfg, nope=1)
+
+
+def test_a_shared_file_gives_each_service_its_own_table_and_the_bus(tmp_path):
+    """One deixis.toml for `deixis up`: [bus] for all, [viewer] only for the viewer (was: read by everyone)."""
+    f = tmp_path / "deixis.toml"
+    f.write_text('[bus]\nprefix = "lab"\nsecure = true\n[viewer]\ngrpc_port = 1\n[demo]\nrate_hz = 7\n'
+                 '[demo.bus]\nlease_ms = 500\n')
+    cfg = load(["--config", str(f)])
+    assert (cfg.rate_hz, cfg.bus.prefix, cfg.bus.secure, cfg.bus.lease_ms) == (7.0, "lab", True, 500)
+    f.write_text('[bus]\nprefix = "lab"\n[viewer]\ngrpc_port = 1\n')  # no table of its own: defaults + [bus]
+    cfg = load(["--config", str(f)])
+    assert (cfg.rate_hz, cfg.bus.prefix) == (30.0, "lab")
+    f.write_text('[demo]\nrate_hzz = 7\n')  # its own table is still checked key by key
+    with pytest.raises(ConfigError, match="unknown key 'rate_hzz'"):
+        load(["--config", str(f)])
