@@ -70,18 +70,27 @@ def _ingress(identity: str, prefix: str) -> dict[str, list[str]]:
     }
 
 
-def access_control(identities: Iterable[str], prefix: str = "deixis") -> dict[str, Any]:
-    """Zenoh's `access_control` block: deny by default, one subject per identity by certificate common name."""
+def access_control(
+    identities: Iterable[str], prefix: str = "deixis", grants: dict[str, dict[str, list[str]]] | None = None
+) -> dict[str, Any]:
+    """Zenoh's `access_control` block: deny by default, one subject per identity by certificate common name.
+
+    `grants` adds ingress permissions (identity -> message kind -> key expressions), e.g. for a benchmark.
+    """
+    grants = grants or {}
     rules: list[dict[str, Any]] = [
         {"id": "egress", "permission": "allow", "flows": ["egress"], "messages": list(EGRESS_KINDS),
          "key_exprs": [f"{prefix}/**"]},
     ]
     subjects, policies = [], []
-    names = list(dict.fromkeys([*identities, OPERATOR]))
+    names = list(dict.fromkeys([*identities, *grants, OPERATOR]))
     for name in names:
         subjects.append({"id": f"cn:{name}", "cert_common_names": [name]})
         ids = ["egress"]
-        for kind, keys in _ingress(name, prefix).items():
+        ingress = _ingress(name, prefix)
+        for kind, keys in grants.get(name, {}).items():
+            ingress[kind] = [*ingress.get(kind, []), *keys]
+        for kind, keys in ingress.items():
             if keys:
                 rule_id = f"{name}:{kind}"
                 rules.append({"id": rule_id, "permission": "allow", "flows": ["ingress"], "messages": [kind],

@@ -5,13 +5,16 @@ pinger here and an echo in a child process, both clients of the router. Latency 
 ping -> echo -> pong; throughput is what a decoding subscriber here receives per second while the child
 publishes as fast as it can. Raw and runtime runs alternate, repeated, and medians are reported, so the
 machine's drift does not favour either. The raw path packs a msgpack dict and the echo re-puts the bytes;
-the runtime path is what a service does: a typed, validated decode and a typed put.
+the runtime path is what a service does: a typed, validated decode and a typed put. `--secure` adds a third
+path, the runtime over the secured profile (a second router with TLS, mutual auth and a deny-by-default
+access policy, its own echo), to measure what TLS and the ACL cost.
 """
 
 from __future__ import annotations
 
 import argparse
 import multiprocessing as mp
+import tempfile
 import threading
 import time
 from typing import Any
@@ -22,6 +25,7 @@ import numpy as np
 from deixis_proto import CameraFrame, Stamp, StepAck, Topic
 
 from .bus import Bus
+from .certs import make_certs
 from .config import BusConfig
 from .router import Router
 from .testing import free_port
@@ -58,8 +62,17 @@ def _raw_decode(kind: str, payload: bytes) -> int:
 _FRAME = np.random.default_rng(0).integers(0, 255, (H, W, 3), np.uint8).tobytes()
 
 
-def _echo(endpoint: str, conn) -> None:
-    bus = Bus.open(BusConfig(connect=(endpoint,)), "bench-echo")
+BENCH_IDENTITY = "bench"
+
+
+def _bus_config(endpoint: str, certs_dir: str | None) -> BusConfig:
+    if certs_dir is None:
+        return BusConfig(connect=(endpoint,))
+    return BusConfig(connect=(endpoint,), secure=True, certs_dir=certs_dir, identity=BENCH_IDENTITY)
+
+
+def _echo(endpoint: str, conn, certs_dir: str | None = None) -> None:
+    bus = Bus.open(_bus_config(endpoint, certs_dir), "bench-echo")
     try:
         pubs = {k: bus.publisher(TOPICS[(k, "pong")]) for k in KINDS}
         raw_pubs = {k: bus.session.declare_publisher(f"deixis/bench/raw/{k}/pong") for k in KINDS}
@@ -138,25 +151,45 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap.add_argument("--burst-small", type=int, default=20000)
     ap.add_argument("--burst-frames", type=int, default=1000)
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repetitions; medians are reported")
+    ap.add_argument("--secure", action="store_true", help="also the runtime over TLS + access control")
     a = ap.parse_args(argv)
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    router = Router((endpoint,))
+    with tempfile.TemporaryDirectory() as tmp:
+        return _run(a, tmp)
+
+
+def _run(a: argparse.Namespace, tmp: str) -> dict[str, Any]:
+    endpoints = {"raw": f"tcp/127.0.0.1:{free_port()}"}
+    endpoints["runtime"] = endpoints["raw"]
+    routers = [Router((endpoints["raw"],))]
+    certs: dict[str, str | None] = {"raw": None, "runtime": None}
+    if a.secure:
+        make_certs(tmp, [BENCH_IDENTITY])
+        endpoints["tls"], certs["tls"] = f"tls/127.0.0.1:{free_port()}", tmp
+        grants = {BENCH_IDENTITY: {"put": ["deixis/bench/**"], "declare_subscriber": ["deixis/bench/**"]}}
+        routers.append(Router((endpoints["tls"],), certs_dir=tmp, identities=[], grants=grants))
     ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe()
-    proc = ctx.Process(target=_echo, args=(endpoint, child), daemon=True)
-    proc.start()
+    conns, procs = {}, []
+    for path in ("runtime", "tls") if a.secure else ("runtime",):
+        parent, child = ctx.Pipe()
+        proc = ctx.Process(target=_echo, args=(endpoints[path], child, certs[path]), daemon=True)
+        proc.start()
+        conns[path], conns["raw" if path == "runtime" else path] = parent, parent
+        procs.append((parent, proc))
+    paths = list(conns)
     result: dict[str, Any] = {"frame_bytes": len(_raw("frame", 0)), "small_bytes": len(_raw("small", 0))}
     try:
-        parent.recv()
+        for parent, _ in procs:
+            parent.recv()
         for kind in KINDS:
-            runs: dict[str, list[dict[str, float]]] = {"raw": [], "runtime": []}
-            for rep in range(a.repeats):  # interleaved, the order alternating, so drift hits both paths alike
-                for path in ("raw", "runtime") if rep % 2 == 0 else ("runtime", "raw"):
-                    bus = Bus.open(BusConfig(connect=(endpoint,)), f"bench-{path}")
+            runs: dict[str, list[dict[str, float]]] = {p: [] for p in paths}
+            for rep in range(a.repeats):  # interleaved, the order alternating, so drift hits every path alike
+                for path in paths if rep % 2 == 0 else paths[::-1]:
+                    bus = Bus.open(_bus_config(endpoints[path], certs[path]), f"bench-{path}")
                     try:
-                        lat = np.array(_latency(bus, path, kind, a.round_trips, 50)) * 1e6
+                        typed = "raw" if path == "raw" else "runtime"
+                        lat = np.array(_latency(bus, typed, kind, a.round_trips, 50)) * 1e6
                         burst = a.burst_frames if kind == "frame" else a.burst_small
-                        thr = _throughput(bus, parent, path, kind, burst)
+                        thr = _throughput(bus, conns[path], typed, kind, burst)
                     finally:
                         bus.close()
                     runs[path].append({"latency_p50_us": float(np.percentile(lat, 50)),
@@ -170,11 +203,17 @@ def bench(argv: list[str]) -> dict[str, Any]:
             entry["ratio_latency_p99"] = entry["runtime"]["latency_p99_us"] / entry["raw"]["latency_p99_us"]
             entry["ratio_throughput"] = entry["raw"]["throughput_msgs_per_s"] / max(
                 entry["runtime"]["throughput_msgs_per_s"], 1e-9)
+            if "tls" in entry:  # what the secured profile costs over the plain runtime
+                entry["tls_ratio_latency_p50"] = entry["tls"]["latency_p50_us"] / entry["runtime"]["latency_p50_us"]
+                entry["tls_ratio_throughput"] = entry["runtime"]["throughput_msgs_per_s"] / max(
+                    entry["tls"]["throughput_msgs_per_s"], 1e-9)
             result[kind] = entry
         result["repeats"] = a.repeats
         result["goal"] = "runtime costs at most 1.3x raw Zenoh (ratios: latency runtime/raw, throughput raw/runtime)"
     finally:
-        parent.send(("quit",))
-        proc.join(5)
-        router.close()
+        for parent, proc in procs:
+            parent.send(("quit",))
+            proc.join(5)
+        for router in routers:
+            router.close()
     return result

@@ -26,7 +26,7 @@ DEFAULT_LISTEN = ("tcp/127.0.0.1:7447",)
 
 def router_config(
     listen: tuple[str, ...], lease_ms: int = 2000, certs_dir: str | None = None, prefix: str = "deixis",
-    identities: Iterable[str] | None = None,
+    identities: Iterable[str] | None = None, grants: dict[str, dict[str, list[str]]] | None = None,
 ) -> zenoh.Config:
     """The router's zenoh.Config; with `certs_dir`, TLS listen endpoints, mutual auth and the access policy."""
     cfg = BusConfig(mode="router", connect=(), listen=listen, lease_ms=lease_ms, secure=certs_dir is not None,
@@ -37,7 +37,7 @@ def router_config(
             from .registry import service_names
 
             identities = service_names(include_optional=True)
-        z.insert_json5("access_control", json.dumps(access_control(identities, prefix)))
+        z.insert_json5("access_control", json.dumps(access_control(identities, prefix, grants)))
     return z
 
 
@@ -47,10 +47,11 @@ class Router:
     def __init__(
         self, listen: tuple[str, ...] = DEFAULT_LISTEN, lease_ms: int = 2000, certs_dir: str | None = None,
         prefix: str = "deixis", identities: Iterable[str] | None = None,
+        grants: dict[str, dict[str, list[str]]] | None = None,
     ) -> None:
         self.listen = listen
         self.secure = certs_dir is not None
-        self.session = zenoh.open(router_config(listen, lease_ms, certs_dir, prefix, identities))
+        self.session = zenoh.open(router_config(listen, lease_ms, certs_dir, prefix, identities, grants))
 
     @property
     def zid(self) -> str:
