@@ -42,7 +42,7 @@ def _cmd_up(args: argparse.Namespace) -> int:
         sys.stderr.write(f"deixis up: unknown service(s) {', '.join(unknown)}; known: {', '.join(known)}\n")
         return 2
     try:
-        opts = resolve(args.listen, args.secure, args.certs, args.config, services, known)
+        opts = resolve(args.listen, args.secure, args.certs, args.config, services, known, not args.no_router)
     except ConfigError as e:
         sys.stderr.write(f"deixis up: {e}\n")
         return 2

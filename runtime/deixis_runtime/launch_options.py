@@ -49,7 +49,7 @@ def check_endpoint(endpoint: str, flag: str) -> str:
 
 def resolve(
     listen: str, secure_flag: bool, certs_flag: str | None, config: str | None, services: list[str],
-    identities: list[str],
+    identities: list[str], with_router: bool = True,
 ) -> LaunchOptions:
     """The launch options from the flags and the config file's `[bus]` table (flags win); makes the
     certificates in the certs folder when the profile is secured and they are not there yet."""
@@ -62,10 +62,17 @@ def resolve(
         return LaunchOptions(listen)
     certs_dir = certs_flag or str(bus.get("certs_dir", DEFAULT_CERTS))
     endpoint = "tls/" + listen.split("/", 1)[1]
-    missing = [n for n in ("router", "operator", *services) if not Identity(Path(certs_dir), n).cert.is_file()]
+    needed = [*(("router",) if with_router else ()), *services]
+    missing = [n for n in needed if not Identity(Path(certs_dir), n).cert.is_file()]
     if missing:
-        try:
-            make_certs(certs_dir, identities)
-        except CertsError as e:
-            raise ConfigError(str(e)) from None
+        # Make them only where this machine holds the CA's key (or there is no CA yet): a machine that joins
+        # another's router must use that CA's certificates, never a CA of its own.
+        if with_router and (not (Path(certs_dir) / "ca.pem").is_file() or (Path(certs_dir) / "ca.key").is_file()):
+            try:
+                make_certs(certs_dir, identities)
+            except CertsError as e:
+                raise ConfigError(str(e)) from None
+        else:
+            raise ConfigError(f"{certs_dir}: no certificate for {', '.join(missing)} (copy them from the machine "
+                              f"that ran `deixis certs`, with its ca.pem)")
     return LaunchOptions(endpoint, certs_dir)

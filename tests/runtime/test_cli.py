@@ -137,3 +137,8 @@ def test_up_secure_makes_certs_and_runs_every_service_over_tls(tmp_path):
             os.killpg(up.pid, signal.SIGKILL)
     out = up.stdout.read()
     assert "over TLS with mutual auth and access control" in out and (certs / "operator.pem").is_file()
+
+
+def test_joining_another_router_secured_needs_that_ca_s_certificates(tmp_path):
+    r = run("up", "--no-router", "--secure", "--certs", str(tmp_path / "none"), "--services", "perception")
+    assert r.returncode == 2 and "no certificate for perception" in r.stderr and not (tmp_path / "none").exists()
