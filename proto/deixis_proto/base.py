@@ -9,11 +9,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import msgspec
+from msgspec import Meta
 
 MAX_SIM_TIME_S = 1.0e7  # about 116 days of sim time: beyond it a stamp is an error, not a time
+
+# Constrained types: the decoder enforces their bounds and the JSON schema states them, from this one place.
+# JSON Schema cannot say "finite" (JSON has no NaN); `x-finite` is this contract's keyword for it (schema.py).
+_FIN = {"x-finite": True}
+Finite = Annotated[float, Meta(extra_json_schema=_FIN)]
+NonNegative = Annotated[float, Meta(ge=0.0, extra_json_schema=_FIN)]
+Angle = Annotated[float, Meta(ge=-math.pi, le=math.pi, extra_json_schema=_FIN)]
+Count = Annotated[int, Meta(ge=0)]
+SimTime = Annotated[float, Meta(ge=-MAX_SIM_TIME_S, le=MAX_SIM_TIME_S, extra_json_schema=_FIN)]
 
 
 class Stamp(msgspec.Struct, frozen=True):
@@ -24,9 +34,9 @@ class Stamp(msgspec.Struct, frozen=True):
     belongs to another trial. A source with one endless stream (a camera) keeps trial 0.
     """
 
-    seq: int
-    sim_time_s: float
-    trial: int = 0
+    seq: Count
+    sim_time_s: SimTime
+    trial: Count = 0
 
     def __post_init__(self) -> None:
         if self.seq < 0:

@@ -24,6 +24,15 @@ _encoder = msgspec.msgpack.Encoder(enc_hook=_enc_hook)
 _decoders: dict[type, msgspec.msgpack.Decoder] = {}
 
 
+class _Head(msgspec.Struct):
+    """Every payload must say its version: a missing `v` is an error, not the current version."""
+
+    v: int
+
+
+_head = msgspec.msgpack.Decoder(_Head)
+
+
 class DecodeError(ValueError):
     """A payload that does not fit its message type: which key, which field, what was wrong."""
 
@@ -47,6 +56,10 @@ def decode(payload: bytes | bytearray | memoryview, cls: type[M], key: str = "?"
     if dec is None:
         dec = _decoders[cls] = msgspec.msgpack.Decoder(cls)
     try:
+        head = _head.decode(payload)
+        if head.v != cls.VERSION:
+            return _raise(key, cls, "$.v", f"schema version {head.v} is not supported (this build speaks "
+                                           f"v{cls.VERSION})")
         return dec.decode(payload)
     except msgspec.ValidationError as e:
         text = str(e)

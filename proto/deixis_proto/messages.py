@@ -9,15 +9,22 @@ camera frame it derives from.
 from __future__ import annotations
 
 import math
+from typing import Annotated, Literal
 
 import msgspec
+from msgspec import Meta
 
-from .base import Message, Stamp, finite, finite_all, in_range, length
+from .base import Angle, Count, Finite, Message, NonNegative, Stamp, finite, finite_all, in_range, length
 
 EDGE_FEATURES = 196
 FLOW_FEATURES = 392
 GESTURE_PHASES = ("none", "rest", "transport", "hold", "retract")
 ENCODINGS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
+Encoding = Literal["rgb8", "bgr8", "mono8"]
+Phase = Literal["none", "rest", "transport", "hold", "retract"]
+Side = Annotated[int, Meta(ge=1, le=8192)]
+Unit = Annotated[float, Meta(ge=0.0, le=1.0, extra_json_schema={"x-finite": True})]
+Point = tuple[Finite, Finite]
 
 
 class CameraFrame(Message):
@@ -27,9 +34,9 @@ class CameraFrame(Message):
     """
 
     stamp: Stamp
-    width: int
-    height: int
-    encoding: str
+    width: Side
+    height: Side
+    encoding: Encoding
     data: memoryview
     camera: str = "left"
 
@@ -49,10 +56,10 @@ class EyeState(Message):
     """The eyes' joint angles and the image-plane angle they last fixated (None before any saccade)."""
 
     stamp: Stamp
-    pan_rad: float
-    tilt_rad: float
-    gaze_dir: tuple[float, float, float]
-    fixation_angle_rad: float | None = None
+    pan_rad: Finite
+    tilt_rad: Finite
+    gaze_dir: tuple[Finite, Finite, Finite]
+    fixation_angle_rad: Finite | None = None
     settled: bool = True
 
     def check(self) -> None:
@@ -67,12 +74,12 @@ class SceneTruth(Message):
 
     stamp: Stamp
     scenario: str
-    ball_angle_rad: float
-    ball_px: tuple[float, float]
-    pointed_angle_rad: float | None
-    phase: str
-    fingertip_px: tuple[float, float] | None = None
-    gaze_to_ball_deg: float | None = None
+    ball_angle_rad: Finite
+    ball_px: Point
+    pointed_angle_rad: Finite | None
+    phase: Phase
+    fingertip_px: Point | None = None
+    gaze_to_ball_deg: Finite | None = None
 
     def check(self) -> None:
         finite("ball_angle_rad", self.ball_angle_rad)
@@ -94,11 +101,11 @@ class DetectedObject(msgspec.Struct, frozen=True):
     """
 
     name: str
-    angle_rad: float
-    px: tuple[float, float]
-    area_px: float
+    angle_rad: Angle
+    px: Point
+    area_px: NonNegative
     above_midline: bool = False
-    distance_px: float | None = None
+    distance_px: NonNegative | None = None
 
 
 class Objects(Message):
@@ -123,7 +130,7 @@ class EdgeFeatures(Message):
     """The fovea's 7x7 receptive fields x 4 orientations (0, 45, 90, 135 deg), RF-major, each in [0, 1]."""
 
     stamp: Stamp
-    values: list[float]
+    values: Annotated[list[Unit], Meta(min_length=EDGE_FEATURES, max_length=EDGE_FEATURES)]
 
     def check(self) -> None:
         length("values", self.values, EDGE_FEATURES)
@@ -139,7 +146,7 @@ class FlowFeatures(Message):
 
     stamp: Stamp
     valid: bool
-    values: list[float] = msgspec.field(default_factory=list)
+    values: Annotated[list[Finite], Meta(max_length=FLOW_FEATURES)] = msgspec.field(default_factory=list)
 
     def check(self) -> None:
         length("values", self.values, FLOW_FEATURES if self.valid else 0)
@@ -151,10 +158,10 @@ class PointingEstimate(Message):
 
     stamp: Stamp
     gesture: bool
-    edge_angle_rad: float | None = None
-    edge_strength: float = 0.0
-    flow_angle_rad: float | None = None
-    flow_strength: float = 0.0
+    edge_angle_rad: Angle | None = None
+    edge_strength: Finite = 0.0
+    flow_angle_rad: Angle | None = None
+    flow_strength: Finite = 0.0
 
     def check(self) -> None:
         for name in ("edge_angle_rad", "flow_angle_rad"):
@@ -172,14 +179,16 @@ class FieldActivation(Message):
     """
 
     stamp: Stamp
-    step: int
-    x_min_rad: float
-    x_max_rad: float
-    samples: int
-    fields: dict[str, list[float]]
-    nodes: dict[str, float] = msgspec.field(default_factory=dict)
+    step: Count
+    x_min_rad: Finite
+    x_max_rad: Finite
+    samples: Annotated[int, Meta(ge=2)]
+    fields: dict[str, list[Finite]]
+    nodes: dict[str, Finite] = msgspec.field(default_factory=dict)
 
     def check(self) -> None:
+        finite("x_min_rad", self.x_min_rad)
+        finite("x_max_rad", self.x_max_rad)
         if self.samples < 2:
             raise ValueError("samples must be >= 2")
         for name, values in self.fields.items():
@@ -196,8 +205,8 @@ class SaccadeCommand(Message):
     """
 
     stamp: Stamp
-    angle_rad: float
-    onset_step: int
+    angle_rad: Finite
+    onset_step: Count
 
     def check(self) -> None:
         finite("angle_rad", self.angle_rad)
@@ -210,4 +219,4 @@ class StepAck(Message):
 
     stamp: Stamp
     service: str
-    model_step: int = 0
+    model_step: Count = 0

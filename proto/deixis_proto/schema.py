@@ -1,6 +1,14 @@
 """The language-neutral description of every message: a JSON Schema generated from the Structs.
 
-`python -m deixis_proto.schema > proto/schema.json` rewrites it; a test fails when the file drifts.
+`python -m deixis_proto.schema > proto/schema.json` rewrites it; a test fails when the file drifts, and another
+checks that the schema accepts exactly what the decoder accepts, on real and on fuzzed payloads.
+
+It describes the msgpack map a decoder sees (after a plain msgpack decode), not JSON text. Three keywords of
+this contract's own say what JSON Schema cannot:
+* `"x-msgpack": "bin"`: the value is msgpack bin (bytes), not a string;
+* `"x-finite": true`: the number is finite (msgpack can carry NaN and infinities; the decoder rejects them);
+* `"x-rules"` on an object: relations between its fields, each a Python expression over the field names
+  (`channels` maps an encoding to its channel count).
 """
 
 from __future__ import annotations
@@ -12,12 +20,41 @@ from typing import Any
 import msgspec
 
 from .codec import encoding_of
+from .messages import ENCODINGS, FLOW_FEATURES
 from .topics import DEFAULT_PREFIX, TOPICS
+
+RULES = {
+    "CameraFrame": ["len(data) == width * height * channels[encoding]"],
+    "FieldActivation": ["all(len(v) == samples for v in fields.values())"],
+}
+CONDITIONS = {
+    "FlowFeatures": {"if": {"properties": {"valid": {"const": True}}},
+                     "then": {"required": ["values"], "properties": {"values": {"minItems": FLOW_FEATURES}}},
+                     "else": {"properties": {"values": {"maxItems": 0}}}},
+}
+
+
+def _tighten(name: str, d: dict[str, Any], version: int | None) -> None:
+    """What the generic generator leaves loose: bin fields, the required version, cross-field rules."""
+    for prop in d.get("properties", {}).values():
+        if prop.get("contentEncoding") == "base64":
+            prop.pop("contentEncoding")
+            prop.pop("type")
+            prop["x-msgpack"] = "bin"
+    if version is not None:
+        d["properties"]["v"] = {"const": version, "description": "schema version: always sent"}
+        d["required"] = ["v", *[r for r in d.get("required", []) if r != "v"]]
+    if name in RULES:
+        d["x-rules"] = RULES[name]
+    d.update(CONDITIONS.get(name, {}))
 
 
 def schema() -> dict[str, Any]:
     types = sorted({t.type for t in TOPICS.values()}, key=lambda c: c.__name__)
     (_, components) = msgspec.json.schema_components(types, ref_template="#/$defs/{name}")
+    versions = {t.__name__: t.VERSION for t in types}
+    for name, d in components.items():
+        _tighten(name, d, versions.get(name))
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "deixis wire messages (msgpack maps; bytes fields are msgpack bin)",
@@ -33,6 +70,7 @@ def schema() -> dict[str, Any]:
             }
             for suffix, t in sorted(TOPICS.items())
         },
+        "x-channels": dict(ENCODINGS),
         "$defs": components,
     }
 
