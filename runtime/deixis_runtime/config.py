@@ -28,6 +28,13 @@ class ConfigError(ValueError):
     """A configuration value that cannot be used; str() is the one line to show the user."""
 
 
+def _env_default(name: str, default: Any) -> Any:
+    var = f"DEIXIS_BUS_{name.upper()}"
+    if var not in os.environ:
+        return default
+    return coerce(os.environ[var], type(default), f"env {var}")
+
+
 @dataclass(frozen=True)
 class BusConfig:
     """How a process joins the Zenoh bus. The default is the local topology: a client of a loopback router."""
@@ -45,13 +52,19 @@ class BusConfig:
     lease_ms: int = field(
         default=2000, metadata={"help": "link lease: a hung peer is declared gone after it"}
     )
+    # The secured profile's defaults come from DEIXIS_BUS_* too, so that a tool building its own BusConfig
+    # (`deixis fields params set`) joins the secured bus as the operator from the environment alone.
     secure: bool = field(
-        default=False,
+        default_factory=lambda: _env_default("secure", False),
         metadata={"help": "TLS with mutual authentication (tcp/ endpoints become tls/); certs from certs_dir"},
     )
-    certs_dir: str = field(default="certs", metadata={"help": "folder of `deixis certs` (CA, cert per identity)"})
+    certs_dir: str = field(
+        default_factory=lambda: _env_default("certs_dir", "certs"),
+        metadata={"help": "folder of `deixis certs` (CA, cert per identity)"},
+    )
     identity: str = field(
-        default="", metadata={"help": "certificate identity (CN) to present; empty: the service's own name"}
+        default_factory=lambda: _env_default("identity", ""),
+        metadata={"help": "certificate identity (CN) to present; empty: the service's own name"},
     )
 
     def __post_init__(self) -> None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .certs import CertsError, Identity, make_certs
-from .config import ConfigError
+from .config import BusConfig, ConfigError
 
 DEFAULT_CERTS = "certs"
 
@@ -55,12 +55,12 @@ def resolve(
     certificates in the certs folder when the profile is secured and they are not there yet."""
     check_endpoint(listen, "--listen")
     bus = _bus_table(config)
-    secure = secure_flag or bool(bus.get("secure", False))
+    secure = secure_flag or bool(bus.get("secure", False)) or BusConfig().secure  # (DEIXIS_BUS_SECURE)
     if not secure:
         if listen.startswith("tls/"):
             raise ConfigError("--listen: a tls/ endpoint needs --secure")
         return LaunchOptions(listen)
-    certs_dir = certs_flag or str(bus.get("certs_dir", DEFAULT_CERTS))
+    certs_dir = certs_flag or str(bus.get("certs_dir", BusConfig().certs_dir))
     endpoint = "tls/" + listen.split("/", 1)[1]
     needed = [*(("router",) if with_router else ()), *services]
     missing = [n for n in needed if not Identity(Path(certs_dir), n).cert.is_file()]
