@@ -85,7 +85,8 @@ def bench(argv: list[str]) -> dict[str, Any]:
             phases[TWO_OBJECTS] = {"run": False, "why": f"robot_sim has no scenario named {TWO_OBJECTS!r} "
                                                         f"(built-in: {', '.join(BUILTIN)})"}
     return {"commit": commit(), "seconds_per_phase": a.seconds, "fps": a.fps, "scenario": a.scenario,
-            "goals": {"on_ball_share_after_first_fixation": f">= {GOALS['on_ball_share']:.0%}",
+            "goals": {"on_ball_share_after_first_fixation": f">= {GOALS['on_ball_share']:.0%} of the frames "
+                                                            "(pooled over the trials)",
                       "final_gaze_error_deg": f"median <= {GOALS['final_error_deg']:g}",
                       "trials_seen_by_each_stage": "all equal",
                       "on_pointed_share (two_objects)": f">= {GOALS['on_pointed_share']:.0%}"},
@@ -157,9 +158,11 @@ def figures(obs: Observer, sim: dict[str, Any]) -> dict[str, Any]:
     all_trials = [t for t in obs.snapshot() if t.frames]
     trials = all_trials[:-1]
     rows = [_row(t) for t in trials]
-    shares = [r["on_ball_share"] for r in rows]
+    counts = [scoring.on_ball_frames(t) for t in trials]
+    on, after = sum(c[0] for c in counts), sum(c[1] for c in counts)
+    pooled = on / after if after else None
     finals = [r["final_error_deg"] for r in rows]
-    share, final = describe(shares), describe(finals)
+    final = describe(finals)
     out: dict[str, Any] = {
         "run": True, "robot_sim": {k: v for k, v in sim.items() if k not in ("clock", "trials")},
         "trials": len(trials), "trials_left_out": len(all_trials) - len(trials),
@@ -167,8 +170,10 @@ def figures(obs: Observer, sim: dict[str, Any]) -> dict[str, Any]:
         "saccades_per_trial": describe([r["saccades"] for r in rows]),
         "saccades_the_eyes_made_per_trial": describe([r["saccades_moved"] for r in rows]),
         "trials_reaching_the_ball": sum(r["first_fixation_seq"] is not None for r in rows),
-        "on_ball_share_after_first_fixation": share,
-        "on_ball_goal_met": share["median"] is not None and share["median"] >= GOALS["on_ball_share"],
+        "on_ball_share_after_first_fixation": pooled,
+        "on_ball_frames_after_first_fixation": [on, after],
+        "on_ball_share_per_trial": describe([r["on_ball_share"] for r in rows]),
+        "on_ball_goal_met": pooled is not None and pooled >= GOALS["on_ball_share"],
         "final_gaze_error_deg": final,
         "final_error_goal_met": final["median"] is not None and final["median"] <= GOALS["final_error_deg"],
         "first_landing_error_deg": describe([r["first_landing_error_deg"] for r in rows]),

@@ -128,13 +128,19 @@ def first_fixation(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> int | No
     return None
 
 
-def on_ball_share(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> float | None:
-    """The share of the frames from the first fixation on the ball to the trial's end still on the ball."""
+def on_ball_frames(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> tuple[int, int]:
+    """(frames on the ball, frames) from the first fixation on the ball to the trial's end; (0, 0) without one."""
     start = first_fixation(trial, tol_deg)
     if start is None:
-        return None
+        return 0, 0
     errs = [t.gaze_to_ball_deg for s, t in trial.truths.items() if s >= start and t.gaze_to_ball_deg is not None]
-    return sum(e <= tol_deg for e in errs) / len(errs) if errs else None
+    return sum(e <= tol_deg for e in errs), len(errs)
+
+
+def on_ball_share(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> float | None:
+    """The share of the frames from the first fixation on the ball to the trial's end still on the ball."""
+    on, total = on_ball_frames(trial, tol_deg)
+    return on / total if total else None
 
 
 def final_error_deg(trial: TrialRecord) -> float | None:

@@ -36,7 +36,8 @@ def test_figures_leave_out_the_cut_off_trial_and_compare_the_stages():
     out = figures(obs, {"scenario": "congruent"})
     assert out["trials"] == 2 and out["trials_left_out"] == 1
     assert out["saccades_per_trial"]["median"] == 1 and out["trials_reaching_the_ball"] == 2
-    assert out["on_ball_share_after_first_fixation"]["min"] == pytest.approx(5 / 7)
+    assert out["on_ball_share_per_trial"]["min"] == pytest.approx(5 / 7)
+    assert out["on_ball_frames_after_first_fixation"] == [12, 14] and not out["on_ball_goal_met"]
     assert out["final_gaze_error_deg"]["max"] == 20.0
     assert out["trials_seen_by_stage"]["features"] == 1 and out["trials_seen_by_stage"]["robot_sim"] == 2
     assert not out["stages_agree"] and out["trials_seen_by_stage"]["perception"] == 0
