@@ -80,6 +80,8 @@ class SceneTruth(Message):
     phase: Phase
     fingertip_px: Point | None = None
     gaze_to_ball_deg: Finite | None = None
+    pointed_object: str | None = None
+    gaze_to_pointed_deg: Finite | None = None
 
     def check(self) -> None:
         finite("ball_angle_rad", self.ball_angle_rad)
@@ -90,6 +92,7 @@ class SceneTruth(Message):
         if self.fingertip_px is not None:
             finite_all("fingertip_px", self.fingertip_px)
         finite("gaze_to_ball_deg", self.gaze_to_ball_deg)
+        finite("gaze_to_pointed_deg", self.gaze_to_pointed_deg)
 
 
 class DetectedObject(msgspec.Struct, frozen=True):

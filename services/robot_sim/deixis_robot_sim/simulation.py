@@ -198,6 +198,7 @@ class Simulation:
             "phase": phase,
             "fingertip_px": tip_px,
             "gaze_to_ball_deg": angle_between_deg(cam.gaze, self.layout.ball - cam.pos),
+            **self.pointed(),
         }
 
     def labels(self) -> dict[str, Any]:
@@ -277,7 +278,7 @@ class Simulation:
         return out
 
     def pointed(self) -> dict[str, Any]:
-        """What SceneTruth would need for two-object scenes (proto v2 has no place for it): the name of the object
-        pointed at now (None: none) and the gaze's angle to it, `gaze_to_pointed_deg`."""
+        """SceneTruth's two-object fields: the name of the object pointed at now (None: none) and the gaze's
+        angle to it, `gaze_to_pointed_deg`."""
         hit = next((o for o in self.objects() if o["pointed"]), None)
         return {"pointed_object": hit["name"] if hit else None, "gaze_to_pointed_deg": hit["gaze_deg"] if hit else None}
