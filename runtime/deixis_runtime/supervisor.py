@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 log = logging.getLogger("deixis.up")
 
 CONFIG_ERROR = 2  # the exit status of a service that stopped on a bad setting (Service.main)
+ROUTER_START_S = 30.0  # a loaded machine (load average 10 on 2 cores) took more than 10 s to start a router
 
 
 @dataclass
@@ -182,8 +183,8 @@ def up(
         router = Child("router", python_cmd("router", "--listen", listen, *secure))
         children.append(router)
         sup.start(router)
-        if not _port_open(listen, 10.0):
-            log.error("the router did not open %s within 10 s", listen)
+        if not _port_open(listen, ROUTER_START_S):
+            log.error("the router did not open %s within %.0f s", listen, ROUTER_START_S)
             sup.stop_all()
             return 3
     for name in services:

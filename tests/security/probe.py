@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import zenoh
@@ -26,20 +25,33 @@ def _config(endpoint: str, tls: dict | None) -> zenoh.Config:
     return c
 
 
-def join(args: argparse.Namespace) -> dict:
-    """Try to join the bus; report whether a session opened (and reached a router)."""
+def _join(endpoint: str, ca: str, cert: str = "", key: str = "") -> dict:
     tls = None
-    if args.endpoint.startswith("tls/"):
-        tls = {"root_ca_certificate": args.ca}
-        if args.cert:
-            tls.update(enable_mtls=True, connect_certificate=args.cert, connect_private_key=args.key)
+    if endpoint.startswith("tls/"):
+        tls = {"root_ca_certificate": ca}
+        if cert:
+            tls.update(enable_mtls=True, connect_certificate=cert, connect_private_key=key)
     try:
-        s = zenoh.open(_config(args.endpoint, tls))
+        s = zenoh.open(_config(endpoint, tls))
     except zenoh.ZError as e:
         return {"joined": False, "error": str(e).split(" at /")[0]}
     routers = [str(z) for z in s.info.routers_zid()]
     s.close()
     return {"joined": bool(routers), "routers": routers}
+
+
+def join(args: argparse.Namespace) -> dict:
+    """Try to join the bus as nobody, over plain TCP, with another CA's certificate, and (the control) as
+    `--identity` with ours; report whether each session opened and reached a router."""
+    ca, other = args.ca, Path(args.other_certs)
+    plain = "tcp/" + args.endpoint.split("/", 1)[1]
+    return {
+        "no certificate": _join(args.endpoint, ca),
+        "plain tcp": _join(plain, ca),
+        "another CA's certificate": _join(args.endpoint, ca, str(other / "fields.pem"), str(other / "fields.key")),
+        "our certificate": _join(args.endpoint, ca, f"{args.certs}/{args.identity}.pem",
+                                 f"{args.certs}/{args.identity}.key"),
+    }
 
 
 def _bus(args: argparse.Namespace):
@@ -65,18 +77,20 @@ def info(args: argparse.Namespace) -> dict:
 
 
 def intrude(args: argparse.Namespace) -> dict:
-    """As an authenticated identity that is not fields: command a saccade, and try to set a fields parameter."""
+    """As each authenticated identity in `--identity` (a,b,...): command saccades, try to set a fields parameter."""
     from deixis_proto import SACCADE, SaccadeCommand, Stamp, encode
 
-    with _bus(args) as bus:
-        key = bus.key(SACCADE)
-        pub = bus.session.declare_publisher(key)
-        for seq in range(args.n):
-            pub.put(encode(SaccadeCommand(stamp=Stamp(seq, seq / 30), angle_rad=-0.5, onset_step=1)))
-            time.sleep(0.02)
-        replies = bus.query(f"{bus.prefix}/fields/params", {"set": {"tau_u": 1.0}}, timeout_s=2.0)
-        pub.undeclare()
-        return {"sent": args.n, "params_replies": len(replies)}
+    out = {}
+    for who in args.identity.split(","):
+        args.identity = who
+        with _bus(args) as bus:
+            pub = bus.session.declare_publisher(bus.key(SACCADE))
+            for seq in range(args.n):
+                pub.put(encode(SaccadeCommand(stamp=Stamp(seq, seq / 30), angle_rad=-0.5, onset_step=1)))
+            replies = bus.query(f"{bus.prefix}/fields/params", {"set": {"tau_u": 1.0}}, timeout_s=2.0)
+            pub.undeclare()
+            out[who] = {"sent": args.n, "params_replies": len(replies)}
+    return out
 
 
 def main(argv: list[str]) -> int:
@@ -84,8 +98,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("what", choices=["join", "info", "intrude"])
     p.add_argument("--endpoint", required=True)
     p.add_argument("--ca", default="")
-    p.add_argument("--cert", default="")
-    p.add_argument("--key", default="")
+    p.add_argument("--other-certs", default="", help="a folder of certificates of another CA")
     p.add_argument("--certs", default="")
     p.add_argument("--identity", default="operator")
     p.add_argument("--params", action="store_true")

@@ -1,5 +1,7 @@
 """The secured profile across two hosts: router and robot_sim on host A, the other services on host B, over TLS.
 
+Each host runs `deixis up` as docs/secure-deploy.md says to on two real machines (B with --no-router).
+
 What it shows (each printed, for the record): frames cross from A to B and a saccade comes back from B to A
 (a congruent trial in lock-step); a client without a certificate, or over plain TCP, or with a certificate of
 another CA, is refused on either host; an authenticated client that is not fields commands a saccade and asks
@@ -46,24 +48,32 @@ def test_two_hosts_over_tls(hosts, tmp_path: Path):
     other_ca = tmp_path / "other"
     make_certs(other_ca, ["fields"], router_hosts=(hosts.addr_a,))
     endpoint = f"tls/{hosts.addr_a}:7447"
-    secure = ["--bus.connect", endpoint, "--bus.secure", "true", "--bus.certs-dir", str(certs)]
+    config = tmp_path / "deixis.toml"  # one file for both hosts: each service reads [bus] and its own table
+    config.write_text('[bus]\nsecure = true\n[robot_sim]\nscenario = "congruent"\nclock = "lockstep"\n'
+                      'lockstep_timeout_s = 1.0\n')
     procs: dict[str, subprocess.Popen] = {}
 
-    def start(ns: str, name: str, *extra: str) -> None:
-        procs[name] = hosts.spawn(ns, [*DEIXIS, "service", name, *secure, *extra], tmp_path / f"{name}.log")
+    def up(ns: str, label: str, services: str, *extra: str) -> None:
+        """`deixis up` on a host, exactly as docs/secure-deploy.md runs it on a real machine."""
+        procs[label] = hosts.spawn(ns, [*DEIXIS, "up", "--config", str(config), "--certs", str(certs), "--listen",
+                                        f"tcp/{hosts.addr_a}:7447", "--services", services, *extra],
+                                   tmp_path / f"{label}.log")
 
-    def services(ns: str = hosts.b, params: bool = False) -> dict:
+    def alive() -> bool:
         dead = {n: p.returncode for n, p in procs.items() if p.poll() is not None}
         assert not dead, f"exited: {dead}; logs in {tmp_path}: " + _tails(tmp_path, dead)
-        out = probe(hosts, ns, "info", "--endpoint", endpoint, "--certs", str(certs), *(["--params"] if params else []))
-        return out
+        return True
+
+    def services(ns: str = hosts.b, params: bool = False) -> dict:
+        alive()
+        flags = ["--params"] if params else []
+        return probe(hosts, ns, "info", "--endpoint", endpoint, "--certs", str(certs), *flags)
 
     try:
-        procs["router"] = hosts.spawn(hosts.a, [*DEIXIS, "router", "--listen", endpoint, "--secure", "--certs",
-                                                str(certs)], tmp_path / "router.log")
-        start(hosts.a, "robot_sim", "--scenario", "congruent", "--clock", "lockstep", "--lockstep-timeout-s", "1")
-        for name in ON_B:
-            start(hosts.b, name)
+        up(hosts.a, "host_a", "robot_sim")
+        wait_for(lambda: alive() and "listening on" in (tmp_path / "host_a.log").read_text(), 60,
+                 interval_s=0.2, what="the router on host A")
+        up(hosts.b, "host_b", ",".join(ON_B), "--no-router")
 
         # Frames cross from A to B: perception and features (on B) count camera frames in.
         def frames_on_b():
@@ -73,35 +83,28 @@ def test_two_hosts_over_tls(hosts, tmp_path: Path):
         rows = wait_for(frames_on_b, 90, interval_s=0.5, what="camera frames from host A at host B")
         print("frames in at B:", {n: counter(rows[n], CAMERA_KEY) for n in ("perception", "features")})
 
-        # Refused: no certificate, plain TCP, a certificate of another CA; on either host.
+        # Refused on either host: no certificate, plain TCP, a certificate of another CA. The control: the same
+        # probe with our CA's certificate gets in.
         for ns in (hosts.a, hosts.b):
-            ca = str(certs / "ca.pem")
-            for label, args in {
-                "no certificate": ["--ca", ca],
-                "plain tcp": [],
-                "another CA's certificate": ["--ca", ca, "--cert", str(other_ca / "fields.pem"),
-                                             "--key", str(other_ca / "fields.key")],
-            }.items():
-                ep = endpoint if label != "plain tcp" else f"tcp/{hosts.addr_a}:7447"
-                out = probe(hosts, ns, "join", "--endpoint", ep, *args)
-                print(f"{ns}: {label}: {out}")
-                assert not out["joined"], f"{label} joined from {ns}"
-        ok = probe(hosts, hosts.b, "join", "--endpoint", endpoint, "--ca", str(certs / "ca.pem"),
-                   "--cert", str(certs / "viewer.pem"), "--key", str(certs / "viewer.key"))
-        assert ok["joined"], ok  # the control: the same probe with our CA's certificate gets in
+            out = probe(hosts, ns, "join", "--endpoint", endpoint, "--certs", str(certs), "--other-certs",
+                        str(other_ca), "--identity", "viewer")
+            for label, result in out.items():
+                print(f"{ns}: {label}: {result}")
+            assert out.pop("our certificate")["joined"]
+            assert not any(r["joined"] for r in out.values()), out
 
         # An authenticated client that is not fields cannot move the eyes nor set the fields' parameters.
-        for ns, who in ((hosts.b, "gesture_nets"), (hosts.a, "operator"), (hosts.b, "viewer")):
-            out = probe(hosts, ns, "intrude", "--endpoint", endpoint, "--certs", str(certs), "--identity", who)
-            print(f"{who} on {ns} commanded {out['sent']} saccades; params replies: {out['params_replies']}")
-            if who != "operator":
-                assert out["params_replies"] == 0
+        out = probe(hosts, hosts.b, "intrude", "--endpoint", endpoint, "--certs", str(certs), "--identity",
+                    "gesture_nets,viewer,operator")
+        for who, result in out.items():
+            print(f"{who} commanded {result['sent']} saccades; params replies: {result['params_replies']}")
+        assert out["gesture_nets"]["params_replies"] == out["viewer"]["params_replies"] == 0
         sim = services()["services"]["robot_sim"]
         print("robot_sim after the intruders:", {"saccades in": counter(sim, SACCADE_KEY), "motor": sim["saccades"]})
         assert counter(sim, SACCADE_KEY) == 0 and not any(sim["saccades"].values())
 
         # The real fields service (on B) closes the loop: a saccade comes back to robot_sim on A.
-        start(hosts.b, "fields")
+        up(hosts.b, "host_b_fields", "fields", "--no-router")
 
         def saccade_at_a():
             rows = services()["services"]
