@@ -182,10 +182,12 @@ def figures(obs: Observer, sim: dict[str, Any]) -> dict[str, Any]:
         "per_trial": rows,
     }
     if sim.get("scenario") == TWO_OBJECTS:
-        pointed = [scoring.on_pointed_share(t) for t in trials]
-        out["on_pointed_share"] = describe(pointed)
-        if all(p is None for p in pointed):
-            out["on_pointed_share_note"] = "SceneTruth carries no gaze_to_pointed_deg: not measurable yet"
+        pc = [scoring.on_pointed_frames(t) for t in trials]
+        p_on, p_all = sum(c[0] for c in pc), sum(c[1] for c in pc)
+        out["on_pointed_share"] = p_on / p_all if p_all else None
+        out["on_pointed_frames"] = [p_on, p_all]
+        out["on_pointed_goal_met"] = bool(p_all) and p_on / p_all >= GOALS["on_pointed_share"]
+        out["on_pointed_share_per_trial"] = describe([scoring.on_pointed_share(t) for t in trials])
         hold2 = second_hold_s()
         out["second_hold_starts_s"] = hold2
         out["second_hold_to_saccade_s"] = describe([scoring.second_hold_to_saccade_s(t, hold2) for t in trials])
@@ -198,8 +200,7 @@ def second_hold_s() -> float | None:
     from deixis_robot_sim.scenario import load_scenario
 
     sc = load_scenario(TWO_OBJECTS)
-    switch = getattr(sc, "switch_s", None)
-    return None if switch is None else switch + sc.transport_s
+    return None if sc.switch_s is None else sc.switch_s + sc.transport_s
 
 
 def _row(t: TrialRecord) -> dict[str, Any]:

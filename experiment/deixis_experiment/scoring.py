@@ -33,6 +33,8 @@ RULES = {
                "frame on the ball to the trial's end",
     "landing": "gaze_to_ball_deg where the eye movement the saccade caused settled (the movement goes to the "
                "earliest unmatched command stamped before it began)",
+    "on_pointed": f"two objects: gaze_to_pointed_deg <= {ON_BALL_DEG:g} deg (the object the hand points at now), "
+                  "share of the frames with something pointed at, from the first settled frame on it",
     "winner": f"commanded angle within {math.degrees(WINNER_TOL_RAD):g} deg of the ball's image angle: ball; "
               f"else within it of the pointed place: pointed place; else elsewhere (pointing within "
               f"{math.degrees(SAME_PLACE_RAD):g} deg of the ball: one place, the ball)",
@@ -166,11 +168,19 @@ def second_hold_to_saccade_s(trial: TrialRecord, hold2_s: float | None = None) -
     return min(later) - hold2_s if later else None
 
 
+def on_pointed_frames(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> tuple[int, int]:
+    """Two-object scenes: (frames on the object pointed at now, frames where something is pointed at) from the
+    first settled frame on a pointed object to the trial's end (SceneTruth.gaze_to_pointed_deg, proto v2)."""
+    seqs = [s for s in sorted(trial.truths) if trial.truths[s].gaze_to_pointed_deg is not None]
+    start = next((s for s in seqs if trial.truths[s].gaze_to_pointed_deg <= tol_deg
+                  and (trial.gazes.get(s) is None or trial.gazes[s].settled)), None)
+    if start is None:
+        return 0, 0
+    errs = [trial.truths[s].gaze_to_pointed_deg for s in seqs if s >= start]
+    return sum(e <= tol_deg for e in errs), len(errs)
+
+
 def on_pointed_share(trial: TrialRecord, tol_deg: float = ON_BALL_DEG) -> float | None:
-    """Two-object scenarios: the share of frames after the first hold with the eyes on the object pointed at
-    now. It reads SceneTruth's `gaze_to_pointed_deg` where the scenario's truth carries one; proto v2 has no such
-    field yet, so this is None until the two-object scenario adds it."""
-    errs = [getattr(t, "gaze_to_pointed_deg", None) for s, t in sorted(trial.truths.items())
-            if t.phase in ("hold", "retract")]
-    errs = [e for e in errs if e is not None]
-    return sum(e <= tol_deg for e in errs) / len(errs) if errs else None
+    """The share of `on_pointed_frames`: None where nothing was pointed at or the eyes never reached it."""
+    on, total = on_pointed_frames(trial, tol_deg)
+    return on / total if total else None

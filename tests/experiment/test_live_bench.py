@@ -51,3 +51,16 @@ def test_a_short_live_run_in_processes(tmp_path):
     assert phase["stages_agree"], phase["trials_seen_by_stage"]
     assert phase["trials_reaching_the_ball"] >= 1
     assert "two_objects" in out["phases"]
+
+
+def test_two_objects_share_on_the_pointed_object():
+    from deixis_experiment import scoring
+    from deixis_experiment.observer import TrialRecord
+
+    t = TrialRecord(0)
+    errs = [None, 30, 3, 2, 40, 35, 4, 1]  # on the first object, the hand turns (frame 4), the eyes follow (6)
+    for seq, err in enumerate(errs):
+        t.truths[seq] = SceneTruth(stamp=Stamp(seq, seq / 30), scenario="two_objects", ball_angle_rad=BALL,
+                                   ball_px=(1.0, 1.0), pointed_angle_rad=BALL, phase="hold",
+                                   pointed_object=None if err is None else "ball", gaze_to_pointed_deg=err)
+    assert scoring.on_pointed_frames(t) == (4, 6) and scoring.on_pointed_share(t) == 4 / 6
