@@ -55,7 +55,7 @@ services:
 
   viewer:
     <<: *service
-    command: ["service", "viewer", "--grpc-port", "9876", "--web-port", "9090"]
+    command: ["service", "viewer", "--grpc-port", "9876", "--web-port", "9090", "--bind-ip", "0.0.0.0"]
     ports:
       - "127.0.0.1:9090:9090"     # the web viewer page
       - "127.0.0.1:9876:9876"     # Rerun gRPC, which the page connects to

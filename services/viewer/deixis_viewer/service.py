@@ -52,6 +52,8 @@ FIELD_TITLES = {"p": "perception field", "ptr": "pointing field", "a": "attentio
 class ViewerConfig(ServiceConfig):
     serve: bool = field(default=True, metadata={"help": "serve the web viewer (gRPC + page) from this process"})
     grpc_port: int = field(default=9876, metadata={"help": "Rerun gRPC port (the data)"})
+    bind_ip: str = field(default="127.0.0.1", metadata={
+        "help": "address the gRPC data port binds (0.0.0.0: every interface, as in a container)"})
     web_port: int = field(default=9090, metadata={"help": "web viewer port (the page)"})
     memory_limit: str = field(default="512MiB", metadata={"help": "server buffer for late viewers"})
     connect_url: str | None = field(default=None, metadata={"help": "log into this Rerun server instead"})
@@ -108,8 +110,10 @@ class ViewerService(Service):
         if cfg.connect_url:
             self.rec.connect_grpc(cfg.connect_url, default_blueprint=blueprint())
         elif cfg.serve:
-            self.url = self.rec.serve_grpc(grpc_port=cfg.grpc_port, server_memory_limit=cfg.memory_limit,
-                                           default_blueprint=blueprint())
+            # A sink rather than serve_grpc(), which binds every interface: the data stays on loopback unless asked.
+            sink = rr.GrpcServerSink(bind_ip=cfg.bind_ip, port=cfg.grpc_port, server_memory_limit=cfg.memory_limit)
+            self.rec.set_sinks(sink, default_blueprint=blueprint())
+            self.url = sink.uri
             rr.serve_web_viewer(web_port=cfg.web_port, open_browser=False, connect_to=self.url)
             self.log.info("web viewer: http://127.0.0.1:%d/?url=%s", cfg.web_port, self.url.replace("://", "%3A%2F%2F"))
         if cfg.save_path:
