@@ -1,23 +1,70 @@
-# One image for every deixis service; compose picks the service by its command.
-FROM python:3.11-slim-bookworm
+# One image for every deixis service; compose picks the service by its command (`deixis router`,
+# `deixis service NAME`, `deixis experiment`).
+#
+#   docker build -t deixis .               anywhere the public base image and the PyTorch CPU index are reachable
+#   scripts/docker-build.sh                 the same, and where they are not: it makes the base image locally
+#                                           (scripts/docker-base.sh) and stages local wheels and the machine's CA
+#                                           bundle in build/docker-local/ (git-ignored), which the build stage reads
+#
+# Two stages: the build stage installs everything into a virtual environment (/opt/venv); the runtime stage is
+# the base image, Mesa's EGL and that environment, with what the services never load (pip's caches, torch's C++
+# headers, tests and test binaries, Rerun's native viewer binary) left out. Whatever build/docker-local/ held (wheels, a CA
+# bundle) stays in the build stage.
+ARG BASE_IMAGE=python:3.11-slim-bookworm
 
-ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 PIP_NO_CACHE_DIR=1 MUJOCO_GL=egl
-# Mesa's EGL for MuJoCo's offscreen rendering on the CPU
-RUN apt-get update \
- && apt-get install -y --no-install-recommends libegl1 libgl1 libgles2 libglib2.0-0 \
- && rm -rf /var/lib/apt/lists/*
+FROM ${BASE_IMAGE} AS build
+# the CPU build of torch: the default wheel on PyPI carries CUDA (gigabytes) the containers never use
+ARG TORCH_INDEX=https://download.pytorch.org/whl/cpu
+ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 PATH=/opt/venv/bin:$PATH
+RUN python3 -m venv /opt/venv
+# Optional local inputs, all in build/docker-local/: *.whl (used before any index) and ca.crt (trusted by pip,
+# for a TLS-inspecting proxy). The glob lets the build go on when the folder is absent; pyproject.toml is also
+# what the next step reads the dependency list from.
+COPY pyproject.toml build/docker-local* /local/
+# Dependencies first, from pyproject's list, so that changing the project's code reuses this layer.
+RUN set -eu; \
+    if [ -f /local/ca.crt ]; then export PIP_CERT=/local/ca.crt; fi; \
+    torch=$(python3 -c "import tomllib; d = tomllib.load(open('/local/pyproject.toml', 'rb')); \
+print(next(r for r in d['project']['dependencies'] if r.startswith('torch')))"); \
+    if ls /local/torch-*.whl >/dev/null 2>&1; then \
+      pip install -q --find-links /local "$torch"; \
+    else \
+      pip install -q --index-url "$TORCH_INDEX" "$torch"; \
+    fi; \
+    python3 -c "import tomllib; d = tomllib.load(open('/local/pyproject.toml', 'rb')); \
+print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt; \
+    pip install -q --find-links /local -r /tmp/requirements.txt; \
+    rerun analytics disable >/dev/null; \
+    site=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"); \
+    rm -rf "$site"/torch/include "$site"/torch/test "$site"/torch/share/cmake \
+           "$site"/torch/lib/libtorchbind_test.so "$site"/rerun_cli/rerun; \
+    find "$site"/torch/bin -type f ! -name torch_shm_manager -delete
 
-WORKDIR /app
-# torch first, the CPU build, so the project's `torch==2.13.0` pin is already satisfied
-RUN pip install torch==2.13.0 --index-url https://download.pytorch.org/whl/cpu
-COPY pyproject.toml README.md ./
+WORKDIR /src
+COPY README.md ./
 COPY proto proto
 COPY runtime runtime
 COPY services services
 COPY experiment experiment
-RUN pip install . && rerun analytics disable
+RUN set -eu; \
+    if [ -f /local/ca.crt ]; then export PIP_CERT=/local/ca.crt; fi; \
+    cp /local/pyproject.toml .; \
+    pip install -q --no-deps . ; \
+    pip uninstall -q -y pip setuptools wheel 2>/dev/null || true; \
+    python3 -c "import torch, cv2, mujoco, zenoh, rerun, deixis_runtime"; \
+    deixis --help >/dev/null
 
-# the web viewer (9090) and Rerun's gRPC (9876); the router listens on 7447
+FROM ${BASE_IMAGE}
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MUJOCO_GL=egl PATH=/opt/venv/bin:$PATH
+# Mesa's EGL (llvmpipe) for MuJoCo's offscreen rendering on the CPU
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libegl1 libgl1 libgles2 libglib2.0-0 \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb
+COPY --from=build /opt/venv /opt/venv
+COPY --from=build /root/.config/rerun /root/.config/rerun
+WORKDIR /app
+
+# the router listens on 7447; the viewer serves its web page on 9090 and Rerun's gRPC on 9876
 EXPOSE 7447 9090 9876
 ENTRYPOINT ["deixis"]
 CMD ["up"]
