@@ -95,6 +95,13 @@ def _cmd_certs(args: argparse.Namespace) -> int:
 
 
 def _cmd_service(args: argparse.Namespace, rest: list[str]) -> int:
+    if args.name is None or args.name.startswith("-"):  # `deixis service --help`: which services there are
+        asked = args.name in ("-h", "--help") or any(a in ("-h", "--help") for a in rest)
+        text = ("usage: deixis service NAME [--help | SETTINGS...]\nservices: "
+                + ", ".join(registry.service_names(include_optional=True))
+                + "\n`deixis service NAME --help` lists a service's settings\n")
+        (sys.stdout if asked else sys.stderr).write(text)
+        return 0 if asked else 2
     try:
         cls = registry.load_service(args.name)
     except KeyError as e:
@@ -168,7 +175,7 @@ def parser() -> argparse.ArgumentParser:
     sv = sub.add_parser(
         "service", help="run one service in the foreground (NAME --help lists its settings)", add_help=False
     )
-    sv.add_argument("name", help=f"one of: {', '.join(registry.service_names(include_optional=True))}")
+    sv.add_argument("name", nargs="?", help=f"one of: {', '.join(registry.service_names(include_optional=True))}")
     sv.set_defaults(func=_cmd_service, passthrough=True)
 
     b = sub.add_parser("bench", help=f"benchmarks: {', '.join(registry.names(registry.BENCHES))}")

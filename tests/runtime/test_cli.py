@@ -142,3 +142,9 @@ def test_up_secure_makes_certs_and_runs_every_service_over_tls(tmp_path):
 def test_joining_another_router_secured_needs_that_ca_s_certificates(tmp_path):
     r = run("up", "--no-router", "--secure", "--certs", str(tmp_path / "none"), "--services", "perception")
     assert r.returncode == 2 and "no certificate for perception" in r.stderr and not (tmp_path / "none").exists()
+
+
+def test_service_help_lists_the_services():
+    r = run("service", "--help")
+    assert r.returncode == 0 and "perception" in r.stdout and "robot_sim" in r.stdout
+    assert run("service").returncode == 2
