@@ -12,20 +12,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, TypeVar
+
+from .config_file import ConfigError, read_settings
 
 C = TypeVar("C")
 
 MODES = ("peer", "client", "router")
-
-
-class ConfigError(ValueError):
-    """A configuration value that cannot be used; str() is the one line to show the user."""
 
 
 def _env_default(name: str, default: Any) -> Any:
@@ -177,29 +173,6 @@ def coerce(value: Any, tp: Any, where: str) -> Any:
     return value
 
 
-def _read_file(path: str, section: str | None, tables: frozenset[str] = frozenset()) -> dict[str, Any]:
-    """The settings of `section` in a TOML file: its top-level keys, its own table, and the tables in `tables`
-    (the nested settings every service shares, e.g. `[bus]`); other services' tables are not its business."""
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"config file {path}: not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"config file {path}: not valid TOML: {e}") from None
-    if not section:
-        return data
-    merged = {k: v for k, v in data.items() if not isinstance(v, dict) or k in tables}
-    own = data.get(section)
-    if isinstance(own, dict):
-        for k, v in own.items():
-            if isinstance(v, dict) and isinstance(merged.get(k), dict):
-                merged[k] = {**merged[k], **v}  # [robot_sim.bus] over the shared [bus]
-            else:
-                merged[k] = v
-    return merged
-
-
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested tables as dotted keys: {"bus": {"mode": "peer"}} -> {"bus.mode": "peer"}."""
     out: dict[str, Any] = {}
@@ -273,7 +246,7 @@ def load_config(cls: type[C], argv: list[str] | None, service: str, env: dict[st
     config_file = args.pop("config", None) or env.get(f"DEIXIS_{service.upper()}_CONFIG")
     if config_file:
         tables = frozenset(f.name for f in dataclasses.fields(cls) if _is_dataclass_type(_hints(cls)[f.name]))
-        for k, v in flatten(_read_file(config_file, service, tables)).items():
+        for k, v in flatten(read_settings(config_file, service, tables)).items():
             if k not in known:
                 raise ConfigError(
                     f"config file {config_file}: unknown key {k!r} (known: {', '.join(sorted(known))})"

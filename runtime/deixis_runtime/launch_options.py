@@ -7,14 +7,12 @@ secured profile may come from a flag or from the config file's `[bus]` table, wh
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from .certs import CertsError, Identity, make_certs
 from .config import BusConfig, ConfigError
-
-DEFAULT_CERTS = "certs"
+from .config_file import read_settings
 
 
 @dataclass(frozen=True)
@@ -26,15 +24,7 @@ class LaunchOptions:
 
 
 def _bus_table(config: str | None) -> dict:
-    if not config:
-        return {}
-    try:
-        data = tomllib.loads(Path(config).read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"config file {config}: not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"config file {config}: not valid TOML: {e}") from None
-    bus = data.get("bus", {})
+    bus = read_settings(config, None).get("bus", {}) if config else {}
     return bus if isinstance(bus, dict) else {}
 
 
