@@ -121,3 +121,25 @@ def test_service_runs_secured_and_the_operator_sees_it(certs):
             assert [r["name"] for r in rows] == ["fields"]
         finally:
             svc.stop()
+
+
+def test_no_identity_can_pose_as_another_service(certs):
+    """Liveliness tokens and info queryables of another service's name are refused; one's own pass."""
+    with loopback(certs_dir=certs) as net:
+        perception, fields, sim = net.bus("perception"), net.bus("fields"), net.bus("robot_sim")
+        operator = net.bus("op", "operator")
+        tokens = [perception.session.liveliness().declare_token("deixis/alive/fields"),
+                  fields.session.liveliness().declare_token("deixis/alive/perception"),
+                  sim.session.liveliness().declare_token("deixis/alive/robot_sim")]  # the only one of its own
+        perception.queryable("deixis/info/fields", lambda _r: {"name": "fake"})
+        fields.queryable("deixis/info/fields", lambda _r: {"name": "fields"})
+        rows = wait_for(lambda: operator.query("deixis/info/*"), 5, interval_s=0.1, what="fields' info")
+        assert rows == [{"name": "fields"}]
+
+        def alive():
+            return [str(r.ok.key_expr) for r in operator.session.liveliness().get("deixis/alive/**", timeout=1.0)
+                    if r.ok]
+
+        assert wait_for(alive, 5, interval_s=0.1, what="robot_sim's token") == ["deixis/alive/robot_sim"]
+        for t in tokens:
+            t.undeclare()
