@@ -148,3 +148,21 @@ def test_service_help_lists_the_services():
     r = run("service", "--help")
     assert r.returncode == 0 and "perception" in r.stdout and "robot_sim" in r.stdout
     assert run("service").returncode == 2
+
+
+def test_certs_makes_a_ca_and_one_certificate_per_identity_and_keeps_them(tmp_path):
+    out = tmp_path / "certs"
+    r = run("certs", "--out", str(out), "--router-hosts", "10.231.0.1,robot-a")
+    assert r.returncode == 0, r.stderr
+    names = {p.stem for p in out.glob("*.pem")}
+    assert names >= {"ca", "router", "operator", "robot_sim", "perception", "features", "gesture_nets", "fields",
+                     "viewer", "camera"}
+    san = subprocess.run(["openssl", "x509", "-noout", "-ext", "subjectAltName", "-in", str(out / "router.pem")],
+                         capture_output=True, text=True).stdout
+    assert "IP Address:10.231.0.1" in san and "DNS:robot-a" in san
+    before = (out / "fields.pem").read_bytes()
+    r = run("certs", "--out", str(out))
+    assert "all already there" in r.stdout and (out / "fields.pem").read_bytes() == before
+    policy = run("certs", "--policy").stdout
+    movers = [ln.split()[0] for ln in policy.splitlines() if "deixis/fields/saccade" in ln and " put " in ln]
+    assert movers == ["fields"]
