@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 log = logging.getLogger("deixis.up")
 
 CONFIG_ERROR = 2  # the exit status of a service that stopped on a bad setting (Service.main)
+ROUTER_STOP_S = 1.0  # of the stop budget, kept for the router, which goes last
 ROUTER_START_S = 30.0  # a loaded machine (load average 10 on 2 cores) took more than 10 s to start a router
 
 
@@ -137,21 +138,29 @@ class Supervisor:
             self.stop_all()
 
     def stop_all(self) -> None:
-        procs = [c.proc for c in self.children if c.proc is not None and c.proc.poll() is None]
-        for p in reversed(procs):
-            p.send_signal(signal.SIGTERM)
+        """SIGTERM the services, then the router once they are gone (so none of them logs a lost router and
+        each closes its session cleanly), within `stop_timeout_s` in all; SIGKILL what is left."""
+        live = [c for c in self.children if c.proc is not None and c.proc.poll() is None]
         deadline = time.monotonic() + self.stop_timeout_s
-        for p in procs:
-            try:
-                p.wait(max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                log.warning("pid %d ignored SIGTERM; killing it", p.pid)
-                p.kill()
-                p.wait()
+        services = [c for c in live if c.name != "router"]
+        self._stop_group(services, deadline - (ROUTER_STOP_S if len(services) < len(live) else 0.0))
+        self._stop_group([c for c in live if c.name == "router"], deadline)
         for c in self.children:
             for t in c.pumps:
                 t.join(1.0)
         log.info("all stopped")
+
+    @staticmethod
+    def _stop_group(children: list[Child], deadline: float) -> None:
+        for c in reversed(children):
+            c.proc.send_signal(signal.SIGTERM)
+        for c in children:
+            try:
+                c.proc.wait(max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                log.warning("%s (pid %d) ignored SIGTERM; killing it", c.name, c.proc.pid)
+                c.proc.kill()
+                c.proc.wait()
 
 
 def python_cmd(*args: str) -> list[str]:
