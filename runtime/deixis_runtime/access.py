@@ -33,7 +33,7 @@ SUBSCRIBES: dict[str, tuple[str, ...]] = {
     "perception": ("robot_sim/camera/left",),
     "features": ("robot_sim/camera/left",),
     "gesture_nets": ("features/edges", "features/flow"),
-    "fields": ("perception/objects", "gesture_nets/pointing"),
+    "fields": ("perception/objects", "gesture_nets/pointing", "robot_sim/gaze"),
     "viewer": ("**",),
     "camera": (),
     OPERATOR: ("**",),

@@ -9,7 +9,7 @@ from deixis_fields.driver import FrameDriver
 from deixis_fields.eyes import EyeRules
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
-from deixis_proto import DetectedObject, Objects, PointingEstimate, Stamp
+from deixis_proto import DetectedObject, EyeState, Objects, PointingEstimate, Stamp
 
 BALL = -2 * math.pi / 3
 FPS = 30
@@ -91,3 +91,46 @@ def test_without_the_rules_the_old_peak_drives_a_saccade_to_where_nothing_is():
     for seed in range(6):
         saccades, _ = run(driver(seed=seed, settle_s=0.0, fovea_radius_px=0.0, release=()), 3 * FPS, edge=BALL)
         assert len(saccades) > 1, seed
+
+
+def eye(seq, settled, fixation=None):
+    return EyeState(stamp=Stamp(seq=seq, sim_time_s=seq / FPS), pan_rad=0.0, tilt_rad=0.0,
+                    gaze_dir=(1.0, 0.0, 0.0), fixation_angle_rad=fixation, settled=settled)
+
+
+def first_saccade(d, frames=60):
+    for seq in range(frames):
+        d.offer(eye(seq, True))
+        out = frame(d, seq)
+        if out.saccades:
+            return seq, out.saccades[-1].landing
+    pytest.fail("no saccade")
+
+
+def test_with_the_robots_eye_state_the_eyes_land_when_it_says_so_however_late():
+    """Real time lags: the command may reach the eyes long after settle_s; the robot's eye state decides."""
+    d = driver(seed=1)
+    seq, angle = first_saccade(d)
+    late = seq + 12  # 0.4 s later, well past settle_s
+    for n in range(seq + 1, late + 3):
+        d.offer(eye(n, settled=n >= late, fixation=angle if n >= late - 2 else None))
+        out = frame(d, n, 80.0 if n < late else 3.0)
+        assert out.landed == (n == late), n
+        assert (d.trial.inputs()["object"] is None) and (d.trial.inputs()["fixation"] is None) == (n < late)
+
+
+def test_a_refused_command_ends_the_wait_after_max_flight_s():
+    d = driver(seed=1, max_flight_s=0.3)
+    seq, _ = first_saccade(d)
+    landed = []
+    for n in range(seq + 1, seq + 20):
+        d.offer(eye(n, settled=True, fixation=None))  # the eyes never took the command
+        if frame(d, n).landed:
+            landed.append(n)
+    assert landed == [seq + 9] and d.flight.timeouts == 1  # 9 frames = 0.3 s
+
+
+def test_an_eye_state_alone_never_makes_a_frame_wait():
+    d = driver()
+    d.offer(eye(0, True))
+    assert d.ready() == [] and d.pending == {}

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deixis_proto import Objects, PointingEstimate, Stamp
+from deixis_proto import EyeState, Objects, PointingEstimate, Stamp
 
 from .engine import SaccadeEvent
 from .eyes import EyeRules, Flight
@@ -89,6 +89,8 @@ class FrameDriver:
         self.dropped = 0
         self.stale_trial = 0
         self.foveated_frames = 0
+        self.gazes: dict[tuple[int, int], EyeState] = {}  # the robot's eye state per frame, never a pending frame
+        self.gaze_known = False
         self.record = self._new_record()
 
     def _new_record(self) -> InputRecord | None:
@@ -96,10 +98,18 @@ class FrameDriver:
             return None
         return InputRecord(self.trial.model.name, self.seed, self.trial_no, dict(self.trial.model.overrides))
 
-    def offer(self, msg: Objects | PointingEstimate) -> None:
-        """Take one input message (from any thread)."""
+    def offer(self, msg: Objects | PointingEstimate | EyeState) -> None:
+        """Take one input message (from any thread). An eye state only informs the landing rule (eyes.py): it
+        never makes a frame pending, so a frame that perception skipped does not wait for its timeout."""
         with self.lock:
             key = msg.stamp.key
+            if isinstance(msg, EyeState):
+                self.gaze_known = True
+                if self.last_key is None or key > self.last_key:
+                    self.gazes[key] = msg
+                    while len(self.gazes) > 64:
+                        del self.gazes[min(self.gazes)]
+                return
             if self.last_key is not None and key <= self.last_key:
                 if key[0] < self.last_key[0]:
                     self.stale_trial += 1  # an input of a trial that is over
@@ -159,9 +169,12 @@ class FrameDriver:
                     self.record.add(start, step, held)
             if self.every <= 0:
                 out.snapshots.append((self.trial.step, self.trial.activations()))
+            gaze = self.gazes.pop(p.stamp.key, None)
+            for k in [k for k in self.gazes if k < p.stamp.key]:
+                del self.gazes[k]
             if out.saccades:
-                self.flight.start(p.stamp.sim_time_s)
-            elif self.flight.landed(p.stamp.sim_time_s, bool(self.trial.engine.in_sacc[0])):
+                self.flight.start(p.stamp.sim_time_s, out.saccades[-1].landing)
+            elif self.flight.landed(p.stamp.sim_time_s, bool(self.trial.engine.in_sacc[0]), gaze, self.gaze_known):
                 out.landed = True
                 self.trial.release(self.eyes.release)
                 if self.record is not None:

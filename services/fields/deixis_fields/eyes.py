@@ -5,9 +5,12 @@ pointing fields live on angles around the *current* image centre, so a saccade m
 Their peaks sustain themselves, so without a rule a peak at an object's old retinal angle survives the
 saccade and drives the next one to where nothing is. The rules:
 
-1. Saccadic suppression until the eyes land: from the onset of a saccade until `settle_s` of sim time after the
-   frame that decided it (and the model's own saccade is over), the live inputs are off; frames seen while the
-   eyes move carry nothing the model should integrate.
+1. Saccadic suppression until the eyes land: from the onset of a saccade until the eyes have landed (and the
+   model's own saccade is over), the live inputs are off; frames seen while the eyes move carry nothing the
+   model should integrate. "Landed" is read from the robot's eye state when it publishes one (robot_sim's
+   EyeState: settled, at the fixation this saccade commanded); a command the robot refused or never got ends
+   the wait after `max_flight_s`. Without any eye state (a camera and no robot), the eyes are taken to have
+   landed `settle_s` of sim time after the frame that decided the saccade.
 2. Release on landing: on the first frame after that, the fields named in `release` (the perception and
    pointing fields) go back to rest. Their polar coordinates cannot be remapped by a gaze shift (a shift of the
    image is no shift along the angle), so the honest choice is to let go and read the new view afresh; the
@@ -23,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from deixis_proto import DetectedObject
+from deixis_proto import DetectedObject, EyeState
 
 
 @dataclass(frozen=True)
@@ -34,9 +37,10 @@ class EyeRules:
     fovea_radius_px: float = 16.0
     fixation_level: float = 7.0
     release: tuple[str, ...] = ("p", "ptr")
+    max_flight_s: float = 0.6
 
     def __post_init__(self) -> None:
-        for name in ("settle_s", "fovea_radius_px", "fixation_level"):
+        for name in ("settle_s", "fovea_radius_px", "fixation_level", "max_flight_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -47,30 +51,46 @@ class EyeRules:
 
 
 class Flight:
-    """The state of rule 1: whether the eyes are taken to be moving, and until when."""
+    """The state of rule 1: whether the eyes are taken to be moving, for which command, since when."""
 
     def __init__(self, rules: EyeRules) -> None:
         self.rules = rules
-        self.until_s: float | None = None
+        self.since_s: float | None = None
+        self.angle: float | None = None
         self.saccades = 0
         self.landings = 0
+        self.timeouts = 0
 
     @property
     def moving(self) -> bool:
-        return self.until_s is not None
+        return self.since_s is not None
 
-    def start(self, frame_time_s: float) -> None:
-        """A saccade began while integrating up to the frame at `frame_time_s` (the frame that carries it)."""
+    def start(self, frame_time_s: float, angle_rad: float) -> None:
+        """A saccade to `angle_rad` began while integrating up to the frame at `frame_time_s`."""
         self.saccades += 1
-        self.until_s = frame_time_s + self.rules.settle_s
+        self.since_s, self.angle = frame_time_s, angle_rad
 
-    def landed(self, frame_time_s: float, model_in_saccade: bool) -> bool:
-        """True once, on the first frame the eyes are taken to have landed (then the fields are released)."""
-        if self.until_s is None or model_in_saccade or frame_time_s < self.until_s - 1e-9:
+    def landed(self, frame_time_s: float, model_in_saccade: bool, gaze: EyeState | None, gaze_known: bool) -> bool:
+        """True once, on the first frame the eyes have landed (then the fields are released).
+
+        `gaze` is the robot's eye state of this frame (None: none came with it); `gaze_known` says whether the
+        robot publishes eye states at all.
+        """
+        if self.since_s is None or model_in_saccade:
             return False
-        self.until_s = None
+        waited = frame_time_s - self.since_s
+        if gaze_known:
+            at_target = gaze is not None and gaze.settled and gaze.fixation_angle_rad is not None \
+                and self.angle is not None and abs(gaze.fixation_angle_rad - self.angle) < 1e-9
+            if not at_target:
+                if waited < self.rules.max_flight_s - 1e-9:
+                    return False
+                self.timeouts += 1  # refused (too soon, out of range) or lost: the eyes did not move for it
+        elif waited < self.rules.settle_s - 1e-9:
+            return False
+        self.since_s = self.angle = None
         self.landings += 1
         return True
 
     def reset(self) -> None:
-        self.until_s = None
+        self.since_s = self.angle = None

@@ -19,6 +19,7 @@ from typing import Any
 from deixis_proto import (
     ACK,
     ACTIVATION,
+    GAZE,
     OBJECTS,
     POINTING,
     SACCADE,
@@ -55,7 +56,10 @@ class FieldsConfig(ServiceConfig):
     max_gap_steps: int = field(default=5000, metadata={
         "help": "a jump in sim time beyond this many steps is skipped, not integrated"})
     saccade_settle_s: float = field(default=0.15, metadata={
-        "help": "inputs are off from a saccade's onset until this long (sim time) after its frame (eyes.py)"})
+        "help": "without the robot's eye state: inputs are off from a saccade's onset until this long (sim time) "
+                "after its frame (eyes.py)"})
+    max_flight_s: float = field(default=0.6, metadata={
+        "help": "with the robot's eye state: stop waiting for the eyes to land this long after the saccade"})
     fovea_radius_px: float = field(default=16.0, metadata={
         "help": "an object this near the image centre is at fixation: it drives the fixation node (0: off)"})
     fixation_level: float = field(default=7.0, metadata={"help": "the fixation node's drive I_x for it (IOWA: 7)"})
@@ -76,7 +80,7 @@ class FieldsConfig(ServiceConfig):
     def eyes(self) -> EyeRules:
         """The rules around saccades (ValueError naming the setting when one is bad)."""
         names = tuple(n.strip() for n in self.release_fields.split(",") if n.strip())
-        return EyeRules(self.saccade_settle_s, self.fovea_radius_px, self.fixation_level, names)
+        return EyeRules(self.saccade_settle_s, self.fovea_radius_px, self.fixation_level, names, self.max_flight_s)
 
     def load(self) -> tuple[ModelSpec, ProtocolSpec]:
         """The model and its protocol file, validated (SpecError is a ValueError naming the key)."""
@@ -114,11 +118,15 @@ class FieldsService(Service):
         self.ack_out = self.bus.publisher(ACK)
         self.bus.subscribe(OBJECTS, self._on_input)
         self.bus.subscribe(POINTING, self._on_input)
+        self.bus.subscribe(GAZE, self._on_gaze)
         self.bus.queryable(params_key("fields", self.bus.prefix), self.on_params)
 
     def _on_input(self, msg: Any) -> None:
         self.driver.offer(msg)
         self.wake.set()
+
+    def _on_gaze(self, msg: Any) -> None:
+        self.driver.offer(msg)  # informs the landing rule only; no frame waits for it
 
     def run(self) -> None:
         tick = min(0.05, self.config.input_timeout_s / 4)
@@ -179,6 +187,6 @@ class FieldsService(Service):
                     trial=self.driver.trial_no, model_step=self.driver.trial.step,
                     late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps,
                     stale_trial=self.driver.stale_trial, integration_errors=self.integration_errors,
-                    landings=self.driver.flight.landings,
+                    landings=self.driver.flight.landings, flight_timeouts=self.driver.flight.timeouts,
                     foveated_frames=self.driver.foveated_frames)
         return base
