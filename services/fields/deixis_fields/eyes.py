@@ -37,7 +37,7 @@ class EyeRules:
     fovea_radius_px: float = 16.0
     fixation_level: float = 7.0
     release: tuple[str, ...] = ("p", "ptr")
-    max_flight_s: float = 0.6
+    max_flight_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("settle_s", "fovea_radius_px", "fixation_level", "max_flight_s"):

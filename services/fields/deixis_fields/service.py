@@ -58,7 +58,7 @@ class FieldsConfig(ServiceConfig):
     saccade_settle_s: float = field(default=0.15, metadata={
         "help": "without the robot's eye state: inputs are off from a saccade's onset until this long (sim time) "
                 "after its frame (eyes.py)"})
-    max_flight_s: float = field(default=0.6, metadata={
+    max_flight_s: float = field(default=1.0, metadata={
         "help": "with the robot's eye state: stop waiting for the eyes to land this long after the saccade"})
     fovea_radius_px: float = field(default=16.0, metadata={
         "help": "an object this near the image centre is at fixation: it drives the fixation node (0: off)"})
