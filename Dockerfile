@@ -12,28 +12,33 @@
 # bundle) stays in the build stage.
 ARG BASE_IMAGE=python:3.11-slim-bookworm
 
+# The dependency list alone, read from pyproject.toml: the next stage copies this file, and an unchanged list
+# (the usual case: the code or an entry point changed) keeps the long install layer cached.
+FROM ${BASE_IMAGE} AS requirements
+COPY pyproject.toml /tmp/
+RUN python3 -c "import tomllib; d = tomllib.load(open('/tmp/pyproject.toml', 'rb')); \
+print('\n'.join(d['project']['dependencies']))" > /requirements.txt
+
 FROM ${BASE_IMAGE} AS build
 # the CPU build of torch: the default wheel on PyPI carries CUDA (gigabytes) the containers never use
 ARG TORCH_INDEX=https://download.pytorch.org/whl/cpu
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 PATH=/opt/venv/bin:$PATH
 RUN python3 -m venv /opt/venv
 # Optional local inputs, all in build/docker-local/: *.whl (used before any index) and ca.crt (trusted by pip,
-# for a TLS-inspecting proxy). The glob lets the build go on when the folder is absent; pyproject.toml is also
-# what the next step reads the dependency list from.
-COPY pyproject.toml build/docker-local* /local/
-# Dependencies first, from pyproject's list, so that changing the project's code reuses this layer.
+# for a TLS-inspecting proxy). The glob lets the build go on when the folder is absent (COPY needs one source
+# that exists: scripts/docker-base.sh, which rarely changes, so the cache holds).
+COPY scripts/docker-base.sh build/docker-local* /local/
+COPY --from=requirements /requirements.txt /local/requirements.txt
+# Dependencies first, so that changing the project's code reuses this layer.
 RUN set -eu; \
     if [ -f /local/ca.crt ]; then export PIP_CERT=/local/ca.crt; fi; \
-    torch=$(python3 -c "import tomllib; d = tomllib.load(open('/local/pyproject.toml', 'rb')); \
-print(next(r for r in d['project']['dependencies'] if r.startswith('torch')))"); \
+    torch=$(grep '^torch' /local/requirements.txt); \
     if ls /local/torch-*.whl >/dev/null 2>&1; then \
       pip install -q --find-links /local "$torch"; \
     else \
       pip install -q --index-url "$TORCH_INDEX" "$torch"; \
     fi; \
-    python3 -c "import tomllib; d = tomllib.load(open('/local/pyproject.toml', 'rb')); \
-print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt; \
-    pip install -q --find-links /local -r /tmp/requirements.txt; \
+    pip install -q --find-links /local -r /local/requirements.txt; \
     rerun analytics disable >/dev/null; \
     site=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"); \
     rm -rf "$site"/torch/include "$site"/torch/test "$site"/torch/share/cmake \
@@ -41,14 +46,13 @@ print('\n'.join(d['project']['dependencies']))" > /tmp/requirements.txt; \
     find "$site"/torch/bin -type f ! -name torch_shm_manager -delete
 
 WORKDIR /src
-COPY README.md ./
+COPY pyproject.toml README.md ./
 COPY proto proto
 COPY runtime runtime
 COPY services services
 COPY experiment experiment
 RUN set -eu; \
     if [ -f /local/ca.crt ]; then export PIP_CERT=/local/ca.crt; fi; \
-    cp /local/pyproject.toml .; \
     pip install -q --no-deps . ; \
     pip uninstall -q -y pip setuptools wheel 2>/dev/null || true; \
     python3 -c "import torch, cv2, mujoco, zenoh, rerun, deixis_runtime"; \
@@ -56,9 +60,9 @@ RUN set -eu; \
 
 FROM ${BASE_IMAGE}
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MUJOCO_GL=egl PATH=/opt/venv/bin:$PATH
-# Mesa's EGL (llvmpipe) for MuJoCo's offscreen rendering on the CPU
+# Mesa's EGL (llvmpipe) for MuJoCo's offscreen rendering on the CPU; openssl for `deixis certs`
 RUN apt-get update \
- && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libegl1 libgl1 libgles2 libglib2.0-0 \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libegl1 libgl1 libgles2 libglib2.0-0 openssl \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb
 COPY --from=build /opt/venv /opt/venv
 COPY --from=build /root/.config/rerun /root/.config/rerun
