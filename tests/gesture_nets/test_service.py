@@ -109,17 +109,16 @@ def test_answers_keep_their_trial_and_an_older_trial_is_counted_not_answered() -
         with running(GestureNetsService, net.bus("gesture_nets")) as svc:
             wait_for(lambda: edges_pub.matched and flow_pub.matched, 5, what="gesture_nets subscribed")
             sent = [(0, s) for s in range(3)] + [(1, s) for s in range(1, 4)]
-            for trial, seq in sent:
-                stamp = Stamp(seq=seq, sim_time_s=seq / 30, trial=trial)
-                edges_pub.put(EdgeFeatures(stamp=stamp, values=edges.tolist()))
-                flow_pub.put(FlowFeatures(stamp=stamp, valid=False, values=[]))
-            msgs = rec.wait(len(sent), timeout_s=10)
-            # the two topics call back on two threads: trial 1's edges may overtake trial 0's last flow, which is
-            # then stale (counted) and its frame answered from its edges; so count from here
-            before = svc.info()["stale_trial"]
+            for trial in (0, 1):  # each trial answered before the next starts, as in lock-step runs
+                for key in (k for k in sent if k[0] == trial):
+                    stamp = Stamp(seq=key[1], sim_time_s=key[1] / 30, trial=trial)
+                    edges_pub.put(EdgeFeatures(stamp=stamp, values=edges.tolist()))
+                    flow_pub.put(FlowFeatures(stamp=stamp, valid=False, values=[]))
+                msgs = rec.wait(sum(k[0] <= trial for k in sent), timeout_s=10)
             stale = Stamp(seq=5, sim_time_s=0.2, trial=0)
             edges_pub.put(EdgeFeatures(stamp=stale, values=edges.tolist()))
-            wait_for(lambda: svc.info()["stale_trial"] == before + 1, 5, what="the stale frame counted")
+            flow_pub.put(FlowFeatures(stamp=stale, valid=False, values=[]))
+            wait_for(lambda: svc.info()["stale_trial"] == 2, 5, what="the stale frame's halves counted")
             info = svc.info()
     assert sorted(m.stamp.key for m in msgs) == sent and len(msgs) == len(sent)
     assert (info["trial"], info["answered"], info["duplicates"]) == (1, len(sent), 0)

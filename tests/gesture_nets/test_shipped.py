@@ -1,4 +1,4 @@
-"""The shipped weights on a held-out set generated here (new actors, angles, scenes): a floor, and silence.
+"""The shipped weights on held-out sets generated here (new actors, angles, scenes): a floor, and silence.
 
 The floor is looser than the README's cross-validated figures (18 gestures is a small sample: on three such
 sets the edge hold median ranged 4.7-11.9 deg, the mean 12.8-17.4); it fails if the weights are missing,
@@ -53,6 +53,23 @@ def test_frames_without_a_hand_give_no_pointing(pointer, small_set) -> None:
     said = [pointer.estimate(frames.edges[i], frames.flow[i] if frames.flow_valid[i] else None) for i in nobody]
     assert np.mean([e["gesture"] for e in said]) <= 0.1
     assert all(e["edge_angle_rad"] is None for e in said if not e["gesture"])
+
+
+# The issue's goal is <= 5 % on each kind; the floor allows for a small sample (32-64 frames a kind).
+FALSE_GESTURE_FLOOR_PCT = {"nobody": 10.0, "rest": 10.0, "saccade": 10.0, "ball": 10.0}  # poised: see README
+
+
+def test_shipped_weights_stay_quiet_on_generated_negatives(pointer, negative_set) -> None:
+    """Nobody there, the hand at rest, the eyes turned away by a saccade, the ball fixated: "no gesture"."""
+    said_pct = {}
+    kinds = negative_set.negative_kinds()
+    for kind in FALSE_GESTURE_FLOOR_PCT:
+        idx = np.flatnonzero(kinds[kind])
+        assert len(idx) >= 30, (kind, len(idx))
+        said = [pointer.estimate(negative_set.edges[i], negative_set.flow[i] if negative_set.flow_valid[i] else None)
+                for i in idx]
+        said_pct[kind] = 100.0 * np.mean([e["gesture"] for e in said])
+    assert all(said_pct[k] <= bound for k, bound in FALSE_GESTURE_FLOOR_PCT.items()), said_pct
 
 
 def test_estimate_rejects_bad_features(pointer) -> None:
