@@ -2,8 +2,9 @@
 
 Why a strength threshold decides "no gesture": both nets are taught silence on frames where nobody points, so
 the decoded vector's length (1 for a perfect target) is a graded cue strength; each threshold is the 99th
-percentile of that net's strength on the training set's no-person and rest frames, shipped in `pointer.json`
-(held out, 3 % of no-person frames then pass it: see the README). A frame whose edge strength
+percentile of that net's strength on the training set's frames where nobody points (no person, the hand at
+rest or poised before a reach, the eyes turned away by a saccade or onto the ball), shipped in `pointer.json`
+(held out, 1-4 % of each kind of such frame then pass it: see the README). A frame whose edge strength
 stays under its threshold while the flow strength stays under its own says "no gesture", so in the `object`
 scenario the pointing field gets no input. The flow angle is reported only when the flow says something
 (strength over its threshold): a still hand carries no flow direction.
