@@ -41,7 +41,7 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
 
     ids = itertools.count(1)
     console: list[str] = []
-    async with websockets.connect(ws_url, max_size=64 * 2**20) as ws:
+    async with websockets.connect(ws_url, max_size=64 * 2**20, ping_interval=None) as ws:
 
         async def call(method: str, **params) -> dict:
             my_id = next(ids)
@@ -55,11 +55,11 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
 
         await call("Runtime.enable")
         await call("Page.enable")
+        await call("Emulation.setDeviceMetricsOverride", width=1600, height=1000, deviceScaleFactor=1, mobile=False)
         await call("Page.navigate", url=url)
         deadline = time.monotonic() + settle_s
         while True:
-            await call("Runtime.evaluate", expression="1")
-            await asyncio.sleep(0.5)
+            await asyncio.sleep(0.5)  # no Runtime.evaluate ping: a busy WASM main thread would hold it for minutes
             done = time.monotonic() >= deadline
             if ready is not None or done:
                 png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])

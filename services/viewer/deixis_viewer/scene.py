@@ -1,20 +1,35 @@
 """What the viewer draws, as plain arrays: no bus, no Rerun, so it tests on its own.
 
-The fovea's features become small images (one 7x7 map per edge orientation, the flow as one arrow per
-receptive field), the pointing estimates become arrows from the image centre, and each field's activation is
-kept as a rolling space x time history, the paper's Figure 2 seen from above.
+The fovea's features become glyphs where they are in the image (a bar per edge orientation, an arrow per
+receptive field's flow), the pointing estimates become arrows from the image centre, and each field's
+activation is kept as a rolling space x time picture, the paper's Figure 2 seen from above, coloured here (not
+by the browser) so that the colour map, its range and the u = 0 threshold are the same in every field and every
+viewer, and the markers (object, pointed places, saccade targets) sit in the picture's own pixels.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass, field
 
 import numpy as np
 
 GRID = 7
 ORIENTATIONS_DEG = (0, 45, 90, 135)
 DIRECTIONS = np.array([(math.cos(k * math.pi / 4), math.sin(k * math.pi / 4)) for k in range(8)])
+
+# One colour map for every field: u < 0 in dim blues, u > 0 in hot red to yellow, a jump at u = 0 so that the
+# threshold is a visible edge. Fixed range (the resting level is -5; peaks reach +5 to +8).
+U_RANGE = (-10.0, 10.0)
+NEG_LO, NEG_HI = np.array((8, 10, 40)), np.array((80, 110, 170))
+POS_LO, POS_HI = np.array((190, 20, 0)), np.array((255, 235, 40))
+UNFILLED = (60, 60, 60)  # rows the window has not reached yet: neutral grey, never NaN
+OBJECT_RGB = (40, 230, 40)
+EDGE_RGB = (0, 220, 255)
+FLOW_RGB = (255, 60, 200)
+TARGET_RGB = (255, 255, 255)
+TRIAL_LINE = (200, 200, 200)
 
 
 def edge_maps(values: list[float] | np.ndarray) -> np.ndarray:
@@ -38,6 +53,28 @@ def rf_centres(width: int, height: int, fovea_px: int = 168) -> np.ndarray:
     return np.stack([x0 + (xs.ravel() + 0.5) * rf, y0 + (ys.ravel() + 0.5) * rf], axis=1)
 
 
+def edge_glyphs(values: list[float] | np.ndarray, width: int, height: int, fovea_px: int = 168,
+                floor: float = 0.15) -> tuple[np.ndarray, np.ndarray]:
+    """Edge features as bars in place: (n, 2, 2) segments through each receptive field's centre along each
+    orientation (y up in the feature, y down in pixels), length by strength relative to the frame's strongest
+    (a field's values are the share of its 576 pixels on an edge, a few per cent: absolute lengths vanish);
+    and (n,) relative strengths in [0, 1] for colouring. Bars under `floor` of the strongest are left out."""
+    maps = np.asarray(values, np.float32).reshape(GRID * GRID, 4)
+    top = float(maps.max()) if maps.size else 0.0
+    if top <= 0:
+        return np.zeros((0, 2, 2), np.float32), np.zeros(0, np.float32)
+    rel = maps / top
+    centres = rf_centres(width, height, fovea_px)
+    half = fovea_px / GRID / 2 * 0.95
+    segs, strengths = [], []
+    for rf, o in zip(*np.nonzero(rel > floor), strict=True):
+        a = math.radians(ORIENTATIONS_DEG[o])
+        d = np.array([math.cos(a), -math.sin(a)]) * half * (0.3 + 0.7 * float(rel[rf, o]))
+        segs.append([centres[rf] - d, centres[rf] + d])
+        strengths.append(float(rel[rf, o]))
+    return np.asarray(segs, np.float32).reshape(-1, 2, 2), np.asarray(strengths, np.float32)
+
+
 def angle_arrow(angle_rad: float, width: int, height: int, length_px: float) -> tuple[np.ndarray, np.ndarray]:
     """An arrow from the image centre along an image angle (y up), in pixel axes (y down)."""
     origin = np.array([width / 2, height / 2], np.float32)
@@ -45,29 +82,115 @@ def angle_arrow(angle_rad: float, width: int, height: int, length_px: float) -> 
     return origin, vec
 
 
-class History:
-    """A rolling (time, space) window of one field's activation, newest row last.
+def colourise(u: np.ndarray, lo: float = U_RANGE[0], hi: float = U_RANGE[1]) -> np.ndarray:
+    """Activation -> uint8 RGB with the fixed map: blues below 0, hot above, a visible edge at u = 0."""
+    u = np.asarray(u, np.float32)
+    neg = np.clip(u / lo, 0.0, 1.0)[..., None]  # 1 at lo, 0 at 0
+    pos = np.clip(u / hi, 0.0, 1.0)[..., None]
+    below = NEG_HI + (NEG_LO - NEG_HI) * neg
+    above = POS_LO + (POS_HI - POS_LO) * pos
+    return np.where(u[..., None] < 0, below, above).astype(np.uint8)
 
-    The picture keeps a fixed height (rows not yet seen are NaN, drawn blank), so the viewer's panel does not
-    change shape as a trial fills it.
+
+def angle_column(angle_rad: float | None, x_min: float, x_max: float, samples: int) -> int | None:
+    """The sample column of an image angle in a field over [x_min, x_max]; None outside it."""
+    if angle_rad is None or not math.isfinite(angle_rad) or x_max <= x_min:
+        return None
+    col = round((angle_rad - x_min) / (x_max - x_min) * (samples - 1))
+    return col if 0 <= col < samples else None
+
+
+@dataclass
+class Row:
+    """One snapshot of a field and what was marked at that moment (sample columns)."""
+
+    values: np.ndarray
+    trial_start: bool = False
+    marks: dict[tuple[int, int, int], list[int]] = field(default_factory=dict)
+
+
+class History:
+    """A rolling (time, space) window of one field's activation, newest row last, across trials.
+
+    The window keeps its height: rows it has not reached yet are neutral grey (not NaN, which the browser would
+    paint in the top colour). A new trial draws a line instead of clearing, so looping trials read as a strip.
     """
 
-    def __init__(self, rows: int = 300) -> None:
+    def __init__(self, rows: int = 180) -> None:
         self.capacity = rows
-        self.rows: deque[np.ndarray] = deque(maxlen=rows)
+        self.rows: deque[Row] = deque(maxlen=rows)
 
-    def add(self, values: list[float] | np.ndarray) -> None:
+    def add(self, values: list[float] | np.ndarray, trial_start: bool = False,
+            marks: dict[tuple[int, int, int], list[int]] | None = None) -> None:
         row = np.asarray(values, np.float32)
-        if self.rows and self.rows[-1].shape != row.shape:
+        if self.rows and self.rows[-1].values.shape != row.shape:
             self.rows.clear()
-        self.rows.append(row)
+        self.rows.append(Row(row, trial_start, dict(marks or {})))
+
+    def mark_last(self, colour: tuple[int, int, int], col: int) -> None:
+        """Add a mark (a saccade target) to the newest row."""
+        if self.rows:
+            self.rows[-1].marks.setdefault(colour, []).append(col)
 
     def clear(self) -> None:
         self.rows.clear()
 
     def image(self) -> np.ndarray:
+        """(rows, samples, 3) uint8: the coloured window, marks and trial lines drawn in."""
+        width = self.rows[-1].values.size if self.rows else 2
+        out = np.empty((self.capacity, width, 3), np.uint8)
+        out[:] = UNFILLED
         if not self.rows:
-            return np.full((self.capacity, 1), np.nan, np.float32)
-        out = np.full((self.capacity, self.rows[-1].size), np.nan, np.float32)
-        out[: len(self.rows)] = np.stack(self.rows)
+            return out
+        first = self.capacity - len(self.rows)
+        out[first:] = colourise(np.stack([r.values for r in self.rows]))
+        for i, r in enumerate(self.rows, start=first):
+            if r.trial_start:
+                out[i, ::2] = TRIAL_LINE
+            for colour, cols in r.marks.items():
+                big = colour == TARGET_RGB
+                for c in cols:
+                    lo, hi = max(0, c - (5 if big else 2)), min(width, c + (6 if big else 3))
+                    out[max(0, i - (4 if big else 0)) : i + (5 if big else 1), lo:hi] = colour
         return out
+
+
+def fields_now(values: np.ndarray, x_min: float, x_max: float, x_scale: float = 100.0,
+               y_scale: float = 10.0) -> np.ndarray:
+    """A field's activation as a (samples, 2) polyline in the 'fields now' plot: x in rad scaled by `x_scale`,
+    u scaled by `y_scale` and flipped (2-D views point y down), so u = 0 is y = 0."""
+    u = np.asarray(values, np.float32)
+    x = np.linspace(x_min, x_max, u.size, dtype=np.float32)
+    return np.stack([x * x_scale, -np.clip(u, *U_RANGE) * y_scale], axis=1)
+
+
+def clock_stripe(img: np.ndarray, wall_s: float, bits: int = 14, block_px: int = 20, rows: int = 10) -> None:
+    """Paint wall-clock tenths of a second (mod 2**bits) into the image's top rows, for measuring the browser's lag
+    from a screenshot: a magenta start block, then one block per bit, green 1, red 0 (see `read_clock`)."""
+    code = int(wall_s * 10) % (1 << bits)
+    img[:rows, :block_px] = (255, 0, 255)
+    for k in range(bits):
+        on = (code >> (bits - 1 - k)) & 1
+        img[:rows, (k + 1) * block_px : (k + 2) * block_px] = (0, 255, 0) if on else (255, 0, 0)
+
+
+def read_clock(rgb: np.ndarray, bits: int = 14) -> int | None:
+    """Decode `clock_stripe` from a screenshot (RGB): the code, or None when no stripe is visible."""
+    px = rgb.astype(np.int16)
+    magenta = (px[..., 0] > 200) & (px[..., 1] < 70) & (px[..., 2] > 200)
+    runs = []
+    for y in np.flatnonzero(magenta.sum(axis=1) >= 6):
+        xs = np.flatnonzero(magenta[y])
+        runs.append((xs.size, y, xs.min(), xs.max()))
+    if not runs:
+        return None
+    _, y, x0, x1 = max(runs)
+    block = x1 - x0 + 1
+    code = 0
+    for k in range(bits):
+        x = int(x0 + (k + 1.5) * block)
+        if x >= px.shape[1]:
+            return None
+        r, g, _ = px[y, x]
+        code = (code << 1) | int(g > r)
+    return code

@@ -1,28 +1,31 @@
 """viewer: everything on the bus, live in Rerun's web viewer (or an .rrd file, or another Rerun server).
 
 The one place that imports rerun. Callbacks only queue messages; the service's own thread logs them, so the
-timeline context (`trial`, `frame`, `sim_time`, `step`) is set in one thread and a burst of messages never
-blocks a Zenoh thread. Camera frames come newest-only: the viewer skips frames rather than lag. The `trial` timeline
-(stamp.trial) sits beside `frame` and `sim_time`, which restart in every trial: without it a looping robot's
-trials would all pile up on 0-2 s; the space x time pictures start afresh with each trial.
+timeline context is set in one thread and a burst of messages never blocks a Zenoh thread. Camera frames come
+newest-only. Timelines: `trial` (stamp.trial) and, in experiment recordings, `scenario` (the order in which
+scenarios appeared) beside `frame`, `sim_time` and `step`, which restart in every trial; Rerun's own `log_time`
+is the monotonic one a live view follows.
+
+The history is bounded by rate, not by hope: the browser keeps everything it receives until its ~2.3 GB limit,
+so images are JPEG and throttled per entity in sim time (camera, features, fields now, the space x time pictures
+each at their own rate), and the gRPC server's buffer for late viewers is capped (`memory_limit`).
 """
 
 from __future__ import annotations
 
 import queue
+import time
 import uuid
-from dataclasses import dataclass, field
 from typing import Any
 
+import cv2
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
 from deixis_proto import (
     ACTIVATION,
     CAMERA,
     EDGES,
-    FLOW,
     GAZE,
     OBJECTS,
     POINTING,
@@ -39,62 +42,38 @@ from deixis_proto import (
     SaccadeCommand,
     SceneTruth,
 )
-from deixis_runtime import Service, ServiceConfig
+from deixis_proto import FLOW as FLOW_TOPIC
+from deixis_runtime import Service
 from deixis_runtime.frames import FrameRejected, frame_to_rgb
 
-from .scene import History, angle_arrow, edge_maps, flow_vectors, rf_centres
+from .layout import FOVEA_PX, blueprint, grpc_url, web_url
+from .scene import (
+    EDGE_RGB,
+    FLOW_RGB,
+    OBJECT_RGB,
+    TARGET_RGB,
+    U_RANGE,
+    History,
+    angle_arrow,
+    angle_column,
+    clock_stripe,
+    edge_glyphs,
+    fields_now,
+    flow_vectors,
+    rf_centres,
+)
+from .settings import ViewerConfig
+from .throttle import Throttle
 
-# the fields service's element names (services/fields/deixis_fields/models/paper.toml) and their titles
-FIELD_TITLES = {"p": "perception field", "ptr": "pointing field", "a": "attention field", "s": "saccade motor field"}
+NOW_COLOURS = {"p": (40, 230, 40), "ptr": (0, 220, 255), "a": (255, 200, 0), "s": (255, 60, 60)}
+TICKS = ((-np.pi, "-π"), (-3 * np.pi / 4, "-3π/4"), (-np.pi / 2, "-π/2"), (-np.pi / 4, "-π/4"), (0.0, "0 rad"))
 
-
-@dataclass(frozen=True)
-class ViewerConfig(ServiceConfig):
-    serve: bool = field(default=True, metadata={"help": "serve the web viewer (gRPC + page) from this process"})
-    grpc_port: int = field(default=9876, metadata={"help": "Rerun gRPC port (the data)"})
-    bind_ip: str = field(default="127.0.0.1", metadata={
-        "help": "address the gRPC data port binds (0.0.0.0: every interface, as in a container)"})
-    web_port: int = field(default=9090, metadata={"help": "web viewer port (the page)"})
-    memory_limit: str = field(default="512MiB", metadata={"help": "server buffer for late viewers"})
-    connect_url: str | None = field(default=None, metadata={"help": "log into this Rerun server instead"})
-    save_path: str | None = field(default=None, metadata={"help": "also write an .rrd file here"})
-    recording_id: str | None = field(default=None, metadata={"help": "shared recording id (default: random)"})
-    camera_rate_hz: float = field(default=30.0, metadata={"help": "at most this many camera images per second"})
-    history_rows: int = field(default=400, metadata={"help": "rows of each field's space x time picture"})
-    spacetime_every: int = field(default=3, metadata={"help": "redraw the space x time pictures every N snapshots"})
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in ("grpc_port", "web_port"):
-            if not 0 < getattr(self, name) < 65536:
-                raise ValueError(f"{name} must be a TCP port, got {getattr(self, name)}")
-        if self.camera_rate_hz <= 0:
-            raise ValueError("camera_rate_hz must be > 0")
-        if self.history_rows < 1 or self.spacetime_every < 1:
-            raise ValueError("history_rows and spacetime_every must be >= 1")
+__all__ = ["ViewerConfig", "ViewerService"]
 
 
-def blueprint() -> rrb.Blueprint:
-    fields = [rrb.TensorView(origin=f"fields/{n}/spacetime", name=t) for n, t in FIELD_TITLES.items()]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial2DView(origin="camera", name="camera"),
-                rrb.Horizontal(rrb.TensorView(origin="features/edges", name="edges (4 x 7 x 7)"),
-                               rrb.Spatial2DView(origin="features/flow", name="flow")),
-                row_shares=[2, 1],
-            ),
-            rrb.Vertical(*fields, name="fields (time x space)"),
-            rrb.Vertical(
-                rrb.BarChartView(origin="fields/now", name="fields now"),
-                rrb.TimeSeriesView(origin="nodes", name="nodes"),
-                rrb.TimeSeriesView(origin="pointing", name="pointed angles"),
-                rrb.TextLogView(origin="events", name="saccades"),
-            ),
-            column_shares=[3, 3, 2],
-        ),
-        collapse_panels=True,
-    )
+def _jpeg(rgb: np.ndarray, quality: int) -> rr.EncodedImage:
+    _ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
 
 
 class ViewerService(Service):
@@ -106,28 +85,37 @@ class ViewerService(Service):
     def setup(self) -> None:
         cfg: ViewerConfig = self.config  # type: ignore[assignment]
         self.rec = rr.RecordingStream("deixis", recording_id=cfg.recording_id or str(uuid.uuid4()))
-        self.url = None
+        self.url: str | None = None
+        self.web_url: str | None = None
+        sinks: list[Any] = []
         if cfg.connect_url:
-            self.rec.connect_grpc(cfg.connect_url, default_blueprint=blueprint())
+            sinks.append(rr.GrpcSink(cfg.connect_url))
         elif cfg.serve:
             # A sink rather than serve_grpc(), which binds every interface: the data stays on loopback unless asked.
-            sink = rr.GrpcServerSink(bind_ip=cfg.bind_ip, port=cfg.grpc_port, server_memory_limit=cfg.memory_limit)
-            self.rec.set_sinks(sink, default_blueprint=blueprint())
-            self.url = sink.uri
-            rr.serve_web_viewer(web_port=cfg.web_port, open_browser=False, connect_to=self.url)
-            self.log.info("web viewer: http://127.0.0.1:%d/?url=%s", cfg.web_port, self.url.replace("://", "%3A%2F%2F"))
+            sinks.append(rr.GrpcServerSink(bind_ip=cfg.bind_ip, port=cfg.grpc_port,
+                                           server_memory_limit=cfg.memory_limit))
+            self.url = grpc_url(cfg.bind_ip, cfg.grpc_port)
         if cfg.save_path:
-            self.rec.save(cfg.save_path, default_blueprint=blueprint())
+            sinks.append(rr.FileSink(cfg.save_path))
+        if sinks:  # all at once: save() after a server sink would replace it (the page then shows no data)
+            self.rec.set_sinks(*sinks, default_blueprint=blueprint())
+        if self.url is not None:
+            rr.serve_web_viewer(web_port=cfg.web_port, open_browser=False, connect_to=self.url)
+            self.web_url = web_url(cfg.web_port, self.url)
+            self.log.info("web viewer: %s", self.web_url)
         self.inbox: queue.Queue[Message] = queue.Queue(maxsize=10000)
         self.frames = self.bus.mailbox(CAMERA)
-        for topic in (EDGES, FLOW, OBJECTS, POINTING, ACTIVATION, SACCADE, GAZE, TRUTH):
+        for topic in (EDGES, FLOW_TOPIC, OBJECTS, POINTING, ACTIVATION, SACCADE, GAZE, TRUTH):
             self.bus.subscribe(topic, self._enqueue)
         self.histories: dict[str, History] = {}
         self.size = (320, 240)
-        self.last_image_t = -1e9
+        self.throttle = Throttle()
         self.logged = 0
-        self.snapshots = 0
         self.activation_trial = -1
+        self.geometry: tuple[float, float, int] | None = None
+        self.marks: dict[tuple[int, int, int], float | None] = {OBJECT_RGB: None, EDGE_RGB: None, FLOW_RGB: None}
+        self.scenarios: dict[str, int] = {}
+        self.scenario: int | None = None
         self.handlers = {
             EdgeFeatures: self._edges, FlowFeatures: self._flow, Objects: self._objects,
             PointingEstimate: self._pointing, FieldActivation: self._activation, SaccadeCommand: self._saccade,
@@ -143,11 +131,30 @@ class ViewerService(Service):
 
     def _static(self) -> None:
         w, h = self.size
-        self.rec.log("camera/fovea", rr.Boxes2D(mins=[(w - 168) / 2, (h - 168) / 2], sizes=[168, 168],
-                                                 colors=[(255, 255, 255, 90)]), static=True)
-        self.rec.log("nodes/r", rr.SeriesLines(names="reset r", colors=[(230, 60, 60)]), static=True)
-        self.rec.log("nodes/x", rr.SeriesLines(names="fixation x", colors=[(60, 160, 230)]), static=True)
-        self.rec.log("nodes/g", rr.SeriesLines(names="gaze change g", colors=[(90, 200, 90)]), static=True)
+        self.rec.log("camera/fovea", rr.Boxes2D(mins=[(w - FOVEA_PX) / 2, (h - FOVEA_PX) / 2],
+                                                 sizes=[FOVEA_PX, FOVEA_PX], colors=[(255, 255, 255, 90)]), static=True)
+        for name, label, colour in (("r", "reset r", (230, 60, 60)), ("x", "fixation x", (60, 160, 230)),
+                                    ("g", "gaze change g", (90, 200, 90))):
+            self.rec.log(f"nodes/{name}", rr.SeriesLines(names=label, colors=[colour]), static=True)
+        for name, colour in (("object", OBJECT_RGB), ("edge", EDGE_RGB), ("flow", FLOW_RGB), ("saccade", TARGET_RGB)):
+            self.rec.log(f"angles/{name}", rr.SeriesPoints(names=name, colors=[colour], marker_sizes=2), static=True)
+
+    def _static_fields(self, x_min: float, x_max: float, samples: int) -> None:
+        """Axis ticks in rad under every space x time picture and on the 'fields now' plot (once per geometry)."""
+        rows = self.config.history_rows
+        ticks = [(a, t) for a, t in TICKS if angle_column(a, x_min, x_max, samples) is not None]
+        cols = [angle_column(a, x_min, x_max, samples) for a, _ in ticks]
+        for name in ("p", "ptr", "a", "s"):
+            self.rec.log(f"fields/{name}/spacetime/ticks", rr.Points2D(
+                [(c / 2, rows + 6) for c in cols] + [(-12, 2), (-12, rows - 2)], radii=1.5,
+                labels=[t for _, t in ticks] + ["older", "now"], colors=[(110, 110, 110)], show_labels=True),
+                static=True)
+        zero = np.array([[x_min * 100, 0.0], [x_max * 100, 0.0]], np.float32)
+        self.rec.log("fields/now/zero", rr.LineStrips2D([zero], colors=[(160, 160, 160)], radii=0.4), static=True)
+        self.rec.log("fields/now/ticks", rr.Points2D(
+            [(a * 100, -U_RANGE[0] * 10 + 8) for a, _ in ticks] + [(x_min * 100 - 12, -50), (x_min * 100 - 12, 50)],
+            labels=[t for _, t in ticks] + ["u=+5", "u=-5"], radii=1.0, show_labels=True, colors=[(110, 110, 110)]),
+            static=True)
 
     def run(self) -> None:
         while not self.stopping.is_set():
@@ -163,89 +170,137 @@ class ViewerService(Service):
 
     def info(self) -> dict[str, Any]:
         out = super().info()
-        out.update(url=self.url, logged=self.logged)
+        out.update(url=self.url, web_url=self.web_url, logged=self.logged)
         return out
 
     def _time(self, msg: Message, step: int | None = None) -> None:
         stamp = msg.stamp  # type: ignore[attr-defined]
         self.rec.set_time("trial", sequence=stamp.trial)
+        if self.scenario is not None:
+            self.rec.set_time("scenario", sequence=self.scenario)
         self.rec.set_time("frame", sequence=stamp.seq)
         self.rec.set_time("sim_time", duration=stamp.sim_time_s)
         if step is not None:
             self.rec.set_time("step", sequence=step)
         self.logged += 1
 
+    def _picture(self, rgb: np.ndarray, quality: int) -> rr.Image | rr.EncodedImage:
+        """Raw pixels by default: the web viewer decodes a JPEG asynchronously, and under a steady stream of new
+        ones on a loaded machine it kept showing its loading dots instead of the picture."""
+        return _jpeg(rgb, quality) if self.config.jpeg else rr.Image(rgb)
+
+    def _due(self, what: str, msg: Message, rate_hz: float) -> bool:
+        stamp = msg.stamp  # type: ignore[attr-defined]
+        return self.throttle.due(what, stamp.trial, stamp.sim_time_s, rate_hz)
+
     def _camera(self, f: CameraFrame) -> None:
-        if f.stamp.sim_time_s - self.last_image_t < 1.0 / self.config.camera_rate_hz and f.stamp.seq:
+        if not self._due("camera", f, self.config.camera_rate_hz):
             return
-        self.last_image_t = f.stamp.sim_time_s
         try:
             img = frame_to_rgb(f, encodings=("rgb8", "bgr8", "mono8"))
         except FrameRejected as e:
             self.bus.rejections.warning("viewer:frame", f"camera frame not shown: {e}")
             return
+        if img.ndim == 2:
+            img = np.repeat(img[..., None], 3, axis=2)
+        if self.config.clock_stripe:
+            img = img.copy()
+            clock_stripe(img, time.time())
         self._time(f)
         self.size = (f.width, f.height)
-        self.rec.log("camera/image", rr.Image(img))
+        self.rec.log("camera/image", self._picture(img, self.config.jpeg_quality))
 
     def _dispatch(self, msg: Message) -> None:
         self.handlers[type(msg)](msg)
 
     def _edges(self, m: EdgeFeatures) -> None:
+        if not self._due("edges", m, self.config.features_rate_hz):
+            return
         self._time(m)
-        self.rec.log("features/edges", rr.Tensor(edge_maps(m.values), dim_names=["orientation", "row", "col"]))
+        segs, strength = edge_glyphs(m.values, *self.size)
+        level = (90 + 165 * strength).astype(np.uint8)  # dim to bright yellow by relative strength
+        self.rec.log("camera/features/edges", rr.LineStrips2D(
+            segs, radii=1.0, colors=np.stack([level, level, np.full_like(level, 40)], axis=1)))
 
     def _flow(self, m: FlowFeatures) -> None:
-        self._time(m)
         if not m.valid:
-            self.rec.log("features/flow", rr.Clear(recursive=True))
+            self._time(m)
+            self.rec.log("camera/features/flow", rr.Clear(recursive=True))
             return
+        if not self._due("flow", m, self.config.features_rate_hz):
+            return
+        self._time(m)
         w, h = self.size
-        self.rec.log("features/flow", rr.Arrows2D(origins=rf_centres(w, h), vectors=flow_vectors(m.values) * 3))
+        v = flow_vectors(m.values)
+        self.rec.log("camera/features/flow", rr.Arrows2D(origins=rf_centres(w, h), vectors=v * 3, radii=0.6,
+                                                          colors=[FLOW_RGB]))
 
     def _objects(self, m: Objects) -> None:
         self._time(m)
         if m.objects:
-            self.rec.log("camera/objects", rr.Points2D([o.px for o in m.objects], radii=6,
-                                                       labels=[o.name for o in m.objects]))
-            self.rec.log("angles/object", rr.Scalars(m.objects[0].angle_rad))
+            o = m.objects[0]
+            self.marks[OBJECT_RGB] = o.angle_rad
+            self.rec.log("camera/objects", rr.Points2D([ob.px for ob in m.objects], radii=7, colors=[OBJECT_RGB],
+                                                       labels=[ob.name for ob in m.objects]))
+            self.rec.log("angles/object", rr.Scalars(o.angle_rad))
         else:
+            self.marks[OBJECT_RGB] = None
             self.rec.log("camera/objects", rr.Clear(recursive=False))
 
     def _pointing(self, m: PointingEstimate) -> None:
         self._time(m)
         w, h = self.size
-        for name, angle, colour in (("edge", m.edge_angle_rad, (255, 170, 0)), ("flow", m.flow_angle_rad,
-                                                                               (0, 200, 255))):
-            if m.gesture and angle is not None:
-                origin, vec = angle_arrow(angle, w, h, 80)
-                self.rec.log(f"camera/pointing/{name}", rr.Arrows2D(origins=[origin], vectors=[vec], colors=[colour]))
-                self.rec.log(f"pointing/{name}", rr.Scalars(angle))
+        for name, angle, colour in (("edge", m.edge_angle_rad, EDGE_RGB), ("flow", m.flow_angle_rad, FLOW_RGB)):
+            shown = m.gesture and angle is not None
+            self.marks[colour] = angle if shown else None
+            if shown:
+                origin, vec = angle_arrow(angle, w, h, 90)
+                self.rec.log(f"camera/pointing/{name}", rr.Arrows2D(origins=[origin], vectors=[vec], colors=[colour],
+                                                                    radii=1.5, labels=[f"{name}-NN"]))
+                self.rec.log(f"angles/{name}", rr.Scalars(angle))
             else:
                 self.rec.log(f"camera/pointing/{name}", rr.Clear(recursive=False))
 
     def _activation(self, m: FieldActivation) -> None:
         self._time(m, m.step)
-        new_trial = m.step == 0 or m.stamp.trial != self.activation_trial
+        new_trial = m.stamp.trial != self.activation_trial
+        if new_trial and self.activation_trial >= 0:
+            self.rec.log("camera/target", rr.Clear(recursive=False))
         self.activation_trial = m.stamp.trial
-        self.snapshots = 0 if new_trial else self.snapshots + 1
-        redraw = self.snapshots % self.config.spacetime_every == 0
+        geometry = (m.x_min_rad, m.x_max_rad, m.samples)
+        if geometry != self.geometry:
+            self.geometry = geometry
+            self._static_fields(*geometry)
+        cols = {c: angle_column(a, *geometry) for c, a in self.marks.items()}
+        marks = {c: [col] for c, col in cols.items() if col is not None}
+        now = self._due("now", m, self.config.now_rate_hz)
+        redraw = self._due("spacetime", m, self.config.spacetime_rate_hz)
         for name, values in m.fields.items():
             hist = self.histories.setdefault(name, History(self.config.history_rows))
-            if new_trial:
-                hist.clear()
-            hist.add(values)
-            self.rec.log(f"fields/now/{name}", rr.BarChart(np.asarray(values, np.float32)))
+            hist.add(values, trial_start=new_trial, marks=marks)
+            if now:
+                self.rec.log(f"fields/now/{name}", rr.LineStrips2D(
+                    [fields_now(values, m.x_min_rad, m.x_max_rad)], colors=[NOW_COLOURS.get(name, (220, 220, 220))],
+                    radii=0.8, labels=[name]))
             if redraw:
-                self.rec.log(f"fields/{name}/spacetime",
-                             rr.Tensor(hist.image(), dim_names=["time", "x"], value_range=[-15.0, 10.0]))
+                self.rec.log(f"fields/{name}/spacetime/image", self._picture(hist.image()[:, ::2], 92))
         for name, value in m.nodes.items():
             self.rec.log(f"nodes/{name}", rr.Scalars(value))
 
     def _saccade(self, m: SaccadeCommand) -> None:
         self._time(m, m.onset_step)
-        self.rec.log("events", rr.TextLog(f"saccade to {m.angle_rad:.3f} rad at step {m.onset_step} "
-                                          f"(trial {m.stamp.trial})"))
+        self.rec.log("events", rr.TextLog(f"trial {m.stamp.trial}: saccade to {m.angle_rad:.3f} rad at step "
+                                          f"{m.onset_step}"))
+        self.rec.log("angles/saccade", rr.Scalars(m.angle_rad))
+        if self.geometry is not None:
+            col = angle_column(m.angle_rad, *self.geometry)
+            if col is not None:
+                for hist in self.histories.values():
+                    hist.mark_last(TARGET_RGB, col)
+        w, h = self.size
+        origin, vec = angle_arrow(m.angle_rad, w, h, 100)
+        self.rec.log("camera/target", rr.Points2D([origin + vec], radii=9, colors=[TARGET_RGB],
+                                                  labels=["eyes go here"], show_labels=True))
 
     def _gaze(self, m: EyeState) -> None:
         self._time(m)
@@ -253,6 +308,12 @@ class ViewerService(Service):
         self.rec.log("gaze/tilt", rr.Scalars(m.tilt_rad))
 
     def _truth(self, m: SceneTruth) -> None:
+        if m.scenario not in self.scenarios:
+            self.scenarios[m.scenario] = len(self.scenarios)
+            self.scenario = self.scenarios[m.scenario]
+            self._time(m)
+            self.rec.log("events", rr.TextLog(f"scenario {self.scenario}: {m.scenario}"))
+        self.scenario = self.scenarios[m.scenario]
         self._time(m)
         self.rec.log("truth/ball_angle", rr.Scalars(m.ball_angle_rad))
         if m.pointed_angle_rad is not None:

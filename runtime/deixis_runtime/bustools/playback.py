@@ -1,0 +1,131 @@
+"""`deixis record --out DIR` and `deixis replay DIR`: a run's messages into an MCAP file and back onto the bus.
+
+Replay has two clocks. `timed` (the default) keeps the recorded gaps (scaled by `--speed`). `--fast` goes as
+fast as the pipeline acknowledges: after each camera frame it waits for the fields service's StepAck of that
+frame's (trial, seq), as robot_sim's lock-step clock does, so every frame is integrated and a replay into
+perception, features, gesture_nets and fields gives the same saccades as the run that was recorded.
+Replayed payloads are the recorded bytes, unchanged; the publisher blocks rather than drops.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from deixis_proto import ACK, CAMERA, CameraFrame, StepAck, decode
+
+from . import bag
+from .join import joined, key_expr, raw_subscriber
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    lock = threading.Lock()
+    done = threading.Event()
+    with joined(args, "record") as bus:
+        writer = bag.BagWriter(out, bus.prefix)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            stamp = sample.timestamp
+            pub_ns = int(stamp.get_time().timestamp() * 1e9) if stamp is not None else None
+            with lock:
+                if done.is_set():
+                    return
+                writer.add(str(sample.key_expr), str(sample.encoding), sample.payload.to_bytes(), None, pub_ns)
+                if args.count and writer.count >= args.count:
+                    done.set()
+
+        exprs = [key_expr(bus.prefix, k) for k in args.keys.split(",") if k] or [f"{bus.prefix}/**"]
+        subs = [bus.session.declare_subscriber(e, on_sample) for e in exprs]
+        sys.stderr.write(f"deixis record: {', '.join(exprs)} -> {writer.path} (Ctrl-C stops)\n")
+        try:
+            done.wait(args.seconds if args.seconds > 0 else None)
+        except KeyboardInterrupt:
+            pass
+        finally:
+            done.set()
+            for s in subs:
+                s.undeclare()
+            with lock:
+                writer.close()
+    keys = len(writer._channels)
+    print(f"recorded {writer.count} messages on {keys} keys to {writer.path}")
+    return 0 if writer.count else 1
+
+
+class AckWait:
+    """The newest (trial, seq) the fields service acknowledged, and a way to wait for one."""
+
+    def __init__(self) -> None:
+        self.cond = threading.Condition()
+        self.acked: set[tuple[int, int]] = set()
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        try:
+            ack = decode(sample.payload.to_bytes(), StepAck, str(sample.key_expr))
+        except ValueError:
+            return
+        with self.cond:
+            self.acked.add((ack.stamp.trial, ack.stamp.seq))
+            self.cond.notify_all()
+
+    def wait(self, key: tuple[int, int], timeout_s: float) -> bool:
+        with self.cond:
+            return self.cond.wait_for(lambda: key in self.acked, timeout_s)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    path = bag.bag_path(Path(args.folder))
+    if not path.exists():
+        sys.stderr.write(f"deixis replay: no recording at {path}\n")
+        return 2
+    keys = [k for k in args.keys.split(",") if k] or None
+    messages = list(bag.read(path, keys))
+    if not messages:
+        sys.stderr.write(f"deixis replay: {path} holds no messages" + (f" on {args.keys}" if keys else "") + "\n")
+        return 1
+    acks = AckWait()
+    with joined(args, "replay") as bus:
+        camera_key = CAMERA.key(bus.prefix)
+        pubs = {k: bus.session.declare_publisher(k, encoding=zenoh.Encoding(e),
+                                                 congestion_control=zenoh.CongestionControl.BLOCK)
+                for k, e in {m.key: m.encoding for m in messages}.items()}
+        try:
+            with raw_subscriber(bus, ACK.key(bus.prefix), acks.on_sample):
+                deadline = time.monotonic() + args.wait_s
+                while not all(p.matching_status.matching for p in pubs.values()) and time.monotonic() < deadline:
+                    time.sleep(0.05)  # polling Zenoh's matching status until the subscribers are there
+                sent, missed = _play(args, messages, pubs, camera_key, acks)
+        except KeyboardInterrupt:
+            sent, missed = -1, 0
+        finally:
+            for p in pubs.values():
+                p.undeclare()
+    if sent >= 0:
+        print(f"replayed {sent} messages from {path}" + (f"; {missed} frames not acknowledged in "
+                                                         f"{args.ack_timeout_s:g} s" if missed else ""))
+    return 0
+
+
+def _play(args: argparse.Namespace, messages: list[bag.Recorded], pubs: dict, camera_key: str,
+          acks: AckWait) -> tuple[int, int]:
+    t_rec0, t0 = messages[0].log_time_ns, time.monotonic()
+    sent = missed = 0
+    for m in messages:
+        if not args.fast:
+            due = t0 + (m.log_time_ns - t_rec0) / 1e9 / args.speed
+            delay = due - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)  # the recorded gap: this is the timed replay's clock
+        pubs[m.key].put(m.payload)
+        sent += 1
+        if args.fast and m.key == camera_key:
+            stamp = decode(m.payload, CameraFrame, m.key).stamp
+            if not acks.wait((stamp.trial, stamp.seq), args.ack_timeout_s):
+                missed += 1
+    return sent, missed

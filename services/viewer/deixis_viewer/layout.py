@@ -1,0 +1,63 @@
+"""The viewer's default layout (a Rerun blueprint) and its URLs.
+
+Why a layout of our own: Rerun's automatic one stacks every entity it sees, which on a 1600x1000 window gave
+narrow columns nobody could read. This one puts the camera and a zoomed fovea on the left, the four fields'
+space x time pictures (the live Figure 2) in a 2 x 2 grid in the middle, and what changes fastest (fields now,
+nodes, angles, saccades) on the right; the time panel starts collapsed so nothing scrolls.
+"""
+
+from __future__ import annotations
+
+import urllib.parse
+
+import rerun.blueprint as rrb
+
+from .scene import EDGE_RGB, FLOW_RGB, OBJECT_RGB
+
+# the fields service's element names (services/fields/deixis_fields/models/paper.toml) and their titles
+FIELD_TITLES = {"p": "perception field p", "ptr": "pointing field ptr", "a": "attention field a",
+                "s": "saccade motor field s"}
+FOVEA_PX = 168
+LEGEND = "x: image angle -π..0 rad, t: down; green object, cyan edge-NN, pink flow-NN, white saccade"
+
+
+def _hex(rgb: tuple[int, int, int]) -> str:
+    return "#" + "".join(f"{c:02x}" for c in rgb)
+
+
+def blueprint(width: int = 320, height: int = 240) -> rrb.Blueprint:
+    x0, y0 = (width - FOVEA_PX) / 2, (height - FOVEA_PX) / 2
+    fovea = rrb.VisualBounds2D(x_range=[x0 - 4, x0 + FOVEA_PX + 4], y_range=[y0 - 4, y0 + FOVEA_PX + 4])
+    camera = rrb.Spatial2DView(origin="camera", name="camera: fovea, ball, pointed directions, saccade target",
+                               contents=["+ $origin/**", "- $origin/features/**"])
+    features = rrb.Spatial2DView(origin="camera", name="fovea: edges (bars), flow (arrows)", visual_bounds=fovea)
+    fields = [rrb.Spatial2DView(origin=f"fields/{n}/spacetime", name=f"{t} (x, t)") for n, t in FIELD_TITLES.items()]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(camera, features, row_shares=[1, 1]),
+            rrb.Grid(*fields, grid_columns=2, name=LEGEND),
+            rrb.Vertical(
+                rrb.Spatial2DView(origin="fields/now", name="fields now: u(x), x in rad, line at u = 0"),
+                rrb.TimeSeriesView(origin="nodes", name="nodes r, x, g"),
+                rrb.TimeSeriesView(origin="angles", name=f"angles (rad): object {_hex(OBJECT_RGB)}, edge "
+                                                         f"{_hex(EDGE_RGB)}, flow {_hex(FLOW_RGB)}, saccade"),
+                rrb.TextLogView(origin="events", name="saccades, trials"),
+                row_shares=[3, 2, 2, 1.5],
+            ),
+            column_shares=[3, 4.5, 3],
+        ),
+        rrb.TimePanel(state="collapsed", timeline="log_time"),
+        rrb.SelectionPanel(state="hidden"),
+        rrb.BlueprintPanel(state="hidden"),
+    )
+
+
+def web_url(web_port: int, grpc_url: str, host: str = "127.0.0.1") -> str:
+    """The page a browser opens: the web viewer on `web_port`, told where the data is."""
+    return f"http://{host}:{web_port}/?url={urllib.parse.quote(grpc_url, safe='')}"
+
+
+def grpc_url(bind_ip: str, port: int) -> str:
+    """The data URL a browser on this machine dials (0.0.0.0 binds every interface; loopback reaches it)."""
+    host = "127.0.0.1" if bind_ip in ("0.0.0.0", "::", "") else bind_ip
+    return f"rerun+http://{host}:{port}/proxy"

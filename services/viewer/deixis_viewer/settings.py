@@ -1,0 +1,51 @@
+"""The viewer's settings, with why each default is what it is (`deixis service viewer --help` lists them).
+
+The rates bound what the browser receives (it keeps everything until its own ~2.3 GB limit, then drops the
+oldest): at the defaults about 1.4 MB/s (camera 4 Hz x 230 kB, four 151 x 180 pictures at 2 Hz, the rest
+small), where full-rate camera images and pictures were ~9 MB/s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from deixis_runtime import ServiceConfig
+
+
+@dataclass(frozen=True)
+class ViewerConfig(ServiceConfig):
+    serve: bool = field(default=True, metadata={"help": "serve the web viewer (gRPC + page) from this process"})
+    grpc_port: int = field(default=9876, metadata={"help": "Rerun gRPC port (the data)"})
+    bind_ip: str = field(default="127.0.0.1", metadata={
+        "help": "address the gRPC data port binds (0.0.0.0: every interface, as in a container)"})
+    web_port: int = field(default=9090, metadata={"help": "web viewer port (the page)"})
+    memory_limit: str = field(default="128MiB", metadata={
+        "help": "gRPC server's buffer for late viewers (oldest dropped first; bounds this process's memory)"})
+    connect_url: str | None = field(default=None, metadata={"help": "log into this Rerun server instead"})
+    save_path: str | None = field(default=None, metadata={"help": "also write an .rrd file here"})
+    recording_id: str | None = field(default=None, metadata={"help": "shared recording id (default: random)"})
+    camera_rate_hz: float = field(default=4.0, metadata={"help": "camera images per second of sim time"})
+    features_rate_hz: float = field(default=5.0, metadata={"help": "edge and flow glyphs per second of sim time"})
+    now_rate_hz: float = field(default=5.0, metadata={"help": "'fields now' plots per second of sim time"})
+    spacetime_rate_hz: float = field(default=2.0, metadata={
+        "help": "redraws of each space x time picture per second of sim time"})
+    history_rows: int = field(default=180, metadata={
+        "help": "rows (activation snapshots) of each space x time picture: 180 at 30 fps is 6 s, 3 trials"})
+    jpeg: bool = field(default=False, metadata={
+        "help": "send images as JPEG (less data; the web viewer may lag decoding them on a loaded machine)"})
+    jpeg_quality: int = field(default=80, metadata={"help": "JPEG quality of the camera images (with jpeg)"})
+    clock_stripe: bool = field(default=False, metadata={
+        "help": "paint the wall clock into the camera image's top rows (to measure the browser's lag)"})
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("grpc_port", "web_port"):
+            if not 0 < getattr(self, name) < 65536:
+                raise ValueError(f"{name} must be a TCP port, got {getattr(self, name)}")
+        for name in ("camera_rate_hz", "features_rate_hz", "now_rate_hz", "spacetime_rate_hz"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name} must be > 0")
+        if self.history_rows < 1:
+            raise ValueError("history_rows must be >= 1")
+        if not 1 <= self.jpeg_quality <= 100:
+            raise ValueError("jpeg_quality must be in 1..100")
