@@ -116,16 +116,22 @@ def _play(args: argparse.Namespace, messages: list[bag.Recorded], pubs: dict, ca
           acks: AckWait) -> tuple[int, int]:
     t_rec0, t0 = messages[0].log_time_ns, time.monotonic()
     sent = missed = 0
+    pending: tuple[int, int] | None = None  # the last frame sent, not yet known to be acknowledged
     for m in messages:
-        if not args.fast:
+        if args.fast and m.key == camera_key:
+            # the ack of frame N is awaited before frame N+1, not right after frame N: what robot_sim published
+            # after frame N (its eye state, its truth) goes out first, as it did in the recorded run
+            if pending is not None and not acks.wait(pending, args.ack_timeout_s):
+                missed += 1
+            stamp = decode(m.payload, CameraFrame, m.key).stamp
+            pending = (stamp.trial, stamp.seq)
+        elif not args.fast:
             due = t0 + (m.log_time_ns - t_rec0) / 1e9 / args.speed
             delay = due - time.monotonic()
             if delay > 0:
                 time.sleep(delay)  # the recorded gap: this is the timed replay's clock
         pubs[m.key].put(m.payload)
         sent += 1
-        if args.fast and m.key == camera_key:
-            stamp = decode(m.payload, CameraFrame, m.key).stamp
-            if not acks.wait((stamp.trial, stamp.seq), args.ack_timeout_s):
-                missed += 1
+    if pending is not None and not acks.wait(pending, args.ack_timeout_s):
+        missed += 1
     return sent, missed
