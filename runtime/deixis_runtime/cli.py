@@ -126,7 +126,13 @@ def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
     return 0
 
 
-def parser() -> argparse.ArgumentParser:
+BUILTIN = ("router", "up", "status", "certs", "service", "bench")
+LONG_RUNNING = ("router", "service")  # processes that end with exit_now once their session is closed
+
+
+def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
+    """The whole CLI; `with_plugins=False` leaves out the sub-commands that services register (they import torch
+    and rerun: seconds of start-up that `deixis router` and `deixis service` must not pay on every restart)."""
     p = argparse.ArgumentParser(
         prog="deixis", description="deixis: pointing to attention to saccades, on Zenoh"
     )
@@ -183,7 +189,7 @@ def parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=_cmd_bench, passthrough=True)
 
-    for name in registry.names(registry.COMMANDS):
+    for name in registry.names(registry.COMMANDS) if with_plugins else ():
         try:
             registry.load(registry.COMMANDS, name)(sub)
         except Exception as e:  # one broken sub-command must not take the whole CLI down
@@ -192,14 +198,22 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command. Run as the program (argv None), `router` and `service` end through exit_now."""
+    as_program = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
-    p = parser()
+    p = parser(with_plugins=not argv or argv[0] not in BUILTIN)
     args, rest = p.parse_known_args(argv)
     if getattr(args, "passthrough", False):
-        return int(args.func(args, rest) or 0)
-    if rest:
-        p.error(f"unrecognized arguments: {' '.join(rest)}")
-    return int(args.func(args) or 0)
+        rc = int(args.func(args, rest) or 0)
+    else:
+        if rest:
+            p.error(f"unrecognized arguments: {' '.join(rest)}")
+        rc = int(args.func(args) or 0)
+    if as_program and args.command in LONG_RUNNING:
+        from .process_exit import exit_now
+
+        exit_now(rc)
+    return rc
 
 
 if __name__ == "__main__":

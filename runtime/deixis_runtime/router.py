@@ -70,8 +70,12 @@ class Router:
 def serve(listen: tuple[str, ...] = DEFAULT_LISTEN, certs_dir: str | None = None, prefix: str = "deixis") -> int:
     """Run a router until SIGTERM / SIGINT; 3 if it cannot listen, 2 if its certificates are missing."""
     stop = threading.Event()
+
+    def on_signal(*_: object) -> None:
+        stop.set()
+
     for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, on_signal)
     try:
         router = Router(listen, certs_dir=certs_dir, prefix=prefix)
     except CertsError as e:
@@ -80,6 +84,8 @@ def serve(listen: tuple[str, ...] = DEFAULT_LISTEN, certs_dir: str | None = None
     except zenoh.ZError as e:
         log.error("cannot start the router on %s: %s", ", ".join(listen), _plain(e))
         return 3
+    for sig in (signal.SIGTERM, signal.SIGINT):  # again: opening the session may have taken SIGINT over
+        signal.signal(sig, on_signal)
     try:
         how = " over TLS with mutual auth and access control" if router.secure else ""
         log.info("router %s listening on %s%s", router.zid, ", ".join(listen), how)

@@ -84,8 +84,10 @@ class Supervisor:
         self.out = out or sys.stdout
 
     def _spawn(self, c: Child) -> None:
+        # Its own process group: a Ctrl-C reaches `deixis up` alone, which stops the services first and the
+        # router last, instead of the terminal signalling all at once (services then log a lost router).
         c.proc = subprocess.Popen(
-            c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+            c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, process_group=0
         )
         c.started_at = time.monotonic()
         c.pumps = [threading.Thread(target=_pump, args=(c.proc.stdout, c.name, self.out), daemon=True)]
@@ -121,7 +123,7 @@ class Supervisor:
             c.backoff_s = min(c.backoff_s * 2, self.max_backoff_s)
 
     def run(self) -> int:
-        for sig in (signal.SIGINT, signal.SIGTERM):
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, lambda *_: self.stopping.set())
         try:
             for c in self.children:
