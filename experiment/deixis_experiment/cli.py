@@ -57,6 +57,14 @@ def _angle(text: str) -> float:
     return float(t)
 
 
+def _viewer_url(bus: Bus) -> str:
+    """The page the viewer really serves (its ports may be moved with --set viewer.web_port=...), from its info."""
+    for info in bus.query(f"{bus.prefix}/info/viewer", timeout_s=2.0):
+        if info.get("web_url"):
+            return str(info["web_url"])
+    return VIEWER_URL
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     setup_logging(args.log_level, "experiment")
     scenarios = tuple(s for s in args.scenarios.split(",") if s)
@@ -90,12 +98,13 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         run.start_stages()
         if cfg.viewer == "serve":
             wait_live(bus, ["viewer"], 60, launcher)
-            sys.stderr.write(f"live viewer: {VIEWER_URL}\n")
+            url = _viewer_url(bus)
+            sys.stderr.write(f"live viewer: {url}\n")
         for name in scenarios:
             log.info("scenario %s: %d trial(s), seed %d", name, cfg.trials, cfg.seed)
             results.append(run.scenario(name))
         if cfg.viewer == "serve":
-            sys.stderr.write(f"done; the viewer stays up at {VIEWER_URL} until Ctrl-C\n")
+            sys.stderr.write(f"done; the viewer stays up at {url} until Ctrl-C\n")
             _wait_for_interrupt()
     except ServiceFailed as e:
         sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
@@ -132,8 +141,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE",
                    help="a service setting, e.g. --set fields.model=paper (repeatable)")
     p.add_argument("--viewer", choices=("off", "save", "serve"), default="save",
-                   help="save: record the run to OUT/deixis.rrd (open with `rerun`); serve: live web viewer on "
-                        "port 9090; off: none")
+                   help="save: record the run to OUT/deixis.rrd (`deixis view OUT/deixis.rrd` serves it); serve: "
+                        "live web viewer (also recorded with --out; ports: --set viewer.web_port=N --set "
+                        "viewer.grpc_port=N --set viewer.bind_ip=ADDR); off: none")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--log-level", default="WARNING")
     p.set_defaults(func=cmd_experiment)
