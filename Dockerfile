@@ -6,10 +6,11 @@
 #                                           (scripts/docker-base.sh) and stages local wheels and the machine's CA
 #                                           bundle in build/docker-local/ (git-ignored), which the build stage reads
 #
-# Two stages: the build stage installs everything into a virtual environment (/opt/venv); the runtime stage is
-# the base image, Mesa's EGL and that environment, with what the services never load (pip's caches, torch's C++
-# headers, tests and test binaries, Rerun's native viewer binary) left out. Whatever build/docker-local/ held (wheels, a CA
-# bundle) stays in the build stage.
+# Three stages: the dependency list; the build stage installs everything into a virtual environment
+# (/opt/venv); the runtime stage is the base image, Mesa's EGL and that environment, with what the services never
+# load left out (pip's caches, torch's C++ headers, tests and test binaries, packages' tests, torch's and
+# Rerun's symbol tables, Rerun's native viewer binary). Whatever build/docker-local/ held (wheels, a CA bundle)
+# stays in the build stage.
 ARG BASE_IMAGE=python:3.11-slim-bookworm
 
 # The dependency list alone, read from pyproject.toml: the next stage copies this file, and an unchanged list
@@ -23,7 +24,10 @@ FROM ${BASE_IMAGE} AS build
 # the CPU build of torch: the default wheel on PyPI carries CUDA (gigabytes) the containers never use
 ARG TORCH_INDEX=https://download.pytorch.org/whl/cpu
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 PATH=/opt/venv/bin:$PATH
-RUN python3 -m venv /opt/venv
+# binutils for `strip` (build stage only): torch's and Rerun's libraries carry 120 MB of symbol tables nothing
+# here reads (only those: stripping the libraries auditwheel bundled, e.g. numpy's OpenBLAS, breaks them)
+RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends binutils \
+ && rm -rf /var/lib/apt/lists/* && python3 -m venv /opt/venv
 # Optional local inputs, all in build/docker-local/: *.whl (used before any index) and ca.crt (trusted by pip,
 # for a TLS-inspecting proxy). The glob lets the build go on when the folder is absent (COPY needs one source
 # that exists: scripts/docker-base.sh, which rarely changes, so the cache holds).
@@ -43,7 +47,10 @@ RUN set -eu; \
     site=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"); \
     rm -rf "$site"/torch/include "$site"/torch/test "$site"/torch/share/cmake \
            "$site"/torch/lib/libtorchbind_test.so "$site"/rerun_cli/rerun; \
-    find "$site"/torch/bin -type f ! -name torch_shm_manager -delete
+    find "$site"/torch/bin -type f ! -name torch_shm_manager -delete; \
+    find "$site" -depth -type d -name tests -path '*/site-packages/*/tests' -exec rm -rf {} +; \
+    strip --strip-unneeded "$site"/torch/lib/libtorch_cpu.so "$site"/torch/lib/libtorch_python.so \
+          "$site"/rerun_bindings/*.so
 
 WORKDIR /src
 COPY pyproject.toml README.md ./

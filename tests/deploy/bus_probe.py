@@ -9,7 +9,8 @@ says so in its output (`imported_project`), so a test can hold it to that.
 
 It retries opening the session until the router answers (it may be started before `docker compose up`), then
 stops as soon as every wanted stream has been seen (`--min-saccades` of them for saccades; pointing counts
-only estimates with a gesture and an angle), or at the deadline. Times are wall-clock (time.time()).
+only estimates with a gesture and an angle) and `--min-s` have passed, or at the deadline. Times are
+wall-clock (time.time()).
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout-s", type=float, default=180.0)
     p.add_argument("--want", default="frames,pointing,saccades")
     p.add_argument("--min-saccades", type=int, default=1)
+    p.add_argument("--min-s", type=float, default=0.0, help="listen at least this long after connecting")
     p.add_argument("--certs", default=None, help="folder with ca.pem and IDENTITY.pem/.key: connect over mTLS")
     p.add_argument("--identity", default="operator")
     args = p.parse_args(argv)
@@ -70,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     bad: list[str] = []
 
     def enough() -> bool:
+        if connected_t is None or time.time() - connected_t < args.min_s:
+            return False
         for w in wanted:
             if w == "pointing" and gestures["count"] == 0:
                 return False
@@ -106,9 +110,10 @@ def main(argv: list[str] | None = None) -> int:
                     done.set()
         return handle
 
+    connected_t = None
     session = _open(args.connect, deadline, args.certs, args.identity)
-    connected_t = time.time() if session else None
     if session is not None:
+        connected_t = time.time()
         try:
             for name, key in STREAMS.items():
                 session.declare_subscriber(f"{args.prefix}/{key}", on(name))

@@ -83,11 +83,11 @@ def _compose_cli() -> list[str] | None:
 
 
 def _probe(stack: Stack, timeout_s: float, want: str = "frames,pointing,saccades", min_saccades: int = 1,
-           plain: bool = False) -> dict:
+           plain: bool = False, min_s: float = 0.0) -> dict:
     """The plain client's verdict; as the operator over mTLS, or (`plain`) over TCP with no certificate."""
     how = ["--connect", stack.endpoint.replace("tls/", "tcp/")] if plain else stack.probe_args
     r = subprocess.run([sys.executable, str(PROBE), *how, "--timeout-s", str(timeout_s),
-                        "--want", want, "--min-saccades", str(min_saccades)],
+                        "--want", want, "--min-saccades", str(min_saccades), "--min-s", str(min_s)],
                        capture_output=True, text=True, timeout=timeout_s + 30)
     return json.loads(r.stdout.strip().splitlines()[-1])
 
@@ -184,11 +184,11 @@ def test_frames_pointing_and_saccades_reach_a_plain_client(stack):
 
 def test_robot_sim_loops_in_real_time(stack):
     """Frames at about the camera's 30 fps, and saccades of more than one trial: the scenario loops."""
-    p = _probe(stack, 120, want="frames,saccades", min_saccades=3)
+    p = _probe(stack, 120, want="frames,saccades", min_saccades=3, min_s=5)
     assert p["complete"], json.dumps(p, indent=1)[:3000]
     frames = p["streams"]["frames"]
     span = frames["last_t"] - frames["first_t"]
-    assert span > 2.0
+    assert span > 4.0
     assert 15 <= (frames["count"] - 1) / span <= 40
     assert len({s["trial"] for s in p["saccades"]}) >= 2, p["saccades"]
 
