@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 from typing import Any
 
@@ -35,6 +36,10 @@ def _cmd_up(args: argparse.Namespace) -> int:
     from .supervisor import port_taken, up
 
     setup_logging(args.log_level, "up")
+    # the viewer's ports reach its process as its DEIXIS_VIEWER_* settings (above the config file, below none)
+    for flag, var in (("viewer_web_port", "WEB_PORT"), ("viewer_grpc_port", "GRPC_PORT"), ("viewer_bind", "BIND_IP")):
+        if getattr(args, flag) is not None:
+            os.environ[f"DEIXIS_VIEWER_{var}"] = str(getattr(args, flag))
     known = registry.service_names(include_optional=True)
     services = args.services.split(",") if args.services else registry.service_names()
     unknown = [s for s in services if s not in known]
@@ -155,6 +160,11 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
                    help="TLS with mutual auth and access control (also `secure = true` in the file's [bus])")
     u.add_argument("--certs", default=None,
                    help="certs folder (default: [bus] certs_dir, else certs/; made if missing)")
+    u.add_argument("--viewer-web-port", type=int, default=None, help="the viewer's page port (default 9090)")
+    u.add_argument("--viewer-grpc-port", type=int, default=None, help="the viewer's data port (default 9876)")
+    u.add_argument("--viewer-bind", default=None,
+                   help="address the viewer's data port binds (default 127.0.0.1; 0.0.0.0: every interface); "
+                        "also [viewer] in --config; the viewer logs the URL it serves")
     u.add_argument("--log-level", default="INFO")
     u.set_defaults(func=_cmd_up)
 
