@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -21,8 +22,22 @@ from deixis_proto import (
 )
 from deixis_runtime.testing import free_port, loopback, running, wait_for
 from deixis_viewer.browser import chromium_path, screenshot
-from deixis_viewer.scene import History, angle_arrow, edge_maps, flow_vectors
+from deixis_viewer.layout import web_url
+from deixis_viewer.scene import (
+    TARGET_RGB,
+    UNFILLED,
+    History,
+    angle_arrow,
+    angle_column,
+    clock_stripe,
+    colourise,
+    edge_glyphs,
+    edge_maps,
+    flow_vectors,
+    read_clock,
+)
 from deixis_viewer.service import ViewerService
+from deixis_viewer.throttle import Throttle
 
 BLUE = (30, 60, 220)
 
@@ -46,12 +61,54 @@ def test_angle_arrow_points_down_for_the_lower_half():
     assert tuple(origin) == (160, 120) and np.allclose(vec, [0, 50], atol=1e-5)
 
 
-def test_history_keeps_a_fixed_height():
+def test_history_keeps_a_fixed_height_with_no_nan_and_grey_where_it_has_not_reached():
     h = History(rows=5)
-    for i in range(7):
-        h.add(np.full(3, i))
+    for i in range(3):
+        h.add(np.full(3, i - 1.0))
     img = h.image()
-    assert img.shape == (5, 3) and img[0, 0] == 2 and img[-1, 0] == 6
+    assert img.shape == (5, 3, 3) and img.dtype == np.uint8
+    assert (img[:2] == UNFILLED).all() and not (img[2:] == UNFILLED).all()
+    for i in range(7):
+        h.add(np.full(3, 9.0 if i == 6 else -5.0), trial_start=i == 3)
+    assert (h.image()[-1] == colourise(np.full(3, 9.0))).all()
+
+
+def test_one_colour_map_with_an_edge_at_u_zero():
+    lo, below, above, hi = colourise(np.array([-10.0, -0.01, 0.01, 10.0]))
+    assert below[2] > below[0] and above[0] > above[2]  # blue below the threshold, hot above it
+    assert np.abs(below.astype(int) - above.astype(int)).sum() > 200  # a jump, not a blend
+    assert tuple(colourise(np.array([-30.0]))[0]) == tuple(lo) and tuple(colourise(np.array([30.0]))[0]) == tuple(hi)
+
+
+def test_marks_land_in_the_angle_s_column():
+    col = angle_column(-math.pi / 2, -math.pi, 0.0, 301)
+    assert col == 150 and angle_column(1.0, -math.pi, 0.0, 301) is None
+    h = History(rows=4)
+    h.add(np.full(301, -5.0))
+    h.mark_last(TARGET_RGB, col)
+    assert tuple(h.image()[-1, col]) == TARGET_RGB
+
+
+def test_edge_glyphs_sit_on_their_receptive_field_along_their_orientation():
+    values = np.zeros(196)
+    values[4 * (3 * 7 + 3) + 2] = 0.04  # centre RF, 90 deg: a vertical bar
+    segs, strength = edge_glyphs(values, 320, 240)
+    assert segs.shape == (1, 2, 2) and strength[0] == 1.0
+    (x0, y0), (x1, y1) = segs[0]
+    assert abs(x0 - x1) < 1e-3 and abs((x0 + x1) / 2 - 160) < 1 and abs(y1 - y0) > 10
+
+
+def test_clock_stripe_reads_back():
+    img = np.zeros((240, 320, 3), np.uint8)
+    clock_stripe(img, 1234.56)
+    big = np.repeat(np.repeat(img, 2, axis=0), 2, axis=1)  # as a browser scales it
+    assert read_clock(big) == 12345 % (1 << 14)
+
+
+def test_throttle_passes_a_new_trial_and_then_the_rate():
+    t = Throttle()
+    assert t.due("c", 0, 0.0, 4) and not t.due("c", 0, 0.1, 4) and t.due("c", 0, 0.26, 4)
+    assert t.due("c", 1, 0.0, 4)  # a new trial starts at sim time 0 again
 
 
 def _feed(net, viewer) -> None:
@@ -64,7 +121,8 @@ def _feed(net, viewer) -> None:
         img = np.zeros((240, 320, 3), np.uint8)
         img[140:190, 40 + i : 90 + i] = BLUE
         cam.put(CameraFrame(stamp=stamp, width=320, height=240, encoding="rgb8", data=img.tobytes()))
-        bump = -5 + 9 * np.exp(-((x + 2.09) ** 2) / 0.05) * min(1.0, i / 20)
+        bump = -5 + 9 * np.exp(-((x + 2.09) ** 2) / 0.05) * min(1.0, i / 20) + np.random.default_rng(i).normal(
+            0, 1.5, x.size)
         act.put(FieldActivation(stamp=stamp, step=i * 33, x_min_rad=-math.pi, x_max_rad=0.0, samples=301,
                                 fields={n: bump for n in ("p", "ptr", "a", "s")},
                                 nodes={"r": -5 + i / 8, "x": 1.0, "g": -2.0}))
@@ -94,24 +152,81 @@ def _blue_pixels(png: bytes) -> int:
     return int((np.abs(img - np.array(BLUE)).max(axis=2) < 40).sum())
 
 
+def _fields_varied(png: bytes) -> float:
+    """The share of the most common colour among the non-background pixels of the fields grid (the middle of
+    the layout): low when the space x time pictures show structure, near 1 when one colour floods them."""
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
+    h, w = img.shape[:2]
+    mid = img[int(0.08 * h) : int(0.92 * h), int(0.30 * w) : int(0.70 * w)].reshape(-1, 3)
+    mid = mid[(mid < 235).any(axis=1)]  # drop the panels' light background
+    if len(mid) < 2000:  # nothing drawn there
+        return 1.0
+    _, counts = np.unique(mid >> 4, axis=0, return_counts=True)
+    return float(counts.max() / counts.sum())
+
+
 @pytest.mark.browser
 @pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
-def test_web_viewer_shows_the_camera_in_a_real_browser(tmp_path: Path):
+def test_web_viewer_shows_the_camera_and_the_fields_in_a_real_browser(tmp_path: Path):
     import cv2
 
     with loopback() as net:
-        with running(ViewerService, net.bus("viewer"), grpc_port=free_port(), web_port=free_port()) as viewer:
+        with running(ViewerService, net.bus("viewer"), grpc_port=free_port(), web_port=free_port(),
+                     history_rows=30, camera_rate_hz=30.0, spacetime_rate_hz=30.0) as viewer:
             _feed(net, viewer)
-            url = f"http://127.0.0.1:{viewer.config.web_port}/?url=" + viewer.url.replace(":", "%3A").replace(
-                "/", "%2F")
+            assert viewer.web_url == web_url(viewer.config.web_port, viewer.url)
             shot = tmp_path / "viewer.png"
-            console = screenshot(url, shot, settle_s=60, timeout_s=90, ready=lambda png: _blue_pixels(png) > 500)
-    assert any("Starting app" in line for line in console), console
+            console = screenshot(viewer.web_url, shot, settle_s=90, timeout_s=150,
+                                 ready=lambda png: _blue_pixels(png) > 500 and _fields_varied(png) < 0.5)
+    assert any("Starting app" in line for line in console), console[:20]
     img = cv2.imread(str(shot))
-    assert img.shape[0] > 500 and img.shape[1] > 1000
-    # the camera frame reached the browser: its blue patch is drawn on the page
+    assert img.shape[:2] == (1000, 1600)
+    # the camera frame reached the browser: its blue ball is drawn on the page
     near_blue = _blue_pixels(shot.read_bytes())
     assert near_blue > 500, f"only {near_blue} blue pixels on the page; screenshot at {shot}"
+    top = _fields_varied(shot.read_bytes())
+    assert top < 0.5, f"one colour covers {top:.0%} of the fields panels; screenshot at {shot}"
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
+def test_deixis_view_serves_a_recording_to_the_web_viewer(tmp_path: Path):
+    import subprocess
+    import sys
+
+    rrd = tmp_path / "run.rrd"
+    with loopback() as net:
+        with running(ViewerService, net.bus("viewer"), serve=False, save_path=str(rrd), camera_rate_hz=30.0) as v:
+            _feed(net, v)
+    assert rrd.stat().st_size > 10_000
+    web, grpc = free_port(), free_port()
+    exe = Path(sys.executable).with_name("deixis")
+    proc = subprocess.Popen([str(exe), "view", str(rrd), "--web-port", str(web), "--grpc-port", str(grpc),
+                             "--seconds", "150", "--quiet"], stdout=subprocess.PIPE, text=True)
+    try:
+        url = proc.stdout.readline().strip()
+        assert url == web_url(web, f"rerun+http://127.0.0.1:{grpc}/proxy"), url
+        shot = tmp_path / "view.png"
+        screenshot(url, shot, settle_s=90, timeout_s=150, ready=lambda png: _blue_pixels(png) > 500)
+        assert _blue_pixels(shot.read_bytes()) > 500, f"the recording's camera is not on the page: {shot}"
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def test_serving_and_saving_at_once_opens_the_port_and_writes_the_file(tmp_path: Path):
+    import socket
+
+    rrd = tmp_path / "both.rrd"
+    with loopback() as net:
+        with running(ViewerService, net.bus("viewer"), grpc_port=free_port(), web_port=free_port(),
+                     save_path=str(rrd)) as viewer:
+            with socket.create_connection(("127.0.0.1", viewer.config.grpc_port), timeout=2):
+                pass
+            _feed(net, viewer)
+    assert rrd.stat().st_size > 10_000
 
 
 class _Spy:
@@ -138,4 +253,19 @@ def test_every_message_sets_a_trial_timeline_and_a_new_trial_restarts_the_pictur
                                              x_max_rad=0.0, samples=11, fields={"s": x}, nodes={"r": 0.0}))
         assert ("trial", 4) in viewer.rec.times and ("frame", 1) in viewer.rec.times
         assert [t for t in viewer.rec.times if t[0] == "trial"] == [("trial", 3), ("trial", 3), ("trial", 4)]
-        assert len(viewer.histories["s"].rows) == 1  # cleared at trial 4's first snapshot
+        rows = viewer.histories["s"].rows
+        assert [r.trial_start for r in rows] == [True, False, True]  # trial 4 draws a line, keeps the strip
+
+
+@pytest.mark.slow
+@pytest.mark.browser
+@pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
+def test_a_three_minute_soak_keeps_memory_bounded_and_the_page_near_real_time(tmp_path: Path):
+    from deixis_viewer.soak import soak
+
+    r = soak(180, tmp_path, every_s=20)
+    print(json.dumps({k: v for k, v in r.items() if k != "samples"}))
+    late = r["samples"][len(r["samples"]) // 2 :]
+    assert r["viewer_mb"][2] < 1000, r  # the gRPC server's buffer is capped; raw images once grew it to 1.2 GB
+    assert r["browser_mb"][2] < 3000, r
+    assert any(s["lag_s"] is not None for s in late), r

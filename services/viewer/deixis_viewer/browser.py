@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import contextlib
 import itertools
 import json
 import shutil
@@ -16,7 +17,8 @@ import subprocess
 import tempfile
 import time
 import urllib.request
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 FLAGS = (
@@ -36,11 +38,11 @@ def _free_port() -> int:
 
 
 async def _cdp(ws_url: str, url: str, settle_s: float,
-               ready: Callable[[bytes], bool] | None = None) -> tuple[bytes, list[str]]:
+               ready: Callable[[bytes], bool] | None = None, every_s: float = 1.0) -> tuple[bytes, list[str]]:
     import websockets
 
     ids = itertools.count(1)
-    console: list[str] = []
+    console: deque[str] = deque(maxlen=2000)  # Rerun logs a lot over a long session
     async with websockets.connect(ws_url, max_size=64 * 2**20, ping_interval=None) as ws:
 
         async def call(method: str, **params) -> dict:
@@ -64,22 +66,18 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
             if ready is not None or done:
                 png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
                 if done or (ready is not None and ready(png)):
-                    return png, console
-                await asyncio.sleep(1.0)
+                    return png, list(console)
+                await asyncio.sleep(every_s)
 
 
-def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 60.0,
-               ready: Callable[[bytes], bool] | None = None) -> list[str]:
-    """Load `url` in headless Chromium, wait `settle_s`, write a PNG to `out`; returns console lines.
-
-    With `ready`, screenshots are taken every ~1.5 s and the first PNG that `ready` accepts is kept; `settle_s`
-    is then the longest wait (a loaded machine compiles Rerun's WASM viewer slower).
-    """
+@contextlib.contextmanager
+def chromium() -> Iterator[tuple[subprocess.Popen, str]]:
+    """A headless Chromium with a 1600x1000 page: (the process, the page's DevTools websocket URL)."""
     exe = chromium_path()
     if exe is None:
         raise FileNotFoundError("chromium not found (Debian: apt-get install chromium)")
     port = _free_port()
-    with tempfile.TemporaryDirectory() as profile:
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:  # Chromium helpers may linger
         proc = subprocess.Popen(
             [exe, *FLAGS, f"--user-data-dir={profile}", f"--remote-debugging-port={port}",
              "--remote-debugging-address=127.0.0.1", "about:blank"],
@@ -99,12 +97,43 @@ def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 6
                     if time.monotonic() > deadline:
                         raise TimeoutError("chromium's DevTools endpoint did not come up")
                     time.sleep(0.2)
-            png, console = asyncio.run(asyncio.wait_for(_cdp(ws_url, url, settle_s, ready), timeout_s))
-            out.write_bytes(png)
-            return console
+            yield proc, ws_url
         finally:
             proc.terminate()
             try:
                 proc.wait(5)
             except subprocess.TimeoutExpired:
                 proc.kill()
+
+
+def screenshot(url: str, out: Path, settle_s: float = 12.0, timeout_s: float = 60.0,
+               ready: Callable[[bytes], bool] | None = None, every_s: float = 1.0) -> list[str]:
+    """Load `url` in headless Chromium, wait `settle_s`, write a PNG to `out`; returns console lines.
+
+    With `ready`, a screenshot is taken every ~`every_s` + 0.5 s and the first PNG that `ready` accepts is kept;
+    `settle_s` is then the longest wait (a loaded machine compiles Rerun's WASM viewer slower).
+    """
+    with chromium() as (_proc, ws_url):
+        png, console = asyncio.run(asyncio.wait_for(_cdp(ws_url, url, settle_s, ready, every_s), timeout_s))
+        out.write_bytes(png)
+        return console
+
+
+def tree_rss_mb(pid: int) -> float:
+    """Resident memory of a process and all its descendants (Chromium is a dozen processes), in MB."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parts = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(parts[1]), []).append(int(stat.parent.name))
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        todo.extend(children.get(p, []))
+        try:
+            total += int(Path(f"/proc/{p}/statm").read_text().split()[1]) * 4096
+        except OSError:
+            pass
+    return total / 2**20

@@ -177,7 +177,7 @@ def clock_stripe(img: np.ndarray, wall_s: float, bits: int = 14, block_px: int =
 def read_clock(rgb: np.ndarray, bits: int = 14) -> int | None:
     """Decode `clock_stripe` from a screenshot (RGB): the code, or None when no stripe is visible."""
     px = rgb.astype(np.int16)
-    magenta = (px[..., 0] > 200) & (px[..., 1] < 70) & (px[..., 2] > 200)
+    magenta = (px[..., 0] > 200) & (px[..., 1] < 40) & (px[..., 2] > 200)
     runs = []
     for y in np.flatnonzero(magenta.sum(axis=1) >= 6):
         xs = np.flatnonzero(magenta[y])

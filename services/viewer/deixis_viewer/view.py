@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -34,6 +35,10 @@ def _listening(host: str, port: int) -> bool:
         return s.connect_ex((host, port)) == 0
 
 
+def _interrupt(*_: object) -> None:
+    raise KeyboardInterrupt
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if not path.is_file():
@@ -47,6 +52,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             return 2
     cmd = [exe, "--serve-web", "--bind", args.bind, "--port", str(args.grpc_port), "--web-viewer-port",
            str(args.web_port), "--server-memory-limit", args.memory_limit, str(path)]
+    signal.signal(signal.SIGTERM, _interrupt)  # a terminated `deixis view` still stops its rerun child
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE if args.quiet else None)
     try:
         deadline = time.monotonic() + 30

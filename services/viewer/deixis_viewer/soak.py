@@ -1,0 +1,140 @@
+"""A soak of the live viewer: `deixis up` on private ports, one headless Chromium on its page for a long time,
+and every so often the viewer process's memory, the browser's memory, and the browser's lag behind real time.
+
+How the lag is read: the viewer paints the wall clock into the camera image's top rows (`clock_stripe`); a
+screenshot decoded at time t shows the clock of the newest frame the browser drew, so t minus that clock is how
+far the page is behind (it includes the camera's own 0.25 s between images). Run it with
+`python -m deixis_viewer.soak --seconds 600 --out out/soak`; tests/viewer runs 3 minutes of it under `-m slow`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import base64
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from .browser import _free_port, chromium, tree_rss_mb
+from .scene import read_clock
+
+CODE_SPAN = 1 << 14  # tenths of a second before the stripe's clock wraps
+
+
+def _viewer_pid(parent: int) -> int | None:
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            argv = cmdline.read_bytes().split(b"\0")
+            ppid = int((cmdline.parent / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError, ValueError):
+            continue
+        if ppid == parent and b"service" in argv and b"viewer" in argv:
+            return int(cmdline.parent.name)
+    return None
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.5)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Path, browser_pid: int,
+                 viewer_pid: int) -> list[dict[str, Any]]:
+    import websockets
+
+    rows: list[dict[str, Any]] = []
+    async with websockets.connect(ws_url, max_size=64 * 2**20, ping_interval=None) as ws:
+        ids = iter(range(1, 10**9))
+
+        async def call(method: str, **params: Any) -> dict:
+            my_id = next(ids)
+            await ws.send(json.dumps({"id": my_id, "method": method, "params": params}))
+            while True:
+                msg = json.loads(await ws.recv())
+                if msg.get("id") == my_id:
+                    return msg.get("result", {})
+
+        await call("Emulation.setDeviceMetricsOverride", width=1600, height=1000, deviceScaleFactor=1, mobile=False)
+        await call("Page.navigate", url=url)
+        t0 = time.monotonic()
+        saved = set()
+        while (elapsed := time.monotonic() - t0) < seconds:
+            await asyncio.sleep(every_s if elapsed > 25 else 5.0)  # the sampling period of the soak
+            png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+            now = time.time()
+            rgb = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)[..., ::-1]
+            code = read_clock(rgb)
+            lag = ((int(now * 10) - code) % CODE_SPAN) / 10 if code is not None else None
+            elapsed = time.monotonic() - t0
+            rows.append({"t_s": round(elapsed, 1), "lag_s": lag, "browser_mb": round(tree_rss_mb(browser_pid)),
+                         "viewer_mb": round(tree_rss_mb(viewer_pid))})
+            print(json.dumps(rows[-1]), flush=True)
+            for mark in (20, 60, 180, 600):
+                if elapsed >= mark and mark not in saved:
+                    saved.add(mark)
+                    (out / f"viewer_{mark}s.png").write_bytes(png)
+            (out / "viewer_last.png").write_bytes(png)
+    return rows
+
+
+def soak(seconds: float, out: Path, every_s: float = 15.0) -> dict[str, Any]:
+    out.mkdir(parents=True, exist_ok=True)
+    web, grpc, router = _free_port(), _free_port(), _free_port()
+    env = {**os.environ, "DEIXIS_VIEWER_CLOCK_STRIPE": "true"}
+    exe = str(Path(sys.executable).with_name("deixis"))
+    with (out / "up.log").open("wb") as log:
+        up = subprocess.Popen([exe, "up", "--listen", f"tcp/127.0.0.1:{router}", "--viewer-web-port", str(web),
+                               "--viewer-grpc-port", str(grpc)], stdout=log, stderr=subprocess.STDOUT, env=env)
+        try:
+            deadline = time.monotonic() + 120
+            while not (_listening(web) and _listening(grpc)):
+                if up.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"deixis up did not serve the viewer; see {out / 'up.log'}")
+                time.sleep(0.5)  # polling the viewer's ports
+            viewer = _viewer_pid(up.pid)
+            if viewer is None:
+                raise RuntimeError("the viewer's process was not found")
+            url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+            with chromium() as (proc, ws_url):
+                rows = asyncio.run(_watch(ws_url, url, seconds, every_s, out, proc.pid, viewer))
+        finally:
+            up.send_signal(signal.SIGINT)
+            try:
+                up.wait(20)
+            except subprocess.TimeoutExpired:
+                up.kill()
+    lags = [r["lag_s"] for r in rows if r["lag_s"] is not None]
+    late = rows[len(rows) // 2 :]
+    result = {"seconds": seconds, "samples": rows, "lag_s_median": float(np.median(lags)) if lags else None,
+              "lag_s_max": max(lags) if lags else None, "lag_read": f"{len(lags)}/{len(rows)}",
+              "viewer_mb": [rows[0]["viewer_mb"], max(r["viewer_mb"] for r in rows), rows[-1]["viewer_mb"]],
+              "browser_mb": [rows[0]["browser_mb"], max(r["browser_mb"] for r in rows), rows[-1]["browser_mb"]],
+              "late_lag_s_max": max((r["lag_s"] for r in late if r["lag_s"] is not None), default=None)}
+    (out / "soak.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m deixis_viewer.soak", description=__doc__.split("\n")[0])
+    p.add_argument("--seconds", type=float, default=600.0)
+    p.add_argument("--every-s", type=float, default=15.0)
+    p.add_argument("--out", default="out/soak")
+    a = p.parse_args(argv)
+    r = soak(a.seconds, Path(a.out), a.every_s)
+    print(json.dumps({k: v for k, v in r.items() if k != "samples"}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
