@@ -13,6 +13,7 @@ from .certs import ROUTER, Identity
 from .config import BusConfig
 
 log = logging.getLogger("deixis.session")
+RETRY = {"period_init_ms": 200, "period_max_ms": 1000, "period_increase_factor": 1.5}
 
 
 class BusUnreachable(ConnectionError):
@@ -48,6 +49,10 @@ def zenoh_config(cfg: BusConfig, identity: str = ROUTER) -> zenoh.Config:
         z.insert_json5("listen/endpoints", json.dumps(list(cfg.endpoints(("tcp/127.0.0.1:0",)))))
     z.insert_json5("scouting/multicast/enabled", json.dumps(cfg.multicast))
     z.insert_json5("transport/link/tx/lease", json.dumps(cfg.lease_ms))
+    if cfg.mode != "router":
+        # Zenoh's default redial after a lost router is 1 s, doubling to 4 s: a restarted router waited up to
+        # 4 s for each client. 0.2 s growing to 1 s keeps a router restart within the 5 s recovery goal.
+        z.insert_json5("connect/retry", json.dumps(RETRY))
     if cfg.secure:
         z.insert_json5("transport/link/tls", json.dumps(tls_settings(cfg, identity)))
     return z

@@ -24,6 +24,10 @@ log = logging.getLogger("deixis.up")
 CONFIG_ERROR = 2  # the exit status of a service that stopped on a bad setting (Service.main)
 ROUTER_STOP_S = 1.0  # of the stop budget, kept for the router, which goes last
 ROUTER_START_S = 30.0  # a loaded machine (load average 10 on 2 cores) took more than 10 s to start a router
+# A crash is restarted after 0.1 s, doubling to max_backoff_s; the liveliness goal after a crash is 3 s, and the
+# restart's own start-up (imports, session) takes most of it on a loaded machine.
+FIRST_BACKOFF_S = 0.1
+POLL_S = 0.1
 
 
 @dataclass
@@ -36,7 +40,7 @@ class Child:
     restarts: int = 0
     started_at: float = 0.0
     next_start: float = 0.0
-    backoff_s: float = 0.5
+    backoff_s: float = FIRST_BACKOFF_S
     given_up: bool = False
     pumps: list[threading.Thread] = field(default_factory=list)
 
@@ -110,7 +114,7 @@ class Supervisor:
             rc = c.proc.poll()
             if rc is None:
                 if now - c.started_at > self.healthy_after_s:
-                    c.backoff_s = 0.5
+                    c.backoff_s = FIRST_BACKOFF_S
                 continue
             c.proc = None
             if rc == CONFIG_ERROR:
@@ -129,7 +133,7 @@ class Supervisor:
             for c in self.children:
                 if c.proc is None:
                     self._spawn(c)
-            while not self.stopping.wait(0.2):
+            while not self.stopping.wait(POLL_S):
                 self.poll_once()
                 services = [c for c in self.children if c.name != "router"]
                 if services and all(c.given_up for c in services):
