@@ -56,7 +56,7 @@ def test_after_a_pause_frames_far_behind_the_newest_are_skipped() -> None:
     """Frames more than `max_lag_s` (stamp time) behind the newest of their trial are skipped, counted; an
     older trial's last frames, answered when the new trial starts, are not."""
     shell = SimpleNamespace(config=SimpleNamespace(max_lag_s=1.0), skipped_stale=0, _skipping=0,
-                            newest=(3, 10.0), log=logging.getLogger("test"))
+                            newest={3: 10.0}, log=logging.getLogger("test"))
 
     def pair(trial: int, t: float) -> Pair:
         return Pair((trial, round(t * 30)), SimpleNamespace(stamp=Stamp(seq=round(t * 30), sim_time_s=t,
@@ -66,3 +66,16 @@ def test_after_a_pause_frames_far_behind_the_newest_are_skipped() -> None:
     assert [stale(shell, pair(3, t)) for t in (2.0, 8.5, 9.5, 10.0)] == [True, True, False, False]
     assert shell.skipped_stale == 2 and shell._skipping == 0
     assert not stale(shell, pair(2, 0.0))
+
+
+def test_a_restarted_source_counting_from_trial_0_again_is_followed() -> None:
+    """robot_sim started anew (per scenario, after a crash) stamps trial 0 again: after `restart_after` halves
+    in a row of that older trial it becomes the current one, and those halves are paired, not lost."""
+    p = Pairer(max_wait_s=10.0, restart_after=4)
+    for seq in range(3):
+        both(p, (4, seq))
+    p.add_edges((4, 3), "e3", 0.0)  # pending when the source restarts
+    answered = [pair.key for seq in range(4) for pair in both(p, (0, seq))]
+    assert answered == [(4, 3), (0, 0), (0, 1), (0, 2), (0, 3)]
+    assert (p.trial, p.restarts, p.stale_trial) == (0, 1, 0)
+    assert [pair.key for pair in both(p, (1, 0))] == [(1, 0)]  # and its next trial goes on as usual

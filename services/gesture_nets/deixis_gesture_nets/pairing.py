@@ -9,17 +9,24 @@ Why the trial in the key: "seq went back to 0" is not a trial boundary one can t
 the old rule take a whole trial for resends of the last one's frames and drop it). The stamp carries its trial,
 so the state is keyed on (trial, seq): a half of an older trial than the current one is dropped and counted
 (`stale_trial`), never logged line by line; a half of a newer trial answers what was pending of the old trial
-from its edges alone and forgets the old trial's record of answered frames. Pure: no bus, a clock passed in,
+from its edges alone and forgets the old trial's record of answered frames.
+
+A source that restarts (robot_sim started anew per scenario, or after a crash) counts its trials from 0 again.
+Late halves of an older trial come one or two at a time, so when `restart_after` halves in a row all belong to
+one older trial, that trial is taken as the current one (`restarts`, one log line) and those halves are paired,
+not lost. Pure: no bus, a clock passed in,
 thread-safe, because the two subscriptions call back on different threads.
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 from dataclasses import dataclass
 from typing import Any
 
 Key = tuple[int, int]  # (trial, seq), as `Stamp.key`
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -43,9 +50,10 @@ class Pair:
 class Pairer:
     """Collects halves by (trial, seq); `add_*` and `expire` return the frames that are ready, oldest first."""
 
-    def __init__(self, max_wait_s: float = 0.5, max_pending: int = 64) -> None:
-        if max_wait_s <= 0 or max_pending < 1:
-            raise ValueError("max_wait_s must be > 0 and max_pending >= 1")
+    def __init__(self, max_wait_s: float = 0.5, max_pending: int = 64, restart_after: int = 8) -> None:
+        if max_wait_s <= 0 or max_pending < 1 or restart_after < 1:
+            raise ValueError("max_wait_s must be > 0, max_pending >= 1 and restart_after >= 1")
+        self.restart_after = restart_after
         self.max_wait_s = max_wait_s
         self.max_pending = max_pending
         self.trial = -1  # the current trial: the newest seen
@@ -58,14 +66,21 @@ class Pairer:
         self.duplicates = 0
         self.stale_trial = 0
         self.trials = 0
+        self.restarts = 0
+        self._stale_run: list[tuple[bool, Key, Any, float]] = []  # halves in a row of one older trial
 
     def _enter(self, trial: int) -> tuple[bool, list[Pair]]:
         """(whether a half of `trial` is taken, the old trial's frames answered if `trial` starts a new one)."""
         if trial < self.trial:
             self.stale_trial += 1
             return False, []
+        self._stale_run.clear()
         if trial == self.trial:
             return True, []
+        return True, self._switch(trial)
+
+    def _switch(self, trial: int) -> list[Pair]:
+        """Make `trial` the current one: the old trial's pending edges answered alone, its record forgotten."""
         out = [Pair((self.trial, s), edges, None, False) for s, (_, edges) in sorted(self._edges.items())]
         self.edges_only += len(out)
         self._edges.clear()
@@ -73,30 +88,48 @@ class Pairer:
         self._done.clear()
         self.trial = trial
         self.trials += 1
-        return True, out
+        return out
 
     def add_edges(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
-        return self._add(key, msg, now_s, self._edges, self._flow, edges_first=True)
+        with self._lock:
+            return self._follow_restart(self._add(key, msg, now_s, is_edges=True))
 
     def add_flow(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
-        return self._add(key, msg, now_s, self._flow, self._edges, edges_first=False)
-
-    def _add(self, key: Key, msg: Any, now_s: float, mine: dict[int, tuple[float, Any]],
-             other: dict[int, tuple[float, Any]], edges_first: bool) -> list[Pair]:
-        trial, seq = int(key[0]), int(key[1])
         with self._lock:
-            taken, out = self._enter(trial)
-            if not taken:
-                return out
-            if seq in self._done or seq in mine:
-                self.duplicates += 1
-                return out
-            if seq in other:
-                _, half = other.pop(seq)
-                edges, flow = (msg, half) if edges_first else (half, msg)
-                return [*out, self._finish(Pair((trial, seq), edges, flow, True)), *self._expire(now_s)]
-            mine[seq] = (now_s, msg)
-            return [*out, *self._expire(now_s)]
+            return self._follow_restart(self._add(key, msg, now_s, is_edges=False))
+
+    def _follow_restart(self, out: list[Pair]) -> list[Pair]:
+        """After `restart_after` halves in a row of one older trial: take it as current, pair those halves."""
+        if len(self._stale_run) < self.restart_after:
+            return out
+        run, self._stale_run = self._stale_run, []
+        log.warning("trial went back from %d to %d for %d halves in a row: the source restarted; following it",
+                    self.trial, run[0][1][0], len(run))
+        self.restarts += 1
+        self.stale_trial -= len(run)
+        out += self._switch(run[0][1][0])
+        for is_edges, key, msg, now_s in run:
+            out += self._add(key, msg, now_s, is_edges)
+        return out
+
+    def _add(self, key: Key, msg: Any, now_s: float, is_edges: bool) -> list[Pair]:
+        trial, seq = int(key[0]), int(key[1])
+        mine, other = (self._edges, self._flow) if is_edges else (self._flow, self._edges)
+        taken, out = self._enter(trial)
+        if not taken:
+            if self._stale_run and self._stale_run[0][1][0] != trial:
+                self._stale_run.clear()
+            self._stale_run.append((is_edges, (trial, seq), msg, now_s))
+            return out
+        if seq in self._done or seq in mine:
+            self.duplicates += 1
+            return out
+        if seq in other:
+            _, half = other.pop(seq)
+            edges, flow = (msg, half) if is_edges else (half, msg)
+            return [*out, self._finish(Pair((trial, seq), edges, flow, True)), *self._expire(now_s)]
+        mine[seq] = (now_s, msg)
+        return [*out, *self._expire(now_s)]
 
     def expire(self, now_s: float) -> list[Pair]:
         """Frames whose flow is overdue, answered from their edges alone."""

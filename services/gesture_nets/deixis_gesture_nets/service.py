@@ -76,7 +76,7 @@ class GestureNetsService(Service):
         self.answered = 0
         self.skipped_stale = 0
         self._skipping = 0  # skips in the current run of them
-        self.newest: tuple[int, float] = (-1, float("-inf"))  # (trial, stamp time) of the newest half seen
+        self.newest: dict[int, float] = {}  # trial -> stamp time of its newest half seen (the last few trials)
         self.out = self.bus.publisher(POINTING)
         self.bus.subscribe(EDGES, self.on_edges)
         self.bus.subscribe(FLOW, self.on_flow)
@@ -84,9 +84,11 @@ class GestureNetsService(Service):
         self.log.info("weights %s, thresholds %s", cfg.weights_dir or "shipped", self.pointer.thresholds)
 
     def _saw(self, stamp: Any) -> None:
-        seen = (stamp.trial, stamp.sim_time_s)
-        if seen > self.newest:  # a benign race between the two callback threads: at worst one skip less
-            self.newest = seen
+        # a benign race between the two callback threads: at worst one skip less
+        if stamp.sim_time_s > self.newest.get(stamp.trial, float("-inf")):
+            self.newest[stamp.trial] = stamp.sim_time_s
+            while len(self.newest) > 8:
+                self.newest.pop(next(iter(self.newest)))
 
     def on_edges(self, msg: EdgeFeatures) -> None:
         self._saw(msg.stamp)
@@ -117,7 +119,8 @@ class GestureNetsService(Service):
         t = self.pointer.thresholds
         p = self.pairer
         return {**super().info(), "answered": self.answered, "edges_only": p.edges_only,
-                "unpaired_flow": p.unpaired_flow, "stale_trial": p.stale_trial, "duplicates": p.duplicates,
+                "unpaired_flow": p.unpaired_flow, "stale_trial": p.stale_trial, "restarts": p.restarts,
+                "duplicates": p.duplicates,
                 "skipped_stale": self.skipped_stale, "trial": p.trial, "trials": p.trials,
                 "edge_min_strength": t.edge_min_strength, "flow_min_strength": t.flow_min_strength}
 
@@ -139,8 +142,8 @@ class GestureNetsService(Service):
 
     def stale(self, pair: Pair) -> bool:
         """Whether `pair` lags the newest frame of its trial by more than `max_lag_s` (then it is skipped)."""
-        trial, newest_t = self.newest
-        lag = newest_t - pair.edges.stamp.sim_time_s if pair.trial == trial else 0.0
+        t = pair.edges.stamp.sim_time_s
+        lag = self.newest.get(pair.trial, t) - t
         if lag > self.config.max_lag_s:  # type: ignore[attr-defined]
             self.skipped_stale += 1
             self._skipping += 1
