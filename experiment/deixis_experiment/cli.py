@@ -34,8 +34,12 @@ def _wait_for_interrupt() -> None:
     stop.wait()
 
 
-def parse_settings(items: list[str]) -> dict[str, dict[str, Any]]:
-    """`--set fields.seed=3 --set robot_sim.fps=15` -> {'fields': {'seed': '3'}, 'robot_sim': {'fps': '15'}}."""
+def parse_settings(items: list[str], check: bool = True) -> dict[str, dict[str, Any]]:
+    """`--set fields.seed=3 --set robot_sim.fps=15` -> {'fields': {'seed': '3'}, 'robot_sim': {'fps': '15'}}.
+
+    With `check`, every service must exist and have the setting, and the value must fit it (ValueError, one
+    line naming the --set), so that nothing starts with a setting a service would die on.
+    """
     out: dict[str, dict[str, Any]] = {}
     for item in items:
         key, eq, value = item.partition("=")
@@ -43,11 +47,42 @@ def parse_settings(items: list[str]) -> dict[str, dict[str, Any]]:
         if not (eq and dot and service and name):
             raise ValueError(f"--set {item!r}: expected SERVICE.SETTING=VALUE, e.g. fields.seed=3")
         out.setdefault(service, {})[name] = value
+    if check:
+        for service, values in out.items():
+            check_settings(service, values)
     return out
 
 
-def _angle(text: str) -> float:
-    """A float, or an expression of pi such as -2pi/3 or -pi/6."""
+def check_settings(service: str, values: dict[str, Any]) -> None:
+    """ValueError (one line) unless `service` exists, has every key of `values`, and each value fits."""
+    from deixis_runtime import registry
+    from deixis_runtime.config import ConfigError, flat_fields, replace
+
+    try:
+        cls = registry.load_service(service)
+    except KeyError:
+        known = ", ".join(registry.service_names(include_optional=True))
+        raise ValueError(f"--set {service}.…: no service named {service!r} (known: {known})") from None
+    known_keys = {name for name, _, _ in flat_fields(cls.config_cls)}
+    for key, value in values.items():
+        if key not in known_keys:
+            raise ValueError(f"--set {service}.{key}={value}: {service} has no setting {key!r} "
+                             f"(`deixis service {service} --help` lists them)")
+    try:
+        replace(cls.config_cls(), **values)
+    except ConfigError as e:
+        raise ValueError(f"--set {service}: {e}") from None
+
+
+def _angle(text: str, flag: str = "angle") -> float:
+    """A float, or an expression of pi such as -2pi/3 or -pi/6; ValueError naming `flag` otherwise."""
+    try:
+        return _parse_angle(text)
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(f"{flag}: {text!r} is not an angle (radians, e.g. -2.09, -2pi/3 or -pi/6)") from None
+
+
+def _parse_angle(text: str) -> float:
     t = text.replace(" ", "").replace("π", "pi")
     if "pi" in t:
         num, _, den = t.partition("/")
@@ -74,7 +109,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         return 2
     try:
         settings = parse_settings(args.set)
-        ball, point = _angle(args.ball_angle), _angle(args.point_angle)
+        ball, point = _angle(args.ball_angle, "--ball-angle"), _angle(args.point_angle, "--point-angle")
     except ValueError as e:
         sys.stderr.write(f"deixis experiment: {e}\n")
         return 2

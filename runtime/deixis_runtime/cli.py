@@ -7,6 +7,7 @@ import json
 import logging
 import os
 import sys
+from pathlib import Path
 from typing import Any
 
 from . import registry
@@ -122,7 +123,11 @@ def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
         sys.stderr.write(f"deixis bench: {e.args[0]}\n")
         return 2
     logging.basicConfig(level=logging.WARNING)
-    result: dict[str, Any] = fn(rest)
+    try:
+        result: dict[str, Any] = fn(rest)
+    except (ValueError, ConfigError) as e:  # a bad option of the bench (e.g. --set with an unknown key)
+        sys.stderr.write(f"deixis bench {args.name}: {e}\n")
+        return 2
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -207,12 +212,31 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     return p
 
 
+def prepare_outputs(args: argparse.Namespace) -> str | None:
+    """Make the folders that `--out` (a folder) and `--plot` (a file) will write into, before any work runs;
+    the one-line reason when one cannot be made (a run must not end in a traceback after its trials)."""
+    for attr, is_folder in (("out", True), ("plot", False)):
+        value = getattr(args, attr, None)
+        if not isinstance(value, str) or not value:
+            continue
+        folder = Path(value) if is_folder else Path(value).parent
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            return f"--{attr} {value}: cannot make the folder {folder}: {e.strerror or e}"
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Run as the program (argv None), `router` and `service` end through exit_now."""
     as_program = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     p = parser(with_plugins=not argv or argv[0] not in BUILTIN)
     args, rest = p.parse_known_args(argv)
+    problem = prepare_outputs(args)
+    if problem:
+        sys.stderr.write(f"deixis {args.command}: {problem}\n")
+        return 2
     if getattr(args, "passthrough", False):
         rc = int(args.func(args, rest) or 0)
     else:

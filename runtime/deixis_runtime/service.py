@@ -144,7 +144,11 @@ class Service:
             stop = svc.stopping
             for sig in (signal.SIGTERM, signal.SIGINT):
                 signal.signal(sig, lambda *_: stop.set())
-            svc._begin()
+            try:
+                svc._begin()
+            except OSError as e:  # a port already in use, a missing file: it would fail the same way again
+                svc.log.error("%s cannot start: %s", cls.name, e)
+                return 2
             svc._run_guarded()
             return 1 if svc.failed else 0
         finally:
