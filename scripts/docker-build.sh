@@ -59,9 +59,12 @@ if [ -n "$cert" ] && [ -f "$cert" ]; then
 fi
 
 start=$(date +%s)
-docker build -t "$image" "$@" . 2>&1 | grep -v -e '^DEPRECATED' -e 'legacy builder' -e 'buildx component' \
-  -e 'Install the buildx' -e 'docs.docker.com/go/buildx' || true
+# the legacy builder's deprecation notice (a CLI without buildx) is noise here; the build's status is docker's
+set +e
+docker build -t "$image" "$@" . 2>&1 | grep --line-buffered -v -e '^DEPRECATED' -e 'legacy builder' \
+  -e 'buildx component' -e 'Install the buildx' -e 'docs.docker.com/go/buildx'
 status=${PIPESTATUS[0]}
+set -e
 rm -rf "$stage"
 [ "$status" = 0 ] || { echo "docker-build: docker build failed ($status)" >&2; exit "$status"; }
 size=$(docker image inspect -f '{{.Size}}' "$image" | awk '{printf "%.0f MB", $1/1e6}')
