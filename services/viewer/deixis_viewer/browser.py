@@ -42,7 +42,8 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
     import websockets
 
     ids = itertools.count(1)
-    console: deque[str] = deque(maxlen=2000)  # Rerun logs a lot over a long session
+    head: list[str] = []  # the app's start-up lines, then only the newest: Rerun logs a lot over a long session
+    console: deque[str] = deque(maxlen=2000)
     async with websockets.connect(ws_url, max_size=64 * 2**20, ping_interval=None) as ws:
 
         async def call(method: str, **params) -> dict:
@@ -51,7 +52,8 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
             while True:
                 msg = json.loads(await ws.recv())
                 if msg.get("method") == "Runtime.consoleAPICalled":
-                    console.append(" ".join(str(a.get("value", "")) for a in msg["params"]["args"]))
+                    line = " ".join(str(a.get("value", "")) for a in msg["params"]["args"])
+                    (head if len(head) < 500 else console).append(line)
                 if msg.get("id") == my_id:
                     return msg.get("result", {})
 
@@ -66,7 +68,7 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
             if ready is not None or done:
                 png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
                 if done or (ready is not None and ready(png)):
-                    return png, list(console)
+                    return png, head + list(console)
                 await asyncio.sleep(every_s)
 
 

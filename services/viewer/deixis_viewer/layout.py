@@ -25,6 +25,14 @@ def _hex(rgb: tuple[int, int, int]) -> str:
     return "#" + "".join(f"{c:02x}" for c in rgb)
 
 
+def _recent(seconds: float = 10.0) -> list[rrb.VisibleTimeRange]:
+    """The last `seconds` before the time cursor, on the live and the trial clocks: a plot over the whole history
+    costs the browser more every minute (the page fell minutes behind with it)."""
+    start = rrb.TimeRangeBoundary.cursor_relative(seconds=-seconds)
+    end = rrb.TimeRangeBoundary.cursor_relative()
+    return [rrb.VisibleTimeRange(t, start=start, end=end) for t in ("log_time", "sim_time")]
+
+
 def blueprint(width: int = 320, height: int = 240) -> rrb.Blueprint:
     x0, y0 = (width - FOVEA_PX) / 2, (height - FOVEA_PX) / 2
     fovea = rrb.VisualBounds2D(x_range=[x0 - 4, x0 + FOVEA_PX + 4], y_range=[y0 - 4, y0 + FOVEA_PX + 4])
@@ -38,9 +46,10 @@ def blueprint(width: int = 320, height: int = 240) -> rrb.Blueprint:
             rrb.Grid(*fields, grid_columns=2, name=LEGEND),
             rrb.Vertical(
                 rrb.Spatial2DView(origin="fields/now", name="fields now: u(x), x in rad, line at u = 0"),
-                rrb.TimeSeriesView(origin="nodes", name="nodes r, x, g"),
+                rrb.TimeSeriesView(origin="nodes", name="nodes r, x, g", time_ranges=_recent()),
                 rrb.TimeSeriesView(origin="angles", name=f"angles (rad): object {_hex(OBJECT_RGB)}, edge "
-                                                         f"{_hex(EDGE_RGB)}, flow {_hex(FLOW_RGB)}, saccade"),
+                                                         f"{_hex(EDGE_RGB)}, flow {_hex(FLOW_RGB)}, saccade",
+                                   time_ranges=_recent()),
                 rrb.TextLogView(origin="events", name="saccades, trials"),
                 row_shares=[3, 2, 2, 1.5],
             ),

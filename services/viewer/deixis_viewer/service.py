@@ -242,7 +242,8 @@ class ViewerService(Service):
             self.marks[OBJECT_RGB] = o.angle_rad
             self.rec.log("camera/objects", rr.Points2D([ob.px for ob in m.objects], radii=7, colors=[OBJECT_RGB],
                                                        labels=[ob.name for ob in m.objects]))
-            self.rec.log("angles/object", rr.Scalars(o.angle_rad))
+            if self._due("angles/object", m, self.config.scalars_rate_hz):
+                self.rec.log("angles/object", rr.Scalars(o.angle_rad))
         else:
             self.marks[OBJECT_RGB] = None
             self.rec.log("camera/objects", rr.Clear(recursive=False))
@@ -257,7 +258,8 @@ class ViewerService(Service):
                 origin, vec = angle_arrow(angle, w, h, 90)
                 self.rec.log(f"camera/pointing/{name}", rr.Arrows2D(origins=[origin], vectors=[vec], colors=[colour],
                                                                     radii=1.5, labels=[f"{name}-NN"]))
-                self.rec.log(f"angles/{name}", rr.Scalars(angle))
+                if self._due(f"angles/{name}", m, self.config.scalars_rate_hz):
+                    self.rec.log(f"angles/{name}", rr.Scalars(angle))
             else:
                 self.rec.log(f"camera/pointing/{name}", rr.Clear(recursive=False))
 
@@ -284,8 +286,9 @@ class ViewerService(Service):
                     radii=0.8, labels=[name]))
             if redraw:
                 self.rec.log(f"fields/{name}/spacetime/image", self._picture(hist.image()[:, ::2], 92))
-        for name, value in m.nodes.items():
-            self.rec.log(f"nodes/{name}", rr.Scalars(value))
+        if self._due("nodes", m, self.config.scalars_rate_hz):
+            for name, value in m.nodes.items():
+                self.rec.log(f"nodes/{name}", rr.Scalars(value))
 
     def _saccade(self, m: SaccadeCommand) -> None:
         self._time(m, m.onset_step)
@@ -303,6 +306,8 @@ class ViewerService(Service):
                                                   labels=["eyes go here"], show_labels=True))
 
     def _gaze(self, m: EyeState) -> None:
+        if not self._due("gaze", m, self.config.scalars_rate_hz):
+            return
         self._time(m)
         self.rec.log("gaze/pan", rr.Scalars(m.pan_rad))
         self.rec.log("gaze/tilt", rr.Scalars(m.tilt_rad))
@@ -314,6 +319,8 @@ class ViewerService(Service):
             self._time(m)
             self.rec.log("events", rr.TextLog(f"scenario {self.scenario}: {m.scenario}"))
         self.scenario = self.scenarios[m.scenario]
+        if not self._due("truth", m, self.config.scalars_rate_hz):
+            return
         self._time(m)
         self.rec.log("truth/ball_angle", rr.Scalars(m.ball_angle_rad))
         if m.pointed_angle_rad is not None:

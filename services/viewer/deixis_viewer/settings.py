@@ -19,7 +19,7 @@ class ViewerConfig(ServiceConfig):
     bind_ip: str = field(default="127.0.0.1", metadata={
         "help": "address the gRPC data port binds (0.0.0.0: every interface, as in a container)"})
     web_port: int = field(default=9090, metadata={"help": "web viewer port (the page)"})
-    memory_limit: str = field(default="128MiB", metadata={
+    memory_limit: str = field(default="64MiB", metadata={
         "help": "gRPC server's buffer for late viewers (oldest dropped first; bounds this process's memory)"})
     connect_url: str | None = field(default=None, metadata={"help": "log into this Rerun server instead"})
     save_path: str | None = field(default=None, metadata={"help": "also write an .rrd file here"})
@@ -29,6 +29,8 @@ class ViewerConfig(ServiceConfig):
     now_rate_hz: float = field(default=5.0, metadata={"help": "'fields now' plots per second of sim time"})
     spacetime_rate_hz: float = field(default=2.0, metadata={
         "help": "redraws of each space x time picture per second of sim time"})
+    scalars_rate_hz: float = field(default=10.0, metadata={
+        "help": "nodes, angles, eye state and truth samples per second of sim time"})
     history_rows: int = field(default=180, metadata={
         "help": "rows (activation snapshots) of each space x time picture: 180 at 30 fps is 6 s, 3 trials"})
     jpeg: bool = field(default=False, metadata={
@@ -42,7 +44,7 @@ class ViewerConfig(ServiceConfig):
         for name in ("grpc_port", "web_port"):
             if not 0 < getattr(self, name) < 65536:
                 raise ValueError(f"{name} must be a TCP port, got {getattr(self, name)}")
-        for name in ("camera_rate_hz", "features_rate_hz", "now_rate_hz", "spacetime_rate_hz"):
+        for name in ("camera_rate_hz", "features_rate_hz", "now_rate_hz", "spacetime_rate_hz", "scalars_rate_hz"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0")
         if self.history_rows < 1:
