@@ -1,6 +1,6 @@
 """deixis' wire contract: message types, key expressions, msgpack codec. Depends on msgspec only."""
 
-from .base import Message, Stamp
+from .base import Message, Stamp, new_run_id
 from .codec import DecodeError, decode, encode, encoding_of
 from .messages import (
     EDGE_FEATURES,
@@ -18,6 +18,7 @@ from .messages import (
     SceneTruth,
     StepAck,
 )
+from .params import ParamsReply, ParamsRequest
 from .topics import (
     ACK,
     ACTIVATION,
@@ -61,6 +62,8 @@ __all__ = [
     "FlowFeatures",
     "Message",
     "Objects",
+    "ParamsReply",
+    "ParamsRequest",
     "PointingEstimate",
     "SaccadeCommand",
     "SceneTruth",
@@ -71,5 +74,6 @@ __all__ = [
     "decode",
     "encode",
     "encoding_of",
+    "new_run_id",
     "params_key",
 ]

@@ -21,6 +21,7 @@ import msgspec
 
 from .codec import encoding_of
 from .messages import ENCODINGS, FLOW_FEATURES
+from .params import ParamsReply, ParamsRequest
 from .topics import DEFAULT_PREFIX, TOPICS
 
 RULES = {
@@ -50,7 +51,7 @@ def _tighten(name: str, d: dict[str, Any], version: int | None) -> None:
 
 
 def schema() -> dict[str, Any]:
-    types = sorted({t.type for t in TOPICS.values()}, key=lambda c: c.__name__)
+    types = sorted({t.type for t in TOPICS.values()} | {ParamsRequest, ParamsReply}, key=lambda c: c.__name__)
     (_, components) = msgspec.json.schema_components(types, ref_template="#/$defs/{name}")
     versions = {t.__name__: t.VERSION for t in types}
     for name, d in components.items():
@@ -69,6 +70,12 @@ def schema() -> dict[str, Any]:
                 "doc": t.doc,
             }
             for suffix, t in sorted(TOPICS.items())
+        },
+        "x-queryables": {
+            f"{DEFAULT_PREFIX}/<service>/params": {
+                "request": "ParamsRequest", "reply": "ParamsReply", "answered_by": "every service",
+                "doc": "read a service's parameters; `set` changes live ones, all or none (an empty map reads)",
+            },
         },
         "x-channels": dict(ENCODINGS),
         "$defs": components,

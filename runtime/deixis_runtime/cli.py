@@ -82,6 +82,37 @@ def _cmd_status(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_params(args: argparse.Namespace) -> int:
+    from deixis_proto import params_key
+
+    from .bus import Bus
+    from .params_service import params_request, parse_value
+
+    changes = {}
+    for item in args.set:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            sys.stderr.write(f"deixis params: {item!r} is not NAME=VALUE\n")
+            return 2
+        changes[name] = parse_value(value)
+    try:
+        cfg = BusConfig(connect=tuple(args.connect.split(",")), connect_timeout_s=args.timeout_s,
+                        prefix=args.prefix, secure=args.secure, certs_dir=args.certs, identity=args.identity)
+        with Bus.open(cfg, "params") as bus:
+            replies = bus.query(params_key(args.service, args.prefix), params_request(changes), args.timeout_s)
+    except ValueError as e:
+        sys.stderr.write(f"deixis params: --connect: {e}\n")
+        return 2
+    except (BusUnreachable, ConfigError, CertsError) as e:
+        sys.stderr.write(f"deixis params: {e}\n")
+        return 3
+    if not replies:
+        sys.stderr.write(f"deixis params: no service {args.service!r} answered (is it running?)\n")
+        return 3
+    print(json.dumps(replies[0], indent=2))
+    return 1 if replies[0].get("error") else 0
+
+
 def _cmd_certs(args: argparse.Namespace) -> int:
     from .access import describe
     from .certs import make_certs
@@ -136,7 +167,7 @@ def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
     return 0
 
 
-BUILTIN = ("router", "up", "status", "certs", "service", "bench")
+BUILTIN = ("router", "up", "status", "params", "certs", "service", "bench")
 LONG_RUNNING = ("router", "service")  # processes that end with exit_now once their session is closed
 
 
@@ -182,6 +213,17 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     s.add_argument("--certs", default="certs", help="folder of `deixis certs`")
     s.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
     s.set_defaults(func=_cmd_status)
+
+    pa = sub.add_parser("params", help="read a running service's parameters, or set its live ones")
+    pa.add_argument("service")
+    pa.add_argument("set", nargs="*", metavar="NAME=VALUE", help="live parameters to set, all at once")
+    pa.add_argument("--connect", default=DEFAULT_ENDPOINT)
+    pa.add_argument("--prefix", default="deixis")
+    pa.add_argument("--timeout-s", type=float, default=2.0)
+    pa.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
+    pa.add_argument("--certs", default="certs", help="folder of `deixis certs`")
+    pa.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
+    pa.set_defaults(func=_cmd_params)
 
     c = sub.add_parser("certs", help="make a CA and a certificate per service identity and the operator")
     c.add_argument("--out", default="certs", help="folder to write (kept out of git)")

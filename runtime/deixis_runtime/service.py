@@ -3,8 +3,10 @@
 A subclass declares `name`, `config_cls`, and implements `setup()` (declare publishers and subscribers) and, if
 it has a loop, `run()` (return once `self.stopping` is set). The base gives it a liveliness token
 `<prefix>/alive/<name>`, an info queryable `<prefix>/info/<name>` (host, pid, since, counters) for
-`deixis status`, a thread for in-process use (`start` / `stop`), and a foreground `main` whose SIGTERM / SIGINT
-only set the stop event, so the session is always closed in `finally` (the Zenoh exit hang never bites).
+`deixis status`, a params queryable `<prefix>/<name>/params` (proto's ParamsRequest / ParamsReply: its settings,
+or its live parameters where `live_params` / `set_params` say so), a thread for in-process use (`start` /
+`stop`), and a foreground `main` whose SIGTERM / SIGINT only set the stop event, so the session is always closed
+in `finally`; run as a program it then ends through process_exit.exit_now (the Zenoh exit hang never bites).
 """
 
 from __future__ import annotations
@@ -18,10 +20,13 @@ import threading
 import time
 from typing import Any, ClassVar
 
+from deixis_proto import params_key
+
 from .bus import Bus
 from .certs import CertsError
 from .config import ConfigError, ServiceConfig, load_config
 from .logsetup import setup_logging
+from .params_service import params_handler, settings_of
 from .router_watch import RouterWatch
 from .session import BusUnreachable
 
@@ -54,6 +59,18 @@ class Service:
     def teardown(self) -> None:
         """Release what setup took (the bus closes its own declarations)."""
 
+    def params(self) -> dict[str, Any]:
+        """What the params queryable reports; the default is the service's settings."""
+        return settings_of(self.config)
+
+    def live_params(self) -> tuple[str, ...]:
+        """The names of `params()` that `set_params` can change while running; the default: none."""
+        return ()
+
+    def set_params(self, changes: dict[str, Any]) -> None:
+        """Apply `changes` (names from `live_params`) all at once, or raise ValueError and change nothing."""
+        raise ValueError(f"{self.name} has no live parameters")
+
     def info(self) -> dict[str, Any]:
         """What `deixis status` shows; extend with service-specific figures."""
         return {
@@ -69,6 +86,8 @@ class Service:
         self.setup()
         prefix = self.bus.prefix
         self.bus.queryable(f"{prefix}/info/{self.name}", lambda _req: self.info())
+        key = params_key(self.name, prefix)
+        self.bus.queryable(key, params_handler(self.name, key, self.params, self.live_params, self.set_params))
         self._token = self.bus.session.liveliness().declare_token(f"{prefix}/alive/{self.name}")
         if self.config.bus.mode == "client":
             self._watch = RouterWatch(self.bus.session, self.log).start()

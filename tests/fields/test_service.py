@@ -99,7 +99,7 @@ def test_params_get_and_set_over_the_bus(capsys):
         bus = net.bus("client")
         key = params_key("fields")
         reply = wait_for(lambda: bus.query(key, {}), 5)[0]
-        assert reply["model"] == "paper" and "c_pa" in reply["params"]
+        assert reply["params"]["model"] == "paper" and "c_pa" in reply["params"] and "c_pa" in reply["live"]
         assert main(["fields", "params", "set", "c_pa", "3.25", "--connect", net.endpoint]) == 0
         assert svc.driver.params()["c_pa"] == 3.25
         out = json.loads(capsys.readouterr().out)

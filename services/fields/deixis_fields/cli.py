@@ -146,12 +146,13 @@ def cmd_params(args: argparse.Namespace) -> int:
     from deixis_proto import params_key
     from deixis_runtime.bus import Bus
     from deixis_runtime.config import BusConfig
+    from deixis_runtime.params_service import params_request
     from deixis_runtime.session import BusUnreachable
 
-    request: dict[str, Any] = {}
+    request = params_request()
     if args.params_command == "set":
         try:
-            request = {"set": {args.name: float(args.value)}}
+            request = params_request({args.name: float(args.value)})
         except ValueError:
             sys.stderr.write(f"deixis fields params set: VALUE must be a number, got {args.value!r}\n")
             return 2
@@ -168,7 +169,7 @@ def cmd_params(args: argparse.Namespace) -> int:
         return 3
     reply = replies[0]
     print(json.dumps(reply, indent=2))
-    return 1 if "error" in reply else 0
+    return 1 if reply.get("error") else 0
 
 
 def register(subparsers: Any) -> None:

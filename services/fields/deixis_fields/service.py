@@ -26,7 +26,6 @@ from deixis_proto import (
     FieldActivation,
     SaccadeCommand,
     StepAck,
-    params_key,
 )
 from deixis_runtime import Service, ServiceConfig
 
@@ -119,7 +118,6 @@ class FieldsService(Service):
         self.bus.subscribe(OBJECTS, self._on_input)
         self.bus.subscribe(POINTING, self._on_input)
         self.bus.subscribe(GAZE, self._on_gaze)
-        self.bus.queryable(params_key("fields", self.bus.prefix), self.on_params)
 
     def _on_input(self, msg: Any) -> None:
         self.driver.offer(msg)
@@ -163,23 +161,22 @@ class FieldsService(Service):
                 nodes={k: float(act[k][0]) for k in eng.nodes}))
         self.ack_out.put(StepAck(stamp=out.stamp, service="fields", model_step=out.model_step))
 
-    def on_params(self, request: dict[str, Any]) -> dict[str, Any]:
-        unknown = set(request) - {"set"}
-        if unknown:
-            raise ValueError(f"unknown request key(s) {sorted(unknown)}; send {{}} or {{'set': {{NAME: VALUE}}}}")
-        changes = request.get("set", {})
-        if not isinstance(changes, dict):
-            raise ValueError("'set' must map parameter names to numbers")
+    def params(self) -> dict[str, Any]:
+        """The model's live parameters, and (read-only) which model, trial and step they apply to."""
+        model = self.driver.trial.model
+        return {**self.driver.params(), "model": model.name, "variant": model.variant or "",
+                "trial": self.driver.trial_no, "step": self.driver.trial.step}
+
+    def live_params(self) -> tuple[str, ...]:
+        """Every model parameter: kernels and patterns recompile, the state is kept."""
+        return tuple(self.driver.params())
+
+    def set_params(self, changes: dict[str, Any]) -> None:
         for name, value in changes.items():
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"{name}: value must be a number, got {value!r}")
-        self.driver.set_params(changes)
-        if changes:
-            self.log.info("parameters changed live: %s", changes)
-        model = self.driver.trial.model
-        return {"model": model.name, "variant": model.variant or "", "trial": self.driver.trial_no,
-                "step": self.driver.trial.step, "params": self.driver.params(), "changed": changes,
-                "live": "every parameter; kernels and patterns recompile, the state is kept"}
+        self.driver.set_params(changes)  # validated and atomic: a refused set changes nothing
+        self.log.info("parameters changed live: %s", changes)
 
     def info(self) -> dict[str, Any]:
         base = super().info()

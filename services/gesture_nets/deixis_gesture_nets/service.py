@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from deixis_proto import EDGES, FLOW, POINTING, EdgeFeatures, FlowFeatures, PointingEstimate, params_key
+from deixis_proto import EDGES, FLOW, POINTING, EdgeFeatures, FlowFeatures, PointingEstimate
 from deixis_runtime import Service, ServiceConfig
 
 from .pairing import Pair, Pairer
@@ -80,7 +80,6 @@ class GestureNetsService(Service):
         self.out = self.bus.publisher(POINTING)
         self.bus.subscribe(EDGES, self.on_edges)
         self.bus.subscribe(FLOW, self.on_flow)
-        self.bus.queryable(params_key(self.name, self.bus.prefix), self.on_params)
         self.log.info("weights %s, thresholds %s", cfg.weights_dir or "shipped", self.pointer.thresholds)
 
     def _saw(self, stamp: Any) -> None:
@@ -100,18 +99,21 @@ class GestureNetsService(Service):
         for pair in self.pairer.add_flow(msg.stamp.key, msg, time.monotonic()):
             self.ready.put(pair)
 
-    def on_params(self, request: dict[str, Any]) -> dict[str, Any]:
-        """Read the thresholds; a request naming one sets it (a finite number >= 0)."""
+    def params(self) -> dict[str, Any]:
         t = self.pointer.thresholds
-        values = {"edge_min_strength": t.edge_min_strength, "flow_min_strength": t.flow_min_strength}
-        for key, value in request.items():
-            if key not in values:
-                raise ValueError(f"unknown parameter {key!r}; known: {sorted(values)}")
+        return {"edge_min_strength": t.edge_min_strength, "flow_min_strength": t.flow_min_strength}
+
+    def live_params(self) -> tuple[str, ...]:
+        return ("edge_min_strength", "flow_min_strength")
+
+    def set_params(self, changes: dict[str, Any]) -> None:
+        """Set the thresholds (each a finite number >= 0), both or neither."""
+        values = self.params()
+        for key, value in changes.items():
             if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value) or value < 0:
                 raise ValueError(f"{key} must be a finite number >= 0, got {value!r}")
             values[key] = float(value)
         self.pointer.thresholds = Thresholds(**values)
-        return {**values, "answered": self.answered, "edges_only": self.pairer.edges_only}
 
     def info(self) -> dict[str, Any]:
         """`deixis status`: frames answered, answered without flow, halves dropped (unpaired, of an older
