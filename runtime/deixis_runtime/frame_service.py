@@ -1,9 +1,14 @@
 """The base of every stage that answers camera frames: newest-only intake, rejection and fault handling.
 
 Why a base: perception and features (and any stage a user adds) share the same loop: take the newest frame,
-turn it into an RGB array the stage accepts, answer it, and when the frame does not fit (size, encoding) count
-it, log it rate-limited and go on; when answering raises, count it, log it and go on. A subclass says what it
-accepts (`accepts`) and answers one frame (`answer`).
+turn it into an RGB array the stage accepts, answer it, and when the frame does not fit count it, log it
+rate-limited and go on; when answering raises, count it, log it and go on. A subclass says what it accepts
+(`accepts`) and answers one frame (`answer`).
+
+Every frame the contract allows is answered: a frame of another size but the same aspect ratio as the stage's
+working size is resized to it (`self.frame_scale` says by how much, for stages that report pixels); a mono8
+frame goes to `answer_colourless`, where a stage that needs colour answers an explicit "nothing". Only a frame
+of another aspect ratio is rejected (the contract says so): resizing it would bend every angle.
 """
 
 from __future__ import annotations
@@ -29,6 +34,11 @@ class FrameService(Service):
         """Publish this stage's answer to one accepted frame, stamped with `frame.stamp`."""
         raise NotImplementedError
 
+    def answer_colourless(self, frame: CameraFrame) -> bool:
+        """A mono8 frame that `accepts` does not list: answer it without colour and return True, or return
+        False to reject it (the default)."""
+        return False
+
     def on_skip(self, frame: CameraFrame) -> None:
         """Called when a frame was rejected or failed (e.g. to forget state that assumed a continuous stream)."""
 
@@ -37,6 +47,9 @@ class FrameService(Service):
         self.camera_key = self.bus.key(CAMERA)
         self.processed = 0
         self.rejected = 0
+        self.resized = 0
+        self.colourless = 0
+        self.frame_scale = 1.0
 
     def run(self) -> None:
         while not self.stopping.is_set():
@@ -48,13 +61,20 @@ class FrameService(Service):
         """Answer one frame, or count and log why not; never raises."""
         width, height, encodings = self.accepts()
         try:
-            rgb = frame_to_rgb(frame, width, height, encodings)
+            if frame.encoding == "mono8" and "mono8" not in encodings:
+                frame_to_rgb(frame, None, None, ("mono8",))  # its bytes must still fit its size
+                if self.answer_colourless(frame):
+                    self.colourless += 1
+                    return
+            rgb = fit(frame_to_rgb(frame, None, None, encodings), frame, width, height)
         except FrameRejected as e:
             self.rejected += 1
             self.bus.counters.add(self.camera_key, "rejected")
             self.bus.rejections.warning(f"{self.camera_key}:{e.reason}", f"rejected: {e}")
             self.on_skip(frame)
             return
+        self.frame_scale = rgb.shape[1] / frame.width
+        self.resized += self.frame_scale != 1.0
         try:
             self.answer(frame, rgb)
             self.processed += 1
@@ -64,4 +84,21 @@ class FrameService(Service):
             self.on_skip(frame)
 
     def info(self) -> dict[str, Any]:
-        return {**super().info(), "frames_processed": self.processed, "frames_rejected": self.rejected}
+        return {**super().info(), "frames_processed": self.processed, "frames_rejected": self.rejected,
+                "frames_resized": self.resized, "frames_colourless": self.colourless}
+
+
+def fit(rgb: np.ndarray, frame: CameraFrame, width: int | None, height: int | None) -> np.ndarray:
+    """`rgb` at width x height: as it is when it has that size (or no size is asked), resized when its aspect
+    ratio is the same (within 1 %), else FrameRejected("size")."""
+    h, w = rgb.shape[:2]
+    width, height = width or w, height or h
+    if (w, h) == (width, height):
+        return rgb
+    if abs(w * height - h * width) > 0.01 * w * height:
+        raise FrameRejected("size", f"frame {frame.stamp.seq}: size {w}x{h} px has another aspect ratio than "
+                            f"{width}x{height} (frames of the same aspect ratio are resized; others are rejected)")
+    import cv2
+
+    interpolation = cv2.INTER_AREA if w > width else cv2.INTER_LINEAR
+    return cv2.resize(np.ascontiguousarray(rgb), (width, height), interpolation=interpolation)

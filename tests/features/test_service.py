@@ -1,5 +1,6 @@
 """The features service on a real loopback Zenoh router: one EDGES and one FLOW per frame, same stamp; 'no flow'
-first and after a gap; frames of the wrong size or encoding rejected, counted, and the service goes on."""
+first and after a gap; frames of another size (same aspect ratio) resized and answered, mono8 answered, frames of
+another aspect ratio rejected, counted, and the service goes on."""
 
 from __future__ import annotations
 
@@ -60,11 +61,11 @@ def test_edges_and_flow_per_frame(caplog) -> None:
             routed(pub, svc)
             for seq in (0, 1, 2, 4):
                 send(pub, rgb_to_frame(frames[seq], stamp(seq)), [edges, flow], svc)
-            # a frame of the wrong size and one of the wrong encoding: no answer, counted, logged
-            pub.put(rgb_to_frame(cv2.resize(frames[4], (640, 480)), stamp(5)))
-            wait_for(lambda: svc.rejected == 1, what="the 640x480 frame rejected")
-            pub.put(rgb_to_frame(frames[4], stamp(5), encoding="mono8"))
-            wait_for(lambda: svc.rejected == 2, what="the mono8 frame rejected")
+            # frames of another aspect ratio: no answer, counted, logged
+            pub.put(rgb_to_frame(cv2.resize(frames[4], (320, 200)), stamp(5)))
+            wait_for(lambda: svc.rejected == 1, what="the 320x200 frame rejected")
+            pub.put(rgb_to_frame(cv2.resize(frames[4], (400, 240)), stamp(5)))
+            wait_for(lambda: svc.rejected == 2, what="the 400x240 frame rejected")
             net.buses[0].session.put(net.buses[0].key(CAMERA), b"\x93not a frame")
             wait_for(lambda: svc.bus.counters.get(svc.camera_key, "rejected") == 3, what="junk rejected")
             for seq in (6, 7):
@@ -86,7 +87,27 @@ def test_edges_and_flow_per_frame(caplog) -> None:
     assert rightward[:, 0].max() > 0.8 * 3 / p.search_radius_px and rightward[:, 4].max() == 0.0  # 3 px right
     assert info["frames_processed"] == 6 and info["frames_rejected"] == 2
     text = caplog.text
-    assert "size 640x480 px, expected 320x240" in text and "encoding 'mono8' is not accepted" in text
+    assert "size 320x200 px has another aspect ratio than 320x240" in text  # (the second: rate-limited)
+
+
+def test_a_640x480_frame_and_a_mono8_frame_are_answered() -> None:
+    img = frame_at(100)
+    with loopback() as net:
+        edges = Recorder(net.bus("rec"), EDGES)
+        flow = Recorder(net.bus("rec2"), FLOW)
+        pub = net.bus("cam").publisher(CAMERA)
+        with running(FeaturesService, net.bus("features")) as svc:
+            routed(pub, svc)
+            send(pub, rgb_to_frame(cv2.resize(img, (640, 480), interpolation=cv2.INTER_NEAREST), stamp(0)),
+                 [edges, flow], svc)
+            send(pub, rgb_to_frame(img, stamp(1), encoding="mono8"), [edges, flow], svc)
+            info = svc.info()
+    p = FeatureParams()
+    np.testing.assert_allclose(edges.messages[0].values, edge_features(img, p), atol=0.05)
+    grey = np.repeat(np.clip(np.rint(img @ np.array([0.299, 0.587, 0.114])), 0, 255).astype(np.uint8)[:, :, None],
+                     3, axis=2)
+    np.testing.assert_allclose(edges.messages[1].values, edge_features(grey, p), atol=1e-6)
+    assert info["frames_resized"] == 1 and info["frames_rejected"] == 0 and info["frames_processed"] == 2
 
 
 def test_config_is_checked() -> None:

@@ -50,15 +50,16 @@ def test_objects_per_frame(caplog) -> None:
             wait_for(lambda: pub.matched and svc.out.matched, 10, what="routes")
             send(table((80, 200)), 0)
             send(table(None), 1)
-            pub.put(rgb_to_frame(table((80, 200)), Stamp(seq=2, sim_time_s=0.1), encoding="mono8"))
-            wait_for(lambda: svc.rejected == 1, what="mono8 rejected")
-            pub.put(rgb_to_frame(np.zeros((120, 160, 3), np.uint8), Stamp(seq=3, sim_time_s=0.1)))
-            wait_for(lambda: svc.rejected == 2, what="160x120 rejected")
+            send(table((80, 200)), 2, encoding="mono8")  # no colour: answered with "nothing seen"
+            pub.put(rgb_to_frame(np.zeros((100, 160, 3), np.uint8), Stamp(seq=3, sim_time_s=0.1)))
+            wait_for(lambda: svc.rejected == 1, what="160x100 rejected")
+            pub.put(rgb_to_frame(np.zeros((100, 160, 3), np.uint8), Stamp(seq=3, sim_time_s=0.1)))
+            wait_for(lambda: svc.rejected == 2, what="160x100 rejected again")
             send(table((250, 100)), 4, encoding="bgr8")
         assert not svc.failed
 
     seen = {m.stamp.seq: m.objects for m in rec.messages}
-    assert sorted(seen) == [0, 1, 4]
+    assert sorted(seen) == [0, 1, 2, 4] and seen[2] == []
     (ball,) = seen[0]
     assert ball.name == "ball" and not ball.above_midline
     assert abs(ball.angle_rad - math.atan2(119.5 - 200, 80 - 159.5)) < 0.01
@@ -66,7 +67,33 @@ def test_objects_per_frame(caplog) -> None:
     (high,) = seen[4]
     assert high.above_midline and high.angle_rad > 0
     assert svc.bus.counters.get(svc.camera_key, "rejected") == 2
-    assert "encoding 'mono8' is not accepted" in caplog.text and "size 160x120 px" in caplog.text
+    assert "mono8 has no colour" in caplog.text and "size 160x100 px has another aspect ratio" in caplog.text
+
+
+def test_a_640x480_frame_is_answered_in_its_own_pixels() -> None:
+    big = cv2.resize(table((80, 200)), (640, 480), interpolation=cv2.INTER_NEAREST)
+    with loopback() as net:
+        rec = Recorder(net.bus("rec"), OBJECTS)
+        pub = net.bus("cam").publisher(CAMERA)
+        with running(PerceptionService, net.bus("perception")) as svc:
+            wait_for(lambda: pub.matched and svc.out.matched, 10, what="routes")
+            f = rgb_to_frame(big, Stamp(seq=0, sim_time_s=0.0))
+            for _ in range(10):
+                pub.put(f)
+                if _answered(rec, 2.0):
+                    break
+    (ball,) = rec.messages[0].objects
+    assert abs(ball.px[0] - 160) < 3 and abs(ball.px[1] - 400) < 3  # the 640x480 frame's pixels
+    assert abs(ball.angle_rad - math.atan2(239.5 - 400, 160 - 319.5)) < 0.02
+    assert svc.info()["frames_resized"] == 1
+
+
+def _answered(rec: Recorder, timeout_s: float) -> bool:
+    try:
+        wait_for(lambda: rec.messages, timeout_s, what="an answer")
+        return True
+    except TimeoutError:
+        return False
 
 
 def test_config_is_checked() -> None:

@@ -31,9 +31,10 @@ _D = FeatureParams()
 class FeaturesConfig(ServiceConfig):
     """The frames accepted and the feature parameters (see deixis_features.params.FeatureParams)."""
 
-    width_px: int = field(default=320, metadata={"help": "frame width accepted; other sizes are rejected"})
-    height_px: int = field(default=240, metadata={"help": "frame height accepted; other sizes are rejected"})
-    encodings: tuple[str, ...] = field(default=("rgb8", "bgr8"), metadata={"help": "frame encodings accepted"})
+    width_px: int = field(default=320, metadata={"help": "working width; same-aspect frames are resized"})
+    height_px: int = field(default=240, metadata={"help": "working height; other aspect ratios are rejected"})
+    encodings: tuple[str, ...] = field(default=("rgb8", "bgr8", "mono8"),
+                                       metadata={"help": "frame encodings accepted (edges and flow are grey)"})
     fovea_px: int = field(default=_D.fovea_px, metadata={"help": "side of the central fovea, 7 receptive fields"})
     rf_px: int = field(default=_D.rf_px, metadata={"help": "side of a receptive field"})
     blur_sigma_px: float = field(default=_D.blur_sigma_px, metadata={"help": "Gaussian blur before Sobel"})

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import msgspec
 import numpy as np
 
 from deixis_proto import OBJECTS, CameraFrame, Objects
@@ -26,8 +27,8 @@ _D = PerceptionParams()
 class PerceptionConfig(ServiceConfig):
     """The frames accepted and the objects to find (see deixis_perception.detector.PerceptionParams)."""
 
-    width_px: int = field(default=320, metadata={"help": "frame width accepted; 0 accepts any width"})
-    height_px: int = field(default=240, metadata={"help": "frame height accepted; 0 accepts any height"})
+    width_px: int = field(default=320, metadata={"help": "working width (same-aspect frames resized); 0: any"})
+    height_px: int = field(default=240, metadata={"help": "working height (see width_px); 0: any height"})
     encodings: tuple[str, ...] = field(default=("rgb8", "bgr8"), metadata={"help": "colour encodings accepted"})
     objects: tuple[str, ...] = field(
         default=_D.objects, metadata={"help": "objects as name:hLO-HI:sLO-HI:vLO-HI (OpenCV HSV, hue 0..179)"}
@@ -69,5 +70,18 @@ class PerceptionService(FrameService):
         return cfg.width_px or None, cfg.height_px or None, cfg.encodings
 
     def answer(self, frame: CameraFrame, rgb: np.ndarray) -> None:
-        """The objects seen in one frame (an empty list: nothing seen)."""
-        self.out.put(Objects(stamp=frame.stamp, objects=detect_objects(rgb, self.params)))
+        """The objects seen in one frame (an empty list: nothing seen), in the frame's own pixels."""
+        objects = detect_objects(rgb, self.params)
+        if self.frame_scale != 1.0:  # seen at the working size: back to the frame's pixels
+            k = 1.0 / self.frame_scale
+            objects = [msgspec.structs.replace(
+                o, px=(o.px[0] * k, o.px[1] * k), area_px=o.area_px * k * k,
+                distance_px=None if o.distance_px is None else o.distance_px * k) for o in objects]
+        self.out.put(Objects(stamp=frame.stamp, objects=objects))
+
+    def answer_colourless(self, frame: CameraFrame) -> bool:
+        """A mono8 frame: the colour the objects are found by is not there, so the answer is "nothing seen"."""
+        self.bus.rejections.warning(f"{self.camera_key}:mono8", f"frame {frame.stamp.seq}: mono8 has no colour; "
+                                    "answering no objects")
+        self.out.put(Objects(stamp=frame.stamp, objects=[]))
+        return True
