@@ -8,6 +8,7 @@ plain declaration of fields.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from typing import Annotated, ClassVar
 
@@ -32,11 +33,16 @@ class Stamp(msgspec.Struct, frozen=True):
     Why a trial id beside seq: "seq went back to 0" is not a trial boundary a stage can trust (a missed frame 0,
     a reordering, a resend all look like one), so every stage keys its state on (trial, seq) and drops what
     belongs to another trial. A source with one endless stream (a camera) keeps trial 0.
+
+    Why a run id: a source that restarts (robot_sim after a crash, or anew per scenario) counts its trials from
+    0 again, which would look like late messages of an old trial. `run` is a number the source picks anew each
+    time it starts (it seeds nothing); a stage that sees another run starts afresh. 0: the source does not say.
     """
 
     seq: Count
     sim_time_s: SimTime
     trial: Count = 0
+    run: Annotated[int, Meta(ge=0, le=2**63 - 1)] = 0
 
     def __post_init__(self) -> None:
         if self.seq < 0:
@@ -49,8 +55,13 @@ class Stamp(msgspec.Struct, frozen=True):
 
     @property
     def key(self) -> tuple[int, int]:
-        """(trial, seq): the order of frames across trials."""
+        """(trial, seq): the order of frames across the trials of one run."""
         return (self.trial, self.seq)
+
+
+def new_run_id() -> int:
+    """A source's run id: random, never 0 (it identifies a start of the source; it seeds nothing)."""
+    return int.from_bytes(os.urandom(7), "big") | 1
 
 
 class Message(msgspec.Struct, kw_only=True):

@@ -20,8 +20,8 @@ class Clock:
         return self.now
 
 
-def msgs(seq, t=None, gesture=False, trial=0):
-    stamp = Stamp(seq=seq, sim_time_s=seq / 30 if t is None else t, trial=trial)
+def msgs(seq, t=None, gesture=False, trial=0, run=0):
+    stamp = Stamp(seq=seq, sim_time_s=seq / 30 if t is None else t, trial=trial, run=run)
     return (Objects(stamp=stamp, objects=[DetectedObject("cup", 0.0, (0, 0), 5.0),
                                            DetectedObject("ball", BALL, (0, 0), 9.0)]),
             PointingEstimate(stamp=stamp, gesture=gesture, edge_angle_rad=-0.5 if gesture else None))
@@ -118,3 +118,19 @@ def test_a_parameter_set_is_finite_in_range_and_atomic():
         d.offer(m)
     out = d.process(d.ready()[0])
     assert out.model_step == 1000 and all(np.isfinite(v).all() for v in d.trial.activations().values())
+
+
+def test_a_restarted_source_starts_afresh_even_with_the_same_trial_number():
+    d = driver(seed=2)
+    for seq in range(6):
+        for m in msgs(seq, trial=0, run=7):
+            d.offer(m)
+        d.process(d.ready()[0])
+    assert d.trial.step == 167
+    for m in msgs(0, trial=0, run=9):  # robot_sim restarted: trial 0 again, not a late message of trial 0
+        d.offer(m)
+    out = d.process(d.ready()[0])
+    assert out.new_trial and out.model_step == 0 and d.runs == 1 and d.stale_trial == 0
+    for m in msgs(3, trial=0, run=7):  # a straggler of the old run: dropped, counted
+        d.offer(m)
+    assert d.ready() == [] and d.runs == 1 and d.stale_trial == 2

@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from deixis_proto import CAMERA, Stamp
+from deixis_proto import CAMERA, Stamp, new_run_id
 from deixis_runtime import Service, ServiceConfig
 from deixis_runtime.frames import CHANNELS, rgb_to_frame
 
@@ -67,6 +67,7 @@ class CameraService(Service):
         self.source = VideoSource(cfg.source, cfg.width_px, cfg.height_px, cfg.loop)
         self.out = self.bus.publisher(CAMERA)
         self.seq = 0
+        self.run_id = new_run_id()
         self.finished = False
         if not self.source.open():
             if self.source.is_file:
@@ -99,7 +100,8 @@ class CameraService(Service):
                 next_t = time.monotonic()
                 continue
             t_s = self.seq * period if period else time.monotonic() - t0
-            self.out.put(rgb_to_frame(rgb, Stamp(seq=self.seq, sim_time_s=t_s), cfg.camera, cfg.encoding))
+            stamp = Stamp(seq=self.seq, sim_time_s=t_s, run=self.run_id)
+            self.out.put(rgb_to_frame(rgb, stamp, cfg.camera, cfg.encoding))
             self.seq += 1
             if period:
                 next_t += period

@@ -14,7 +14,10 @@ Rules:
 * Trials: frames are keyed on `(stamp.trial, stamp.seq)` and processed in that order. A frame of a later trial
   than the current one resets the model to step 0 at rest with noise `default_rng([seed, stamp.trial])`; an
   input of an earlier trial is dropped and counted (`stale_trial`), never logged line by line. Within a trial
-  a frame whose step does not advance integrates nothing.
+  a frame whose step does not advance integrates nothing. A message of another run of its source
+  (`stamp.run`: robot_sim restarted, its trials counting from 0 again) starts afresh: what is pending of the old
+  run is dropped and the new run's trial begins, even one with the same number; stragglers of a run that is
+  over are dropped and counted like an old trial's.
 * The eyes (eyes.py): inputs are off from a saccade's onset until the eyes have landed, the perception and
   pointing fields are released on landing, and a foveated object drives the fixation node.
 * A jump in sim time of more than `max_gap_steps` between frames is not integrated in full: the model
@@ -91,6 +94,11 @@ class FrameDriver:
         self.foveated_frames = 0
         self.gazes: dict[tuple[int, int], EyeState] = {}  # the robot's eye state per frame, never a pending frame
         self.gaze_known = False
+        self.run: int | None = None  # the source's run id of the trial in progress
+        self.runs = 0
+        self.processed = 0
+        self._fresh_run = False
+        self.retired: set[int] = set()
         self.record = self._new_record()
 
     def _new_record(self) -> InputRecord | None:
@@ -103,6 +111,11 @@ class FrameDriver:
         never makes a frame pending, so a frame that perception skipped does not wait for its timeout."""
         with self.lock:
             key = msg.stamp.key
+            if msg.stamp.run in self.retired:
+                self.stale_trial += 1  # a straggler of a run that is over
+                return
+            if msg.stamp.run != self.run and msg.stamp.run != 0:
+                self._new_run(msg.stamp.run)
             if isinstance(msg, EyeState):
                 self.gaze_known = True
                 if self.last_key is None or key > self.last_key:
@@ -121,6 +134,17 @@ class FrameDriver:
                 p.objects = msg
             else:
                 p.pointing = msg
+
+    def _new_run(self, run: int) -> None:
+        """The source started anew: forget the old run's pending frames and order; its next frame is a trial."""
+        if self.run is not None:
+            self.runs += 1
+            self.retired.add(self.run)
+            self.pending.clear()
+            self.gazes.clear()
+            self.last_key = None
+        self.run = run
+        self._fresh_run = True
 
     def ready(self) -> list[_Pending]:
         """Frames to process now, oldest first: complete ones, or the oldest after its timeout."""
@@ -143,7 +167,10 @@ class FrameDriver:
             if self.last_key is not None and p.stamp.key <= self.last_key:  # overtaken while it waited
                 self.dropped += 1
                 return FrameOutput(p.stamp, self.trial_no, self.trial.step)
-            new_trial = p.stamp.trial != self.trial_no
+            new_trial = p.stamp.trial != self.trial_no or (self._fresh_run and self.last_key is None
+                                                           and self.processed > 0)
+            self._fresh_run = False
+            self.processed += 1
             if new_trial:
                 self._write_record()
                 self.trial_no = p.stamp.trial

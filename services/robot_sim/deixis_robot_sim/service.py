@@ -10,7 +10,8 @@ Clocks. `realtime`: a frame every 1/fps of wall time. `lockstep`: frame N+1 is r
 `lockstep_timeout_s`, frame N is published again (same stamp) and the resend is logged. Saccade commands that
 arrive before the ack of frame N are applied at frame N's sim time, so a lock-step run is deterministic as long
 as the fields service publishes a saccade before its ack of the same frame. A command of another trial
-(stamp.trial != trial) or stamped with a seq later than the last frame sent is stale: dropped before the motor
+(stamp.trial != trial, or another run: stamp.run, a number picked anew at each start) or stamped with a seq
+later than the last frame sent is stale: dropped before the motor
 sees it, counted (`stale_saccades` in info(), `skipped` on the saccade key) and logged at most once per
 period, since a restarted fields service or a burst at a trial boundary can send hundreds.
 
@@ -49,6 +50,7 @@ from deixis_proto import (
     Stamp,
     StepAck,
     decode,
+    new_run_id,
 )
 from deixis_runtime import Service, ServiceConfig
 
@@ -139,6 +141,7 @@ class RobotSimService(Service):
         cfg: RobotSimConfig = self.config  # type: ignore[assignment]
         self.scenario = cfg.load()
         self.trial = 0
+        self.run_id = new_run_id()  # a restarted robot_sim counts trials from 0 again: its run id says so
         self.seq = -1
         self.resends = 0
         self.stale = 0
@@ -186,7 +189,7 @@ class RobotSimService(Service):
         if cfg.ack_service and ack.service != cfg.ack_service:
             return
         with self._ack_cond:
-            if ack.stamp.key == (self.trial, self.seq):
+            if ack.stamp.key == (self.trial, self.seq) and ack.stamp.run in (0, self.run_id):
                 self._acked = ack.stamp.key
                 self._ack_cond.notify_all()
 
@@ -241,7 +244,7 @@ class RobotSimService(Service):
                 sim.advance(1.0 / cfg.fps)
 
     def _publish(self, sim: Simulation, n: int) -> None:
-        stamp = Stamp(n, sim.sim_time_s, self.trial)
+        stamp = Stamp(n, sim.sim_time_s, self.trial, self.run_id)
         img = sim.render()
         self.cam_out.put(CameraFrame(stamp=stamp, width=sim.width, height=sim.height, encoding="rgb8",
                                      data=img.tobytes()))
@@ -277,7 +280,8 @@ class RobotSimService(Service):
                 cmd = self._saccades.get_nowait()
             except queue.Empty:
                 return
-            if not apply or cmd.stamp.trial != self.trial or cmd.stamp.seq > self.seq:
+            if not apply or cmd.stamp.trial != self.trial or cmd.stamp.seq > self.seq or \
+                    cmd.stamp.run not in (0, self.run_id):
                 self._drop_stale(cmd)
                 continue
             wait_s = cfg.objects_wait_s if cfg.clock == "lockstep" else 0.0
