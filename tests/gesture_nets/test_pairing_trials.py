@@ -89,3 +89,21 @@ def test_a_restarted_source_counting_from_trial_0_again_is_followed() -> None:
     assert answered == [(4, 3), (0, 0), (0, 1), (0, 2), (0, 3)]
     assert (p.trial, p.restarts, p.stale_trial) == (0, 1, 0)
     assert [pair.key for pair in both(p, (1, 0))] == [(1, 0)]  # and its next trial goes on as usual
+
+
+def test_a_new_run_of_the_source_restarts_at_once_and_a_retired_runs_straggler_is_stale():
+    from types import SimpleNamespace
+
+    from deixis_gesture_nets.pairing import Pairer
+
+    def half(trial, seq, run):
+        return SimpleNamespace(stamp=SimpleNamespace(trial=trial, seq=seq, run=run))
+
+    p = Pairer()
+    for seq in range(3):
+        p.add_edges((2, seq), half(2, seq, 5), 0.0)
+        assert len(p.add_flow((2, seq), half(2, seq, 5), 0.0)) == 1
+    p.add_edges((0, 0), half(0, 0, 6), 0.0)  # restarted: trial 0 of a new run, taken at once
+    out = p.add_flow((0, 0), half(0, 0, 6), 0.0)
+    assert [x.key for x in out] == [(0, 0)] and p.restarts == 1 and p.trial == 0
+    assert p.add_edges((2, 3), half(2, 3, 5), 0.0) == [] and p.stale_trial == 1

@@ -12,6 +12,8 @@ so the state is keyed on (trial, seq): a half of an older trial than the current
 from its edges alone and forgets the old trial's record of answered frames.
 
 A source that restarts (robot_sim started anew per scenario, or after a crash) counts its trials from 0 again.
+When it says so (a new `Stamp.run`), the new run's trial starts at once and stragglers of the old run are
+stale. For a source that gives no run id:
 Late halves of an older trial come one or two at a time, so when `restart_after` halves in a row all belong to
 one older trial, that trial is taken as the current one (`restarts`, one log line) and those halves are paired,
 not lost. Pure: no bus, a clock passed in,
@@ -68,6 +70,8 @@ class Pairer:
         self.trials = 0
         self.restarts = 0
         self._stale_run: list[tuple[bool, Key, Any, float]] = []  # halves in a row of one older trial
+        self.run: int | None = None  # the source's run id (Stamp.run; 0: the source does not say)
+        self._retired: set[int] = set()
 
     def _enter(self, trial: int) -> tuple[bool, list[Pair]]:
         """(whether a half of `trial` is taken, the old trial's frames answered if `trial` starts a new one)."""
@@ -92,11 +96,32 @@ class Pairer:
 
     def add_edges(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
         with self._lock:
-            return self._follow_restart(self._add(key, msg, now_s, is_edges=True))
+            taken, out = self._enter_run(key, msg)
+            return out if not taken else out + self._follow_restart(self._add(key, msg, now_s, is_edges=True))
 
     def add_flow(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
         with self._lock:
-            return self._follow_restart(self._add(key, msg, now_s, is_edges=False))
+            taken, out = self._enter_run(key, msg)
+            return out if not taken else out + self._follow_restart(self._add(key, msg, now_s, is_edges=False))
+
+    def _enter_run(self, key: Key, msg: Any) -> tuple[bool, list[Pair]]:
+        """A source that says its run (Stamp.run) restarts exactly: a new run starts its trial afresh (even one of
+        the same number), a straggler of a retired run is stale. Without a run id the 8-halves rule follows it."""
+        stamp = getattr(msg, "stamp", None)
+        run = int(getattr(stamp, "run", 0) or 0)
+        if run == 0 or run == self.run:
+            return True, []
+        if run in self._retired:
+            self.stale_trial += 1
+            return False, []
+        old, self.run = self.run, run
+        if old is None:
+            return True, []
+        self._retired.add(old)
+        self.restarts += 1
+        self._stale_run.clear()
+        log.info("the source started a new run: following it from trial %d", int(key[0]))
+        return True, self._switch(int(key[0]))
 
     def _follow_restart(self, out: list[Pair]) -> list[Pair]:
         """After `restart_after` halves in a row of one older trial: take it as current, pair those halves."""
