@@ -134,9 +134,8 @@ def _feed(net, viewer) -> None:
     counters = viewer.bus.counters
 
     def drained() -> bool:
-        got = sum(counters.get(t.key(), "in") for t in (ACTIVATION, POINTING, SACCADE))
         return (counters.get(SACCADE.key(), "in") == 1 and counters.get(POINTING.key(), "in") == 40
-                and counters.get(ACTIVATION.key(), "in") > 0 and viewer.inbox.empty() and viewer.logged > got)
+                and counters.get(ACTIVATION.key(), "in") > 0 and viewer.inbox.empty() and viewer.logged > 0)
 
     try:
         wait_for(drained, 90, what="the viewer to log the feed")  # generous: a loaded 2-core machine logs slowly

@@ -55,7 +55,7 @@ def blueprint(width: int = 320, height: int = 240) -> rrb.Blueprint:
             ),
             column_shares=[3, 4.5, 3],
         ),
-        rrb.TimePanel(state="collapsed", timeline="log_time"),
+        rrb.TimePanel(state="collapsed", timeline="log_time", play_state="following"),  # the newest, not a replay
         rrb.SelectionPanel(state="hidden"),
         rrb.BlueprintPanel(state="hidden"),
     )

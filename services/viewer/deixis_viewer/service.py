@@ -236,6 +236,9 @@ class ViewerService(Service):
                                                           colors=[FLOW_RGB]))
 
     def _objects(self, m: Objects) -> None:
+        if m.objects and not self._due("objects", m, self.config.features_rate_hz):
+            self.marks[OBJECT_RGB] = m.objects[0].angle_rad  # the fields' marks keep every frame's
+            return
         self._time(m)
         if m.objects:
             o = m.objects[0]
@@ -249,11 +252,15 @@ class ViewerService(Service):
             self.rec.log("camera/objects", rr.Clear(recursive=False))
 
     def _pointing(self, m: PointingEstimate) -> None:
-        self._time(m)
+        drawn = self._due("pointing", m, self.config.features_rate_hz)
+        if drawn:
+            self._time(m)
         w, h = self.size
         for name, angle, colour in (("edge", m.edge_angle_rad, EDGE_RGB), ("flow", m.flow_angle_rad, FLOW_RGB)):
             shown = m.gesture and angle is not None
             self.marks[colour] = angle if shown else None
+            if not drawn:
+                continue
             if shown:
                 origin, vec = angle_arrow(angle, w, h, 90)
                 self.rec.log(f"camera/pointing/{name}", rr.Arrows2D(origins=[origin], vectors=[vec], colors=[colour],

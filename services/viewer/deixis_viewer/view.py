@@ -8,6 +8,7 @@ what this adds is the ports and bind address the rest of deixis uses, a check th
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import signal
 import socket
@@ -53,7 +54,9 @@ def cmd_view(args: argparse.Namespace) -> int:
     cmd = [exe, "--serve-web", "--bind", args.bind, "--port", str(args.grpc_port), "--web-viewer-port",
            str(args.web_port), "--server-memory-limit", args.memory_limit, str(path)]
     signal.signal(signal.SIGTERM, _interrupt)  # a terminated `deixis view` still stops its rerun child
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE if args.quiet else None)
+    # its own process group: `rerun` is a Python wrapper around the real binary, which must stop with it
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL if args.quiet else None,
+                            process_group=0)
     try:
         deadline = time.monotonic() + 30
         while not (_listening(host, args.grpc_port) and _listening("127.0.0.1", args.web_port)):
@@ -70,12 +73,16 @@ def cmd_view(args: argparse.Namespace) -> int:
             pass
         return 0
     finally:
-        if proc.poll() is None:
-            proc.terminate()
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                break
             try:
                 proc.wait(5)
+                break
             except subprocess.TimeoutExpired:
-                proc.kill()
+                continue
 
 
 def register(subparsers: Any) -> None:
