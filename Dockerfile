@@ -13,8 +13,8 @@
 # stays in the build stage.
 ARG BASE_IMAGE=python:3.11-slim-bookworm
 
-# The dependency list alone, read from pyproject.toml: the next stage copies this file, and an unchanged list
-# (the usual case: the code or an entry point changed) keeps the long install layer cached.
+# The dependency list alone, read from pyproject.toml: the next stage copies this file; with BuildKit an
+# unchanged list (the usual case: the code or an entry point changed) keeps the install layer cached.
 FROM ${BASE_IMAGE} AS requirements
 COPY pyproject.toml /tmp/
 RUN python3 -c "import tomllib; d = tomllib.load(open('/tmp/pyproject.toml', 'rb')); \
@@ -28,29 +28,16 @@ ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1 PATH=/opt/venv/bin:$PATH
 # here reads (only those: stripping the libraries auditwheel bundled, e.g. numpy's OpenBLAS, breaks them)
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends binutils \
  && rm -rf /var/lib/apt/lists/* && python3 -m venv /opt/venv
-# Optional local inputs, all in build/docker-local/: *.whl (used before any index) and ca.crt (trusted by pip,
-# for a TLS-inspecting proxy). The glob lets the build go on when the folder is absent (COPY needs one source
-# that exists: scripts/docker-base.sh, which rarely changes, so the cache holds).
-COPY scripts/docker-base.sh build/docker-local* /local/
-COPY --from=requirements /requirements.txt /local/requirements.txt
-# Dependencies first, so that changing the project's code reuses this layer.
-RUN set -eu; \
-    if [ -f /local/ca.crt ]; then export PIP_CERT=/local/ca.crt; fi; \
-    torch=$(grep '^torch' /local/requirements.txt); \
-    if ls /local/torch-*.whl >/dev/null 2>&1; then \
-      pip install -q --find-links /local "$torch"; \
-    else \
-      pip install -q --index-url "$TORCH_INDEX" "$torch"; \
-    fi; \
-    pip install -q --find-links /local -r /local/requirements.txt; \
-    rerun analytics disable >/dev/null; \
-    site=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"); \
-    rm -rf "$site"/torch/include "$site"/torch/test "$site"/torch/share/cmake \
-           "$site"/torch/lib/libtorchbind_test.so "$site"/rerun_cli/rerun; \
-    find "$site"/torch/bin -type f ! -name torch_shm_manager -delete; \
-    find "$site" -depth -type d -name tests -path '*/site-packages/*/tests' -exec rm -rf {} +; \
-    strip --strip-unneeded "$site"/torch/lib/libtorch_cpu.so "$site"/torch/lib/libtorch_python.so \
-          "$site"/rerun_bindings/*.so
+# Optional local inputs, all in build/docker-local/ (scripts/docker-build.sh stages them): *.whl (used before
+# any index), ca.crt (trusted by pip, for a TLS-inspecting proxy) and requirements.txt (the dependency list). The
+# glob lets the build go on when the folder is absent: scripts/docker-deps.sh is the one source that always is.
+COPY scripts/docker-deps.sh build/docker-local* /local/
+# Dependencies before the code, so that changing the code reuses these layers. First from the staged list, a
+# layer the classic builder caches on that file's content alone; then from the list read from pyproject.toml
+# (the install for a plain `docker build`; a no-op after the staged one).
+RUN if [ -f /local/requirements.txt ]; then bash /local/docker-deps.sh /local/requirements.txt; fi
+COPY --from=requirements /requirements.txt /local/pyproject-requirements.txt
+RUN bash /local/docker-deps.sh /local/pyproject-requirements.txt
 
 WORKDIR /src
 COPY pyproject.toml README.md ./

@@ -9,6 +9,7 @@
 #      - the torch wheel the project pins, found in pip's find-links folders (pip config, $PIP_FIND_LINKS) or
 #        $DEIXIS_WHEELS, so the PyTorch index is not needed;
 #      - the CA bundle pip trusts on this machine ($PIP_CERT, pip config `cert`), for a TLS-inspecting proxy;
+#      - the dependency list from pyproject.toml, on which alone the install layer is then cached;
 #   3. builds. Nothing staged enters the final image or git.
 #
 #   scripts/docker-build.sh                    # deixis:latest
@@ -51,6 +52,10 @@ for dir in $find_links; do
   done
 done
 [ "$staged" -gt 0 ] || echo "docker-build: no local torch wheel; the build takes torch from the PyTorch CPU index"
+
+# the dependency list, so that the classic builder caches the install on it alone (not on all of pyproject)
+python3 -c "import tomllib; d = tomllib.load(open('pyproject.toml', 'rb')); \
+print('\n'.join(d['project']['dependencies']))" >"$stage/requirements.txt" 2>/dev/null || rm -f "$stage/requirements.txt"
 
 cert=$(pip_cfg PIP_CERT cert)
 if [ -n "$cert" ] && [ -f "$cert" ]; then
