@@ -14,6 +14,7 @@ each at their own rate), and the gRPC server's buffer for late viewers is capped
 from __future__ import annotations
 
 import queue
+import socket
 import time
 import uuid
 from typing import Any
@@ -71,6 +72,15 @@ TICKS = ((-np.pi, "-π"), (-3 * np.pi / 4, "-3π/4"), (-np.pi / 2, "-π/2"), (-n
 __all__ = ["ViewerConfig", "ViewerService"]
 
 
+def _port_free(ip: str, port: int) -> bool:
+    with socket.socket() as s:
+        try:
+            s.bind((ip, port))
+        except OSError:
+            return False
+    return True
+
+
 def _jpeg(rgb: np.ndarray, quality: int) -> rr.EncodedImage:
     _ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality])
     return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
@@ -91,6 +101,10 @@ class ViewerService(Service):
         if cfg.connect_url:
             sinks.append(rr.GrpcSink(cfg.connect_url))
         elif cfg.serve:
+            for what, port, ip in (("grpc_port", cfg.grpc_port, cfg.bind_ip), ("web_port", cfg.web_port, "0.0.0.0")):
+                if not _port_free(ip, port):
+                    raise RuntimeError(f"{what} {port} is already taken (another viewer?); move it with deixis up "
+                                       f"--viewer-{what.split('_')[0]}-port N or [viewer] {what} in the config")
             # A sink rather than serve_grpc(), which binds every interface: the data stays on loopback unless asked.
             sinks.append(rr.GrpcServerSink(bind_ip=cfg.bind_ip, port=cfg.grpc_port,
                                            server_memory_limit=cfg.memory_limit))
