@@ -14,12 +14,10 @@ each at their own rate), and the gRPC server's buffer for late viewers is capped
 from __future__ import annotations
 
 import queue
-import socket
 import time
 import uuid
 from typing import Any
 
-import cv2
 import numpy as np
 import rerun as rr
 
@@ -47,13 +45,13 @@ from deixis_proto import FLOW as FLOW_TOPIC
 from deixis_runtime import Service
 from deixis_runtime.frames import FrameRejected, frame_to_rgb
 
+from .axes import NOW_COLOURS, jpeg, log_axes, port_free
 from .layout import FOVEA_PX, blueprint, grpc_url, web_url
 from .scene import (
     EDGE_RGB,
     FLOW_RGB,
     OBJECT_RGB,
     TARGET_RGB,
-    U_RANGE,
     History,
     angle_arrow,
     angle_column,
@@ -66,24 +64,7 @@ from .scene import (
 from .settings import ViewerConfig
 from .throttle import Throttle
 
-NOW_COLOURS = {"p": (40, 230, 40), "ptr": (0, 220, 255), "a": (255, 200, 0), "s": (255, 60, 60)}
-TICKS = ((-np.pi, "-π"), (-3 * np.pi / 4, "-3π/4"), (-np.pi / 2, "-π/2"), (-np.pi / 4, "-π/4"), (0.0, "0 rad"))
-
 __all__ = ["ViewerConfig", "ViewerService"]
-
-
-def _port_free(ip: str, port: int) -> bool:
-    with socket.socket() as s:
-        try:
-            s.bind((ip, port))
-        except OSError:
-            return False
-    return True
-
-
-def _jpeg(rgb: np.ndarray, quality: int) -> rr.EncodedImage:
-    _ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(rgb[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality])
-    return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
 
 
 class ViewerService(Service):
@@ -102,7 +83,7 @@ class ViewerService(Service):
             sinks.append(rr.GrpcSink(cfg.connect_url))
         elif cfg.serve:
             for what, port, ip in (("grpc_port", cfg.grpc_port, cfg.bind_ip), ("web_port", cfg.web_port, "0.0.0.0")):
-                if not _port_free(ip, port):
+                if not port_free(ip, port):
                     raise RuntimeError(f"{what} {port} is already taken (another viewer?); move it with deixis up "
                                        f"--viewer-{what.split('_')[0]}-port N or [viewer] {what} in the config")
             # A sink rather than serve_grpc(), which binds every interface: the data stays on loopback unless asked.
@@ -153,23 +134,6 @@ class ViewerService(Service):
         for name, colour in (("object", OBJECT_RGB), ("edge", EDGE_RGB), ("flow", FLOW_RGB), ("saccade", TARGET_RGB)):
             self.rec.log(f"angles/{name}", rr.SeriesPoints(names=name, colors=[colour], marker_sizes=2), static=True)
 
-    def _static_fields(self, x_min: float, x_max: float, samples: int) -> None:
-        """Axis ticks in rad under every space x time picture and on the 'fields now' plot (once per geometry)."""
-        rows = self.config.history_rows
-        ticks = [(a, t) for a, t in TICKS if angle_column(a, x_min, x_max, samples) is not None]
-        cols = [angle_column(a, x_min, x_max, samples) for a, _ in ticks]
-        for name in ("p", "ptr", "a", "s"):
-            self.rec.log(f"fields/{name}/spacetime/ticks", rr.Points2D(
-                [(c / 2, rows + 6) for c in cols] + [(-12, 2), (-12, rows - 2)], radii=1.5,
-                labels=[t for _, t in ticks] + ["older", "now"], colors=[(110, 110, 110)], show_labels=True),
-                static=True)
-        zero = np.array([[x_min * 100, 0.0], [x_max * 100, 0.0]], np.float32)
-        self.rec.log("fields/now/zero", rr.LineStrips2D([zero], colors=[(160, 160, 160)], radii=0.4), static=True)
-        self.rec.log("fields/now/ticks", rr.Points2D(
-            [(a * 100, -U_RANGE[0] * 10 + 8) for a, _ in ticks] + [(x_min * 100 - 12, -50), (x_min * 100 - 12, 50)],
-            labels=[t for _, t in ticks] + ["u=+5", "u=-5"], radii=1.0, show_labels=True, colors=[(110, 110, 110)]),
-            static=True)
-
     def run(self) -> None:
         while not self.stopping.is_set():
             frame = self.frames.get(timeout_s=0.02)
@@ -201,7 +165,7 @@ class ViewerService(Service):
     def _picture(self, rgb: np.ndarray, quality: int) -> rr.Image | rr.EncodedImage:
         """Raw pixels by default: the web viewer decodes a JPEG asynchronously, and under a steady stream of new
         ones on a loaded machine it kept showing its loading dots instead of the picture."""
-        return _jpeg(rgb, quality) if self.config.jpeg else rr.Image(rgb)
+        return jpeg(rgb, quality) if self.config.jpeg else rr.Image(rgb)
 
     def _due(self, what: str, msg: Message, rate_hz: float) -> bool:
         stamp = msg.stamp  # type: ignore[attr-defined]
@@ -293,7 +257,7 @@ class ViewerService(Service):
         geometry = (m.x_min_rad, m.x_max_rad, m.samples)
         if geometry != self.geometry:
             self.geometry = geometry
-            self._static_fields(*geometry)
+            log_axes(self.rec, *geometry, rows=self.config.history_rows)
         cols = {c: angle_column(a, *geometry) for c, a in self.marks.items()}
         marks = {c: [col] for c, col in cols.items() if col is not None}
         now = self._due("now", m, self.config.now_rate_hz)
