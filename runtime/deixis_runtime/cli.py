@@ -59,7 +59,8 @@ def _cmd_up(args: argparse.Namespace) -> int:
             f"--listen, or join it with --no-router\n"
         )
         return 2
-    return up(services, opts.endpoint, not args.no_router, config=args.config, certs_dir=opts.certs_dir)
+    return up(services, opts.endpoint, not args.no_router, config=args.config, certs_dir=opts.certs_dir,
+              standby=not args.no_standby)
 
 
 def _cmd_status(args: argparse.Namespace) -> int:
@@ -139,11 +140,17 @@ def _cmd_service(args: argparse.Namespace, rest: list[str]) -> int:
                 + "\n`deixis service NAME --help` lists a service's settings\n")
         (sys.stdout if asked else sys.stderr).write(text)
         return 0 if asked else 2
+    from .standby import FLAG, wait_for_go
+
+    spare = FLAG in rest
+    rest = [a for a in rest if a != FLAG]
     try:
         cls = registry.load_service(args.name)
     except KeyError as e:
         sys.stderr.write(f"deixis service: {e.args[0]}\n")
         return 2
+    if spare and not wait_for_go():  # a warm spare of `deixis up`, imports done: run once told to
+        return 0
     return cls.main(rest)
 
 
@@ -201,6 +208,8 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     u.add_argument("--viewer-bind", default=None,
                    help="address the viewer's data port binds (default 127.0.0.1; 0.0.0.0: every interface); "
                         "also [viewer] in --config; the viewer logs the URL it serves")
+    u.add_argument("--no-standby", action="store_true",
+                   help="no warm spare per service (a crashed service then restarts from scratch)")
     u.add_argument("--log-level", default="INFO")
     u.set_defaults(func=_cmd_up)
 

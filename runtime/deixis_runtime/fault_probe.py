@@ -55,18 +55,36 @@ def rss_kb(pid: int) -> int:
     return 0
 
 
+def cpu_ticks(pid: int) -> int:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return int(fields[11]) + int(fields[12])
+    except (OSError, IndexError, ValueError):
+        return -1
+
+
+def spares_idle(pids: list[int], window_s: float = 0.5) -> bool:
+    """Whether none of `pids` used CPU over `window_s` (a spare blocked on its pipe uses none)."""
+    before = [cpu_ticks(p) for p in pids]
+    threading.Event().wait(window_s)
+    return before == [cpu_ticks(p) for p in pids]
+
+
 class System:
     """`deixis up` on a free loopback port; its children by name; a clean stop, timed."""
 
-    def __init__(self, services: tuple[str, ...] = ()) -> None:
+    def __init__(self, services: tuple[str, ...] = (), extra: tuple[str, ...] = ()) -> None:
         self.port = free_port()
         self.endpoint = f"tcp/127.0.0.1:{self.port}"
         argv = [sys.executable, "-m", "deixis_runtime.cli", "up", "--listen", self.endpoint]
         if services:
             argv += ["--services", ",".join(services)]
+        argv += list(extra)
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                      start_new_session=True)
         self.lines: list[str] = []
+        self.probe: Probe | None = None
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
 
@@ -76,7 +94,20 @@ class System:
             self.lines.append(line.rstrip("\n"))
 
     def children(self) -> dict[str, int]:
-        """{'router': pid, 'perception': pid, ...} from /proc (the children of `deixis up`)."""
+        """{'router': pid, 'perception': pid, ...}: the router from /proc (a child of `deixis up`), each service
+        from its own info reply once a probe is attached (a warm spare promoted to the service keeps its
+        `--standby` command line, so /proc cannot tell it from a spare)."""
+        out = {n: p for n, p in self._proc_children().items() if n == "router" or self.probe is None}
+        if self.probe is not None:
+            out.update({n: i["pid"] for n, i in self.probe.infos().items() if i.get("pid")})
+        return out
+
+    def spares(self) -> list[int]:
+        """The pids of the children waiting as warm spares (not promoted: no info reply names them)."""
+        live = set(self.children().values())
+        return [p for n, p in self._proc_children(spares=True).items() if n.startswith("spare:") and p not in live]
+
+    def _proc_children(self, spares: bool = False) -> dict[str, int]:
         out: dict[str, int] = {}
         for entry in os.listdir("/proc"):
             if not entry.isdigit():
@@ -93,7 +124,14 @@ class System:
             if "router" in argv:
                 out["router"] = int(entry)
             elif "service" in argv:
-                out[argv[argv.index("service") + 1]] = int(entry)
+                name = argv[argv.index("service") + 1]
+                if "--standby" in argv:
+                    if spares:
+                        out[f"spare:{name}:{entry}"] = int(entry)
+                    elif name not in out:
+                        out[name] = int(entry)
+                else:
+                    out[name] = int(entry)
         return out
 
     def stop(self, timeout_s: float = 15.0) -> dict[str, Any]:
@@ -197,16 +235,20 @@ class Probe:
 
 
 @contextlib.contextmanager
-def running(services: tuple[str, ...] = (), ready_s: float = 120.0) -> Iterator[tuple[System, Probe]]:
-    """A system with every service alive and its outputs flowing, and a probe on it; stopped on exit."""
-    system = System(services)
+def running(services: tuple[str, ...] = (), ready_s: float = 120.0, extra: tuple[str, ...] = ()
+            ) -> Iterator[tuple[System, Probe]]:
+    """A system with every service alive, and a probe on it; stopped on exit. `extra`: more `deixis up` flags."""
+    system = System(services, extra)
     probe = None
     try:
         probe = Probe(system.endpoint, ready_s)
+        system.probe = probe
         want = set(services) or {"robot_sim", "perception", "features", "gesture_nets", "fields", "viewer"}
         names = poll(lambda: want <= probe.alive(), ready_s, 0.3)
         if not names:
             raise TimeoutError(f"services not alive within {ready_s:g} s: {sorted(probe.alive())}")
+        if "--no-standby" not in extra:  # every warm spare made and done with its imports (idle on its pipe)
+            poll(lambda: len(system.spares()) >= len(want) and spares_idle(system.spares()), ready_s, 0.5)
         yield system, probe
     finally:
         if probe is not None:

@@ -1,8 +1,9 @@
 """`deixis up`: the router and every registered service, each in its own OS process, supervised.
 
 Each child's output is prefixed with its name; a child that exits on its own is restarted with exponential
-backoff (reset once it has stayed up for a while), except one that exits with CONFIG_ERROR (a bad setting
-fails the same way every time: it stays stopped, and `deixis up` ends with 2 once nothing else is left);
+backoff (reset once it has stayed up for a while), from its warm spare when it has one (standby.py), except
+one that exits with CONFIG_ERROR (a bad setting fails the same way every time: it stays stopped, and
+`deixis up` ends with 2 once nothing else is left);
 SIGINT / SIGTERM stop everything within `stop_timeout_s` (SIGTERM, then SIGKILL for what is left).
 `deixis up` refuses to start when its router's port is already taken, rather than letting its services join a
 bus it did not start.
@@ -18,6 +19,8 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+
+from .standby import SPARE_DELAY_S, Spare
 
 log = logging.getLogger("deixis.up")
 
@@ -43,6 +46,7 @@ class Child:
     backoff_s: float = FIRST_BACKOFF_S
     given_up: bool = False
     pumps: list[threading.Thread] = field(default_factory=list)
+    spare: Spare | None = None  # a warm spare to promote on a crash (services only)
 
 
 def _pump(stream, name: str, out) -> None:
@@ -87,6 +91,20 @@ class Supervisor:
         self.stopping = threading.Event()
         self.out = out or sys.stdout
 
+    def _popen(self, name: str, argv: list[str], spare: bool = False) -> subprocess.Popen:
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, process_group=0,
+                                stdin=subprocess.PIPE if spare else subprocess.DEVNULL)
+        threading.Thread(target=_pump, args=(proc.stdout, name, self.out), daemon=True).start()
+        return proc
+
+    def _promote(self, c: Child) -> bool:
+        proc = c.spare.promote() if c.spare is not None else None
+        if proc is None:
+            return False
+        c.proc, c.started_at, c.pumps = proc, time.monotonic(), []
+        log.info("promoted the spare of %s (pid %d)", c.name, proc.pid)
+        return True
+
     def _spawn(self, c: Child) -> None:
         # Its own process group: a Ctrl-C reaches `deixis up` alone, which stops the services first and the
         # router last, instead of the terminal signalling all at once (services then log a lost router).
@@ -108,11 +126,13 @@ class Supervisor:
             if c.given_up:
                 continue
             if c.proc is None:
-                if now >= c.next_start:
+                if now >= c.next_start and not self._promote(c):
                     self._spawn(c)
                 continue
             rc = c.proc.poll()
             if rc is None:
+                if c.spare is not None and now - c.started_at > SPARE_DELAY_S and c.spare.ready() is None:
+                    c.spare.maybe_make(lambda argv, n=c.name: self._popen(n, argv, spare=True))
                 if now - c.started_at > self.healthy_after_s:
                     c.backoff_s = FIRST_BACKOFF_S
                 continue
@@ -146,6 +166,9 @@ class Supervisor:
     def stop_all(self) -> None:
         """SIGTERM the services, then the router once they are gone (so none of them logs a lost router and
         each closes its session cleanly), within `stop_timeout_s` in all; SIGKILL what is left."""
+        for c in self.children:
+            if c.spare is not None:
+                c.spare.stop()
         live = [c for c in self.children if c.proc is not None and c.proc.poll() is None]
         deadline = time.monotonic() + self.stop_timeout_s
         services = [c for c in live if c.name != "router"]
@@ -185,6 +208,7 @@ def up(
     extra: dict[str, list[str]] | None = None,
     config: str | None = None,
     certs_dir: str | None = None,
+    standby: bool = True,
 ) -> int:
     """Start the router (unless an external one is used) and `services`, and supervise them until stopped.
 
@@ -208,5 +232,6 @@ def up(
             argv += ["--bus.secure", "true", "--bus.certs-dir", certs_dir]
         if config:
             argv += ["--config", config]
-        children.append(Child(name, argv + extra.get(name, [])))
+        argv += extra.get(name, [])
+        children.append(Child(name, argv, spare=Spare(name, argv) if standby else None))
     return sup.run()

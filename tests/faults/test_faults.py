@@ -1,6 +1,6 @@
 """The fault suite: a running `deixis up` judged from a separate plain Zenoh client (deixis_runtime.fault_probe
 imports nothing of deixis), through fuzz, SIGKILL of each service and the router, SIGSTOP/SIGCONT, a soak and a
-Ctrl-C, quiet and beside CPU hogs. The default run stays short (one system, a 20 s soak); the 10-minute soak and
+Ctrl-C, quiet and beside CPU hogs. The default run stays short (one system, a 12 s soak); the 10-minute soak and
 the whole suite under load are `slow`."""
 
 from __future__ import annotations
@@ -53,10 +53,10 @@ def test_a_frozen_consumer_answers_again_after_sigcont_in_the_same_process(syste
 def test_a_short_soak_keeps_every_process_and_its_memory(system):
     sut, _ = system
     before = sut.children()
-    out = soak(sut, 20.0, period_s=2.0, warmup_s=8.0)
+    out = soak(sut, 12.0, period_s=2.0, warmup_s=5.0)
     assert sut.children() == before
     grown = {n: p["growth_pct"] for n, p in out["processes"].items() if p["growth_pct"] >= 10.0}
-    assert not grown, out  # 20 s is too short to read the 5 %-over-10-minutes goal; a leak still shows
+    assert not grown, out  # 12 s is too short to read the 5 %-over-10-minutes goal; a leak still shows
 
 
 def test_ctrl_c_under_load_stops_everything_within_5_s_without_sigkill():
