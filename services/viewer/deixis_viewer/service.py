@@ -84,7 +84,7 @@ class ViewerService(Service):
         elif cfg.serve:
             for what, port, ip in (("grpc_port", cfg.grpc_port, cfg.bind_ip), ("web_port", cfg.web_port, "0.0.0.0")):
                 if not port_free(ip, port):
-                    raise RuntimeError(f"{what} {port} is already taken (another viewer?); move it with deixis up "
+                    raise OSError(f"{what} {port} is already taken (another viewer?); move it with deixis up "
                                        f"--viewer-{what.split('_')[0]}-port N or [viewer] {what} in the config")
             # A sink rather than serve_grpc(), which binds every interface: the data stays on loopback unless asked.
             sinks.append(rr.GrpcServerSink(bind_ip=cfg.bind_ip, port=cfg.grpc_port,
