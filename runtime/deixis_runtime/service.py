@@ -165,8 +165,10 @@ class Service:
                 signal.signal(sig, lambda *_: stop.set())
             try:
                 svc._begin()
-            except OSError as e:  # a port already in use, a missing file: it would fail the same way again
-                svc.log.error("%s cannot start: %s", cls.name, e)
+            except Exception as e:
+                if not _environment_fault(e):
+                    raise
+                svc.log.error("%s cannot start: %s", cls.name, str(e).splitlines()[0] if str(e) else type(e).__name__)
                 return 2
             svc._run_guarded()
             return 1 if svc.failed else 0
@@ -174,3 +176,10 @@ class Service:
             if svc is not None:
                 svc._end()
             bus.close()
+
+
+def _environment_fault(e: BaseException) -> bool:
+    """Whether a setup failure is the machine's, not a bug: a port already in use (an OSError, or a library's
+    RuntimeError quoting the OS, as Rerun's web server does), a missing file. It would fail the same way again,
+    so the service stops with one line and exit 2, and `deixis up` does not restart it."""
+    return isinstance(e, OSError) or "Address already in use" in str(e) or "os error" in str(e)

@@ -38,3 +38,19 @@ def test_a_plot_into_a_missing_folder_makes_the_folder(tmp_path):
     target = tmp_path / "new" / "deeper" / "fig.png"
     args = parser().parse_args(["fields", "simulate", "--protocol", "congruent", "--plot", str(target)])
     assert prepare_outputs(args) is None and target.parent.is_dir()
+
+
+def test_a_port_in_use_at_setup_is_one_line_and_exit_2(capfd):
+    from deixis_runtime import Service
+    from deixis_runtime.testing import loopback
+
+    class Busy(Service):
+        name = "busy"
+
+        def setup(self) -> None:  # as Rerun's web server says it
+            raise RuntimeError("Failed to create server: Address already in use (os error 98): (127.0.0.1:9090)")
+
+    with loopback() as net:
+        assert Busy.main(["--bus.connect", net.endpoint]) == 2
+    err = capfd.readouterr().err
+    assert "busy cannot start: Failed to create server: Address already in use" in err and "Traceback" not in err
