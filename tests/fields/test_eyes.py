@@ -134,3 +134,14 @@ def test_an_eye_state_alone_never_makes_a_frame_wait():
     d = driver()
     d.offer(eye(0, True))
     assert d.ready() == [] and d.pending == {}
+
+
+def test_a_pipeline_lagging_behind_the_robot_does_not_time_out_a_command_the_robot_took():
+    """The robot is 1.5 s ahead: its eye states already say the command was taken and when the eyes settled."""
+    d = driver(seed=1, max_flight_s=0.5)
+    seq, angle = first_saccade(d)
+    took, lag = seq + 40, 45  # the robot took the command 40 frames (1.3 s) after the frame that decided it
+    for n in range(seq + 1, seq + 1 + lag + 3):  # the robot's eye states arrive well ahead of the frames
+        d.offer(eye(n, settled=n >= took + 3, fixation=angle if n >= took else None))
+    landed = [n for n in range(seq + 1, took + 6) if frame(d, n, 80.0 if n < took + 3 else 3.0).landed]
+    assert landed == [took + 3] and d.flight.timeouts == 0

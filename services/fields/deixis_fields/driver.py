@@ -120,7 +120,7 @@ class FrameDriver:
                 self.gaze_known = True
                 if self.last_key is None or key > self.last_key:
                     self.gazes[key] = msg
-                    while len(self.gazes) > 64:
+                    while len(self.gazes) > 512:
                         del self.gazes[min(self.gazes)]
                 return
             if self.last_key is not None and key <= self.last_key:
@@ -199,13 +199,14 @@ class FrameDriver:
             gaze = self.gazes.pop(p.stamp.key, None)
             for k in [k for k in self.gazes if k < p.stamp.key]:
                 del self.gazes[k]
-            if out.saccades:
+            newest = self.gazes[max(self.gazes)] if self.gazes else gaze
+            if out.saccades:  # the eyes are about to move: what the eye-centred fields hold is of the old view
                 self.flight.start(p.stamp.sim_time_s, out.saccades[-1].landing)
-            elif self.flight.landed(p.stamp.sim_time_s, bool(self.trial.engine.in_sacc[0]), gaze, self.gaze_known):
+                self._release()
+            elif self.flight.landed(p.stamp.sim_time_s, bool(self.trial.engine.in_sacc[0]), gaze, self.gaze_known,
+                                    newest):
                 out.landed = True
-                self.trial.release(self.eyes.release)
-                if self.record is not None:
-                    self.record.release(self.trial.step, self.eyes.release)
+                self._release()
             if self.flight.moving:  # saccadic suppression: what is seen while the eyes move is not taken
                 self.trial.set_object(None)
                 self.trial.set_fixation(None)
@@ -215,6 +216,11 @@ class FrameDriver:
             out.model_step = self.trial.step
             self._write_record()
             return out
+
+    def _release(self) -> None:
+        self.trial.release(self.eyes.release)
+        if self.record is not None:
+            self.record.release(self.trial.step, self.eyes.release)
 
     def _take_inputs(self, p: _Pending) -> None:
         if p.objects is not None:

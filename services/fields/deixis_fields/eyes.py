@@ -11,10 +11,13 @@ saccade and drives the next one to where nothing is. The rules:
    EyeState: settled, at the fixation this saccade commanded); a command the robot refused or never got ends
    the wait after `max_flight_s`. Without any eye state (a camera and no robot), the eyes are taken to have
    landed `settle_s` of sim time after the frame that decided the saccade.
-2. Release on landing: on the first frame after that, the fields named in `release` (the perception and
-   pointing fields) go back to rest. Their polar coordinates cannot be remapped by a gaze shift (a shift of the
-   image is no shift along the angle), so the honest choice is to let go and read the new view afresh; the
-   attention and motor fields were already inhibited by the reset node during the saccade (IOWA §1.8).
+2. Release at the saccade and on landing: on the frame that carries a saccade, and again on the first frame
+   after the eyes landed, the fields named in `release` (the perception and pointing fields) go back to rest.
+   Their polar coordinates cannot be remapped by a gaze shift (a shift of the image is no shift along the
+   angle), so the honest choice is to let go and read the new view afresh. Letting go at once matters when the
+   pipeline lags the robot: a self-sustained peak kept through a long wait for the eyes drives the attention and
+   motor fields into a second saccade to the old place. The attention and motor fields are inhibited by the
+   reset node during the saccade (IOWA §1.8).
 3. A foveated object is fixation, not a place: an object within `fovea_radius_px` of the image centre has an
    angle that is noise (its residual offset), so it drives the fixation node x (I_x = `fixation_level`, the
    IOWA fixation stimulus) instead of a Gaussian in the perception field. The attention field's foveal bump
@@ -70,20 +73,29 @@ class Flight:
         self.saccades += 1
         self.since_s, self.angle = frame_time_s, angle_rad
 
-    def landed(self, frame_time_s: float, model_in_saccade: bool, gaze: EyeState | None, gaze_known: bool) -> bool:
+    def _commanded(self, gaze: EyeState | None) -> bool:
+        return gaze is not None and gaze.fixation_angle_rad is not None and self.angle is not None \
+            and abs(gaze.fixation_angle_rad - self.angle) < 1e-9
+
+    def landed(self, frame_time_s: float, model_in_saccade: bool, gaze: EyeState | None, gaze_known: bool,
+               newest: EyeState | None = None) -> bool:
         """True once, on the first frame the eyes have landed (then the fields are released).
 
-        `gaze` is the robot's eye state of this frame (None: none came with it); `gaze_known` says whether the
-        robot publishes eye states at all.
+        `gaze` is the robot's eye state of this frame (None: none came with it), `newest` the newest eye state
+        received (in real time the robot can be far ahead of the frame integrated here); `gaze_known` says
+        whether the robot publishes eye states at all. The wait for a refused command is measured on the
+        robot's clock (the newest eye state), so a pipeline that lags behind the robot never times out a
+        command the robot took.
         """
         if self.since_s is None or model_in_saccade:
             return False
         waited = frame_time_s - self.since_s
         if gaze_known:
-            at_target = gaze is not None and gaze.settled and gaze.fixation_angle_rad is not None \
-                and self.angle is not None and abs(gaze.fixation_angle_rad - self.angle) < 1e-9
-            if not at_target:
-                if waited < self.rules.max_flight_s - 1e-9:
+            if not (self._commanded(gaze) and gaze.settled):
+                if self._commanded(newest):
+                    return False  # taken: the eyes land on a frame still to come
+                ahead = newest.stamp.sim_time_s - self.since_s if newest is not None else waited
+                if max(waited, ahead) < self.rules.max_flight_s - 1e-9:
                     return False
                 self.timeouts += 1  # refused (too soon, out of range) or lost: the eyes did not move for it
         elif waited < self.rules.settle_s - 1e-9:
