@@ -107,14 +107,16 @@ services:
 
   viewer:
     <<: *service
-    command: ["service", "viewer", "--grpc-port", "9876", "--web-port", "9090", "--bind-ip", "0.0.0.0"]
+    # The page's URL names the gRPC port the browser dials, so host and container ports are the same number.
+    command: ["service", "viewer", "--grpc-port", "${DEIXIS_GRPC_PORT:-9876}", "--web-port", "${DEIXIS_WEB_PORT:-9090}",
+              "--bind-ip", "0.0.0.0"]
     volumes:
       - ./certs/ca.pem:/certs/ca.pem:ro
       - ./certs/viewer.pem:/certs/viewer.pem:ro
       - ./certs/viewer.key:/certs/viewer.key:ro
     ports:
-      - "127.0.0.1:${DEIXIS_WEB_PORT:-9090}:9090"      # the web viewer page
-      - "127.0.0.1:${DEIXIS_GRPC_PORT:-9876}:9876"     # Rerun gRPC, which the page connects to
+      - "127.0.0.1:${DEIXIS_WEB_PORT:-9090}:${DEIXIS_WEB_PORT:-9090}"      # the web viewer page
+      - "127.0.0.1:${DEIXIS_GRPC_PORT:-9876}:${DEIXIS_GRPC_PORT:-9876}"    # Rerun gRPC, which the page connects to
 
   # The paper's experiment instead of the live loop, self-contained: `deixis experiment` starts its own router
   # and services inside this one container on its loopback, in lock-step (deterministic for a seed), so it

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -24,7 +25,9 @@ def test_docker_compose_accepts_the_file():
 
 
 def _services() -> dict:
-    return yaml.safe_load(COMPOSE.read_text())["services"]
+    """The services as compose reads them with no variables set: `${NAME:-default}` becomes its default."""
+    text = re.sub(r"\$\{[A-Z_]+:-([^}]*)\}", r"\1", COMPOSE.read_text())
+    return yaml.safe_load(text)["services"]
 
 
 def test_every_registered_service_has_a_container():
