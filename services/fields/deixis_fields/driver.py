@@ -19,7 +19,7 @@ Rules:
   run is dropped and the new run's trial begins, even one with the same number; stragglers of a run that is
   over are dropped and counted like an old trial's.
 * The eyes (eyes.py): inputs are off from a saccade's onset until the eyes have landed, the perception and
-  pointing fields are released on landing, and a foveated object drives the fixation node.
+  pointing fields are released at the saccade and on landing, and a foveated object drives the fixation node.
 * A jump in sim time of more than `max_gap_steps` between frames is not integrated in full: the model
   integrates the last `max_gap_steps` steps before the frame (the earlier ones are counted as skipped), so a
   bad stamp cannot hang the service.
