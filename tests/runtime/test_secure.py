@@ -65,10 +65,14 @@ def test_only_fields_moves_the_eyes_and_only_the_operator_queries(certs):
         fields, perception, operator = net.bus("fields"), net.bus("perception"), net.bus("op", "operator")
         fields.queryable("deixis/fields/params", lambda req: {"ok": True, "req": req})
         wait_for(lambda: operator.query("deixis/fields/params"), 5, interval_s=0.1, what="the params queryable")
-        for bus in (perception, operator, fields):
-            bus.session.put(bus.key(SACCADE), _saccade())
-        wait_for(lambda: got, 5, what="the fields' saccade")
-        assert len(got) == 1  # perception's and the operator's were dropped at the router
+
+        def all_put() -> bool:  # again until routed; each sender's command carries its own seq
+            for seq, bus in enumerate((perception, operator, fields)):
+                bus.session.put(bus.key(SACCADE), _saccade(seq))
+            return bool(got)
+
+        wait_for(all_put, 10, interval_s=0.1, what="the fields' saccade")
+        assert got and set(got) == {_saccade(2)}  # perception's and the operator's were dropped at the router
         change = {"set": {"tau": 2.0}}
         assert operator.query("deixis/fields/params", change) == [{"ok": True, "req": change}]
         assert perception.query("deixis/fields/params", change) == []  # never reaches fields
@@ -76,9 +80,13 @@ def test_only_fields_moves_the_eyes_and_only_the_operator_queries(certs):
         sub2 = sim.session.declare_subscriber(sim.key(CAMERA), lambda s: frames.append(b""))
         perception_sub = perception.session.declare_subscriber(perception.key(CAMERA),
                                                               lambda s: frames.append(s.payload.to_bytes()))
-        fields.session.put(fields.key(CAMERA), b"not yours")
-        sim.session.put(sim.key(CAMERA), b"frame")
-        wait_for(lambda: b"frame" in frames, 5, what="robot_sim's frame at perception")
+
+        def both_put() -> bool:  # again until routed: a subscriber just declared may not be known to the router yet
+            fields.session.put(fields.key(CAMERA), b"not yours")
+            sim.session.put(sim.key(CAMERA), b"frame")
+            return b"frame" in frames
+
+        wait_for(both_put, 10, interval_s=0.1, what="robot_sim's frame at perception")
         assert b"not yours" not in frames
         for s in (sub, sub2, perception_sub):
             s.undeclare()
