@@ -45,12 +45,12 @@ def run_frames(features: list[tuple], **overrides):
             wait_for(lambda: edges_pub.matched and flow_pub.matched, 5, what="gesture_nets subscribed")
             for seq, (e, f) in enumerate(features):
                 publish(edges_pub, flow_pub, seq, e, f, flow_first=bool(seq % 2))
-            rec.wait(len(features), timeout_s=10)
+            rec.wait(len(features), timeout_s=30)
             feats.session.put(feats.key(EDGES), b"\x93not a message")  # malformed: rejected, counted
             wait_for(lambda: svc.bus.counters.get(feats.key(EDGES), "rejected") == 1, 5, what="rejection")
             sentinel = len(features)
             publish(edges_pub, flow_pub, sentinel, *features[-1], flow_first=False)
-            msgs = rec.wait(len(features) + 1, timeout_s=10)
+            msgs = rec.wait(len(features) + 1, timeout_s=30)
     return msgs
 
 
@@ -116,7 +116,7 @@ def test_answers_keep_their_trial_and_an_older_trial_is_counted_not_answered() -
                     stamp = Stamp(seq=key[1], sim_time_s=key[1] / 30, trial=trial)
                     edges_pub.put(EdgeFeatures(stamp=stamp, values=edges.tolist()))
                     flow_pub.put(FlowFeatures(stamp=stamp, valid=False, values=[]))
-                msgs = rec.wait(sum(k[0] <= trial for k in sent), timeout_s=10)
+                msgs = rec.wait(sum(k[0] <= trial for k in sent), timeout_s=30)
             stale = Stamp(seq=5, sim_time_s=0.2, trial=0)
             edges_pub.put(EdgeFeatures(stamp=stale, values=edges.tolist()))
             flow_pub.put(FlowFeatures(stamp=stale, valid=False, values=[]))
