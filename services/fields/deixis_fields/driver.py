@@ -96,8 +96,7 @@ class FrameDriver:
         self.gaze_known = False
         self.run: int | None = None  # the source's run id of the trial in progress
         self.runs = 0
-        self.processed = 0
-        self._fresh_run = False
+        self._restarted = False  # a new run of the source replaced an old one: its next frame is a new trial
         self.retired: set[int] = set()
         self.record = self._new_record()
 
@@ -143,8 +142,8 @@ class FrameDriver:
             self.pending.clear()
             self.gazes.clear()
             self.last_key = None
+            self._restarted = True
         self.run = run
-        self._fresh_run = True
 
     def ready(self) -> list[_Pending]:
         """Frames to process now, oldest first: complete ones, or the oldest after its timeout."""
@@ -167,10 +166,8 @@ class FrameDriver:
             if self.last_key is not None and p.stamp.key <= self.last_key:  # overtaken while it waited
                 self.dropped += 1
                 return FrameOutput(p.stamp, self.trial_no, self.trial.step)
-            new_trial = p.stamp.trial != self.trial_no or (self._fresh_run and self.last_key is None
-                                                           and self.processed > 0)
-            self._fresh_run = False
-            self.processed += 1
+            new_trial = p.stamp.trial != self.trial_no or self._restarted
+            self._restarted = False
             if new_trial:
                 self._write_record()
                 self.trial_no = p.stamp.trial
@@ -208,9 +205,7 @@ class FrameDriver:
                 out.landed = True
                 self._release()
             if self.flight.moving:  # saccadic suppression: what is seen while the eyes move is not taken
-                self.trial.set_object(None)
-                self.trial.set_fixation(None)
-                self.trial.set_pointing(None, None)
+                self.trial.clear_inputs()
             else:
                 self._take_inputs(p)
             out.model_step = self.trial.step

@@ -98,15 +98,16 @@ class FieldsService(Service):
     def setup(self) -> None:
         cfg = self.config
         model, protocols = cfg.load()
-        missing = [k for k in ("object", "edge", "flow") if k not in model.resolve()["inputs"]]
+        resolved, eyes = model.resolve(), cfg.eyes()
+        missing = [k for k in ("object", "edge", "flow") if k not in resolved["inputs"]]
         if missing:
             self.log.warning("model %s has no input(s) %s: those messages are ignored", model.name, missing)
-        absent = [n for n in cfg.eyes().release if n not in model.resolve()["elements"]]
+        absent = [n for n in eyes.release if n not in resolved["elements"]]
         if absent:
             self.log.warning("release_fields %s are not elements of model %s: not released", absent, model.name)
         self.driver = FrameDriver(model, protocols, cfg.seed, cfg.input_timeout_s, cfg.activation_every_steps,
                                   cfg.record_path, cfg.use_strengths, cfg.object_name,
-                                  max_gap_steps=cfg.max_gap_steps, eyes=cfg.eyes())
+                                  max_gap_steps=cfg.max_gap_steps, eyes=eyes)
         self.wake = threading.Event()
         self.frames = 0
         self.saccades = 0

@@ -34,7 +34,8 @@ from .protocol import ProtocolSpec, Stimulus
 from .spec import ModelSpec
 
 LIVE_INPUTS = ("object", "edge", "flow", "fixation")
-FIXATION_INPUT = "fixation_drive"  # the model input that the live `fixation` level drives (the node x, I_x)
+# the model input each live input drives: `fixation` is the fixation node's drive I_x
+MODEL_INPUT = {"object": "object", "edge": "edge", "flow": "flow", "fixation": "fixation_drive"}
 
 
 @dataclass
@@ -141,7 +142,12 @@ class LiveTrial:
 
     def set_fixation(self, level: float | None) -> None:
         """A foveated object: the fixation node's drive I_x at `level` (IOWA: 7), or None for none."""
-        self._set("fixation", None if level is None else 0.0, 1.0 if level is None else level)
+        self._set("fixation", None if level is None else 0.0, 0.0 if level is None else level)
+
+    def clear_inputs(self) -> None:
+        """No live input at all (the eyes are moving), in one change of the stimuli."""
+        self._live = dict.fromkeys(LIVE_INPUTS)
+        self._apply()
 
     def release(self, names: Sequence[str]) -> None:
         """Let these fields go back to rest (after the eyes moved: their peaks are at the old retinal places)."""
@@ -156,21 +162,18 @@ class LiveTrial:
     @property
     def live_inputs(self) -> list[str]:
         """The live inputs this model has (a model without e.g. `edge` ignores that input)."""
-        return [k for k in LIVE_INPUTS if (FIXATION_INPUT if k == "fixation" else k) in self.engine.inputs_spec]
+        return [k for k in LIVE_INPUTS if MODEL_INPUT[k] in self.engine.inputs_spec]
 
     def _set(self, name: str, position: float | None, strength: float, apply: bool = True) -> None:
         if position is not None and not np.isfinite(position):
             raise ValueError(f"{name}: position must be finite, got {position!r}")
-        self._live[name] = None if position is None else Stimulus(name, float(position), float(strength))
+        self._live[name] = None if position is None else Stimulus(MODEL_INPUT[name], float(position), float(strength))
         if apply:
             self._apply()
 
     def _apply(self) -> None:
         known = self.engine.inputs_spec
         live = [s for s in self._live.values() if s is not None and s.input in known]
-        fix = self._live["fixation"]
-        if fix is not None and FIXATION_INPUT in known:
-            live.append(Stimulus(FIXATION_INPUT, 0.0, fix.amplitude))
         self.engine.set_stimuli(self.background + live)
 
     def inputs(self) -> dict[str, tuple[float, float] | None]:
