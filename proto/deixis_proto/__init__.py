@@ -1,6 +1,6 @@
 """deixis' wire contract: message types, key expressions, msgpack codec. Depends on msgspec only."""
 
-from .base import Message, Stamp, new_run_id
+from .base import Message, SourceRuns, Stamp, new_run_id
 from .codec import DecodeError, decode, encode, encoding_of
 from .messages import (
     EDGE_FEATURES,
@@ -67,6 +67,7 @@ __all__ = [
     "PointingEstimate",
     "SaccadeCommand",
     "SceneTruth",
+    "SourceRuns",
     "Stamp",
     "StepAck",
     "Topic",

@@ -64,6 +64,31 @@ def new_run_id() -> int:
     return int.from_bytes(os.urandom(7), "big") | 1
 
 
+class SourceRuns:
+    """What a stage makes of `Stamp.run`, the one rule for every stage: the run it follows, and the runs over.
+
+    `see(run)` says "same" (the run followed, or a source that gives no run id: 0), "new" (the source started
+    anew: the stage starts afresh, whatever the trial number) or "stale" (a straggler of a run that is over).
+    """
+
+    def __init__(self) -> None:
+        self.current: int | None = None
+        self.retired: set[int] = set()
+        self.restarts = 0
+
+    def see(self, run: int) -> str:
+        if run == 0 or run == self.current:
+            return "same"
+        if run in self.retired:
+            return "stale"
+        old, self.current = self.current, run
+        if old is None:
+            return "same"
+        self.retired.add(old)
+        self.restarts += 1
+        return "new"
+
+
 class Message(msgspec.Struct, kw_only=True):
     """A versioned message. Subclasses set VERSION and declare their fields; `v` travels on the wire."""
 

@@ -130,7 +130,7 @@ def test_a_restarted_source_starts_afresh_even_with_the_same_trial_number():
     for m in msgs(0, trial=0, run=9):  # robot_sim restarted: trial 0 again, not a late message of trial 0
         d.offer(m)
     out = d.process(d.ready()[0])
-    assert out.new_trial and out.model_step == 0 and d.runs == 1 and d.stale_trial == 0
+    assert out.new_trial and out.model_step == 0 and d.source_runs.restarts == 1 and d.stale_trial == 0
     for m in msgs(3, trial=0, run=7):  # a straggler of the old run: dropped, counted
         d.offer(m)
-    assert d.ready() == [] and d.runs == 1 and d.stale_trial == 2
+    assert d.ready() == [] and d.source_runs.restarts == 1 and d.stale_trial == 2

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deixis_proto import EyeState, Objects, PointingEstimate, Stamp
+from deixis_proto import EyeState, Objects, PointingEstimate, SourceRuns, Stamp
 
 from .engine import SaccadeEvent
 from .eyes import EyeRules, Flight
@@ -94,10 +94,8 @@ class FrameDriver:
         self.foveated_frames = 0
         self.gazes: dict[tuple[int, int], EyeState] = {}  # the robot's eye state per frame, never a pending frame
         self.gaze_known = False
-        self.run: int | None = None  # the source's run id of the trial in progress
-        self.runs = 0
+        self.source_runs = SourceRuns()
         self._restarted = False  # a new run of the source replaced an old one: its next frame is a new trial
-        self.retired: set[int] = set()
         self.record = self._new_record()
 
     def _new_record(self) -> InputRecord | None:
@@ -110,11 +108,12 @@ class FrameDriver:
         never makes a frame pending, so a frame that perception skipped does not wait for its timeout."""
         with self.lock:
             key = msg.stamp.key
-            if msg.stamp.run in self.retired:
+            verdict = self.source_runs.see(msg.stamp.run)
+            if verdict == "stale":
                 self.stale_trial += 1  # a straggler of a run that is over
                 return
-            if msg.stamp.run != self.run and msg.stamp.run != 0:
-                self._new_run(msg.stamp.run)
+            if verdict == "new":
+                self._new_run()
             if isinstance(msg, EyeState):
                 self.gaze_known = True
                 if self.last_key is None or key > self.last_key:
@@ -134,16 +133,12 @@ class FrameDriver:
             else:
                 p.pointing = msg
 
-    def _new_run(self, run: int) -> None:
+    def _new_run(self) -> None:
         """The source started anew: forget the old run's pending frames and order; its next frame is a trial."""
-        if self.run is not None:
-            self.runs += 1
-            self.retired.add(self.run)
-            self.pending.clear()
-            self.gazes.clear()
-            self.last_key = None
-            self._restarted = True
-        self.run = run
+        self.pending.clear()
+        self.gazes.clear()
+        self.last_key = None
+        self._restarted = True
 
     def ready(self) -> list[_Pending]:
         """Frames to process now, oldest first: complete ones, or the oldest after its timeout."""

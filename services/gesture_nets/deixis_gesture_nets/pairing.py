@@ -27,6 +27,8 @@ import threading
 from dataclasses import dataclass
 from typing import Any
 
+from deixis_proto import SourceRuns
+
 Key = tuple[int, int]  # (trial, seq), as `Stamp.key`
 log = logging.getLogger(__name__)
 
@@ -70,8 +72,7 @@ class Pairer:
         self.trials = 0
         self.restarts = 0
         self._stale_run: list[tuple[bool, Key, Any, float]] = []  # halves in a row of one older trial
-        self.run: int | None = None  # the source's run id (Stamp.run; 0: the source does not say)
-        self._retired: set[int] = set()
+        self.source_runs = SourceRuns()
 
     def _enter(self, trial: int) -> tuple[bool, list[Pair]]:
         """(whether a half of `trial` is taken, the old trial's frames answered if `trial` starts a new one)."""
@@ -108,16 +109,12 @@ class Pairer:
         """A source that says its run (Stamp.run) restarts exactly: a new run starts its trial afresh (even one of
         the same number), a straggler of a retired run is stale. Without a run id the 8-halves rule follows it."""
         stamp = getattr(msg, "stamp", None)
-        run = int(getattr(stamp, "run", 0) or 0)
-        if run == 0 or run == self.run:
+        verdict = self.source_runs.see(int(getattr(stamp, "run", 0) or 0))
+        if verdict == "same":
             return True, []
-        if run in self._retired:
+        if verdict == "stale":
             self.stale_trial += 1
             return False, []
-        old, self.run = self.run, run
-        if old is None:
-            return True, []
-        self._retired.add(old)
         self.restarts += 1
         self._stale_run.clear()
         log.info("the source started a new run: following it from trial %d", int(key[0]))
