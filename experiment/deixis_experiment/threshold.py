@@ -10,28 +10,16 @@ nothing that happens after a saccade changes it.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 
 def first_crossing(path: str | Path, field: str = "s", limit_steps: int = 20_000) -> int | None:
     """The first model step at which `field` is above 0 anywhere, replaying the recorded file; None if never."""
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import ModelSpec
-    from deixis_fields.trial import LiveTrial
+    from deixis_fields.record import hold, start
 
-    data = json.loads(Path(path).read_text())
-    model = ModelSpec.load(data["model"])
-    for name, value in data.get("params", {}).items():
-        model.set_param(name, value)
-    live = LiveTrial(model, ProtocolSpec.load(data["model"]), seed=data["seed"], trial=int(data["trial"]),
-                     first_saccade=True)
+    live, data = start(path, first_saccade=True)
     for seg in data["segments"]:
-        obj, edge, flow = seg.get("object"), seg.get("edge") or [None, 1.0], seg.get("flow") or [None, 1.0]
-        live.set_object(*(obj or [None]))
-        live.set_pointing(edge[0], flow[0], edge[1], flow[1])
-        if "fixation" in seg:
-            live.set_fixation(seg["fixation"][1] if seg["fixation"] else None)
+        hold(live, seg)
         for _ in range(seg["to_step"] - seg["from_step"]):
             live.advance(1)
             if live.activations()[field].max() > 0:

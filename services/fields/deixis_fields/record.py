@@ -51,9 +51,9 @@ class InputRecord:
         Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
 
 
-def replay(path: str | Path, model: ModelSpec | None = None, protocols: ProtocolSpec | None = None,
-           seed: int | None = None, first_saccade: bool = True) -> tuple[list[SaccadeEvent], int, dict]:
-    """Run a recorded file through the engine alone; returns (saccade events, last step, the file's dict)."""
+def start(path: str | Path, model: ModelSpec | None = None, protocols: ProtocolSpec | None = None,
+          seed: int | None = None, first_saccade: bool = True) -> tuple[LiveTrial, dict[str, Any]]:
+    """A recorded file read and checked, and the live trial it was recorded from, at step 0."""
     try:
         data = json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as exc:
@@ -67,16 +67,28 @@ def replay(path: str | Path, model: ModelSpec | None = None, protocols: Protocol
     protocols = protocols or ProtocolSpec.load(data["model"])
     live = LiveTrial(model, protocols, seed=data["seed"] if seed is None else seed, trial=int(data["trial"]),
                      first_saccade=first_saccade)
+    return live, data
+
+
+def hold(live: LiveTrial, seg: dict[str, Any]) -> None:
+    """Set the live trial as one recorded segment held it: its releases first, then its inputs."""
+    held = {k: seg.get(k) for k in LIVE_INPUTS}
+    if seg.get("release"):
+        live.release(seg["release"])
+    live.set_fixation(held["fixation"][1] if held["fixation"] else None)
+    live.set_object(*(held["object"] or [None]))
+    edge, flow = held["edge"] or [None, 1.0], held["flow"] or [None, 1.0]
+    live.set_pointing(edge[0], flow[0], edge[1], flow[1])
+
+
+def replay(path: str | Path, model: ModelSpec | None = None, protocols: ProtocolSpec | None = None,
+           seed: int | None = None, first_saccade: bool = True) -> tuple[list[SaccadeEvent], int, dict]:
+    """Run a recorded file through the engine alone; returns (saccade events, last step, the file's dict)."""
+    live, data = start(path, model, protocols, seed, first_saccade)
     events: list[SaccadeEvent] = []
     for i, seg in enumerate(data["segments"]):
         if seg["from_step"] != live.step:
             raise SpecError(f"{path}: segments[{i}] starts at step {seg['from_step']}, expected {live.step}")
-        held = {k: seg.get(k) for k in LIVE_INPUTS}
-        if seg.get("release"):
-            live.release(seg["release"])
-        live.set_fixation(held["fixation"][1] if held["fixation"] else None)
-        live.set_object(*(held["object"] or [None]))
-        edge, flow = held["edge"] or [None, 1.0], held["flow"] or [None, 1.0]
-        live.set_pointing(edge[0], flow[0], edge[1], flow[1])
+        hold(live, seg)
         events += live.advance(seg["to_step"] - seg["from_step"])
     return events, live.step, data
