@@ -58,24 +58,21 @@ def test_after_a_pause_frames_far_behind_the_newest_are_skipped() -> None:
     afresh (its trial 0 is not measured against the old stream's trial 0)."""
     pairer = Pairer()
     shell = SimpleNamespace(config=SimpleNamespace(max_lag_s=1.0), skipped_stale=0, _skipping=0, pairer=pairer,
-                            newest=((-1, -1), float("-inf")), log=logging.getLogger("test"))
-    epoch = lambda: GestureNetsService._epoch(shell)  # noqa: E731
-    shell._epoch = epoch
+                            log=logging.getLogger("test"))
 
-    def stamp(trial: int, t: float) -> Stamp:
-        return Stamp(seq=round(t * 30), sim_time_s=t, trial=trial)
+    def stamp(trial: int, t: float, run: int = 0) -> Stamp:
+        return Stamp(seq=round(t * 30), sim_time_s=t, trial=trial, run=run)
 
     def pair(trial: int, t: float) -> Pair:
         return Pair((trial, round(t * 30)), SimpleNamespace(stamp=stamp(trial, t)), None, False)
 
-    both(pairer, (3, 300))
-    GestureNetsService._saw(shell, stamp(3, 10.0))
+    pairer.add_edges((3, 300), SimpleNamespace(stamp=stamp(3, 10.0, run=1)), 0.0)  # the newest half seen: t = 10
     stale = GestureNetsService.stale
     assert [stale(shell, pair(3, t)) for t in (2.0, 8.5, 9.5, 10.0)] == [True, True, False, False]
     assert shell.skipped_stale == 2 and shell._skipping == 0
     assert not stale(shell, pair(2, 0.0))
-    pairer.restarts += 1  # the source restarted (as the pairer counts it): the old newest time no longer holds
-    assert not stale(shell, pair(3, 2.0))
+    pairer.add_edges((3, 0), SimpleNamespace(stamp=stamp(3, 0.0, run=2)), 0.0)  # the source restarted
+    assert not stale(shell, pair(3, 2.0))  # the old newest time no longer holds
 
 
 def test_a_restarted_source_counting_from_trial_0_again_is_followed() -> None:

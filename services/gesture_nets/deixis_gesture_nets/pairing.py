@@ -73,6 +73,7 @@ class Pairer:
         self.restarts = 0
         self._stale_run: list[tuple[bool, Key, Any, float]] = []  # halves in a row of one older trial
         self.source_runs = SourceRuns()
+        self.newest_t = float("-inf")  # the newest stamp time seen of the current trial (a pause's yardstick)
 
     def _enter(self, trial: int) -> tuple[bool, list[Pair]]:
         """(whether a half of `trial` is taken, the old trial's frames answered if `trial` starts a new one)."""
@@ -93,6 +94,7 @@ class Pairer:
         self._done.clear()
         self.trial = trial
         self.trials += 1
+        self.newest_t = float("-inf")
         return out
 
     def add_edges(self, key: Key, msg: Any, now_s: float) -> list[Pair]:
@@ -143,6 +145,9 @@ class Pairer:
                 self._stale_run.clear()
             self._stale_run.append((is_edges, (trial, seq), msg, now_s))
             return out
+        t = getattr(getattr(msg, "stamp", None), "sim_time_s", None)
+        if t is not None and t > self.newest_t:
+            self.newest_t = t
         if seq in self._done or seq in mine:
             self.duplicates += 1
             return out

@@ -76,34 +76,18 @@ class GestureNetsService(Service):
         self.answered = 0
         self.skipped_stale = 0
         self._skipping = 0  # skips in the current run of them
-        # (trials started, restarts followed) when the current trial's newest stamp time was seen, that time
-        self.newest: tuple[tuple[int, int], float] = ((-1, -1), float("-inf"))
         self.out = self.bus.publisher(POINTING)
         self.bus.subscribe(EDGES, self.on_edges)
         self.bus.subscribe(FLOW, self.on_flow)
         self.log.info("weights %s, thresholds %s", cfg.weights_dir or "shipped", self.pointer.thresholds)
 
-    def _epoch(self) -> tuple[int, int]:
-        return (self.pairer.trials, self.pairer.restarts)
-
-    def _saw(self, stamp: Any) -> None:
-        """Note the newest stamp time of the current trial (a new trial or a followed restart starts afresh;
-        a benign race between the two callback threads costs at worst one skip less)."""
-        if stamp.trial != self.pairer.trial:
-            return
-        epoch, newest_t = self.newest
-        if epoch != self._epoch() or stamp.sim_time_s > newest_t:
-            self.newest = (self._epoch(), stamp.sim_time_s)
-
     def on_edges(self, msg: EdgeFeatures) -> None:
         for pair in self.pairer.add_edges(msg.stamp.key, msg, time.monotonic()):
             self.ready.put(pair)
-        self._saw(msg.stamp)
 
     def on_flow(self, msg: FlowFeatures) -> None:
         for pair in self.pairer.add_flow(msg.stamp.key, msg, time.monotonic()):
             self.ready.put(pair)
-        self._saw(msg.stamp)
 
     def params(self) -> dict[str, Any]:
         t = self.pointer.thresholds
@@ -150,9 +134,7 @@ class GestureNetsService(Service):
 
     def stale(self, pair: Pair) -> bool:
         """Whether `pair` lags the newest frame of its trial by more than `max_lag_s` (then it is skipped)."""
-        epoch, newest_t = self.newest
-        t = pair.edges.stamp.sim_time_s
-        lag = newest_t - t if pair.trial == self.pairer.trial and epoch == self._epoch() else 0.0
+        lag = self.pairer.newest_t - pair.edges.stamp.sim_time_s if pair.trial == self.pairer.trial else 0.0
         if lag > self.config.max_lag_s:  # type: ignore[attr-defined]
             self.skipped_stale += 1
             self._skipping += 1
