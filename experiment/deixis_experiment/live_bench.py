@@ -204,14 +204,15 @@ def second_hold_s() -> float | None:
 
 
 def _row(t: TrialRecord) -> dict[str, Any]:
-    s = scoring.saccades(t)
-    return {"trial": t.index, "frames": t.frames, "saccades": len(s),
-            "saccades_moved": sum(r["landed_seq"] is not None for r in s),
-            "first_fixation_seq": scoring.first_fixation(t),
-            "on_ball_share": scoring.on_ball_share(t), "final_error_deg": scoring.final_error_deg(t),
-            "first_landing_error_deg": s[0]["landing_error_deg"] if s else None,
-            "landing_errors_deg": [r["landing_error_deg"] for r in s if r["landing_error_deg"] is not None],
-            "winners": [r["winner"] for r in s]}
+    """The trial's summary (the experiment's per-trial figures), with the live bench's additions."""
+    r = t.summary()
+    s = r["saccade_list"]
+    return {**{k: r[k] for k in ("trial", "frames", "saccades", "first_fixation_seq", "on_ball_share",
+                                 "final_error_deg")},
+            "saccades_moved": sum(x["landed_seq"] is not None for x in s),
+            "first_landing_error_deg": r["landing_error_deg"],
+            "landing_errors_deg": [x["landing_error_deg"] for x in s if x["landing_error_deg"] is not None],
+            "winners": [x["winner"] for x in s]}
 
 
 def stage_agreement(obs: Observer, trials: list[int]) -> dict[str, Any]:
