@@ -6,6 +6,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+import threading
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -20,8 +21,21 @@ def test_every_stamp_carries_its_trial_and_seq_restarts_in_each():
     with loopback() as net:
         probe = net.bus("probe")
         acks = probe.publisher(ACK)
-        probe.subscribe(CAMERA, lambda f: acks.put(StepAck(stamp=f.stamp, service="fields", model_step=0)))
         truth, gaze, frames = Recorder(probe, TRUTH), Recorder(probe, GAZE), Recorder(probe, CAMERA)
+        lock, seen, acked = threading.Lock(), {TRUTH: set(), GAZE: set(), CAMERA: set()}, set()
+
+        def ack_when_all_three_came(topic, msg) -> None:
+            # A subscriber routed a moment after robot_sim's first put misses it; no ack then means a resend.
+            with lock:
+                key = msg.stamp.key
+                seen[topic].add(key)
+                if key in acked or not all(key in keys for keys in seen.values()):
+                    return
+                acked.add(key)
+            acks.put(StepAck(stamp=msg.stamp, service="fields", model_step=0))
+
+        for topic in seen:
+            probe.subscribe(topic, lambda msg, topic=topic: ack_when_all_three_came(topic, msg))
         with running(RobotSimService, net.bus("robot_sim"), clock="lockstep", max_frames=5, trials=3,
                      scenario="object", lockstep_timeout_s=0.5) as svc:
             wait_for(lambda: not svc._thread or not svc._thread.is_alive(), 60, what="three trials")
