@@ -158,10 +158,11 @@ def _side(a: float) -> bool:
     return a < -math.pi / 2
 
 
-# The protocols script the fixation drive (on until the target comes, then gone with the hand) and the pipeline
-# is compared with them trial by trial; fields' rule 5 (a moving hand withdraws fixation) would let the cue's
-# motion change the drive the protocols hold fixed, so the comparison would no longer be of the same task.
-SCRIPTED_FIXATION = {"motion_disengages": False}
+# The protocols script the fixation and gaze-change drives (fixation on until the target comes, then gone with
+# the hand; I_g tonic) and the pipeline is compared with them trial by trial; fields' rules 5 and 6 (a moving
+# hand withdraws fixation, a point at the fixated object lowers I_g) would let the cue change the drives the
+# protocols hold fixed, so the comparison would no longer be of the same task.
+SCRIPTED_FIXATION = {"motion_disengages": False, "point_engages": False}
 
 
 def run_task(run: Run, trials: int, seed: int, kinds: tuple[str, ...] = KINDS, soas: tuple[int, ...] = SOAS,

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.driver import FrameDriver
+from deixis_fields.driver import FrameDriver, FrameRules
 from deixis_fields.eyes import EyeRules
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
@@ -39,9 +39,9 @@ def run(d, frames, landed_px=3.0, edge=None):
     return saccades, out_seq
 
 
-def driver(seed=0, **rules):
+def driver(seed=0, frame_rules=None, **rules):
     return FrameDriver(TrialSetup(ModelSpec.load("paper"), ProtocolSpec.load("paper"), seed, first_saccade=False),
-                       eyes=EyeRules(**rules))
+                       frame_rules or FrameRules(), eyes=EyeRules(**rules))
 
 
 def test_inputs_are_off_while_the_eyes_move():
@@ -225,12 +225,13 @@ def test_a_hand_moving_to_another_place_withdraws_fixation_a_held_or_pointing_ha
     assert off.trial.inputs()["fixation"] == (0.0, 7.0)
 
 
-def second_gesture_saccades(seed: int, **rules) -> list[tuple[float, float]]:
+def second_gesture_saccades(seed: int, events: list | None = None, frame_rules: FrameRules | None = None,
+                            **rules) -> list[tuple[float, float]]:
     """The whole loop in miniature with the real model, timed as robot_sim's two_objects and the shipped nets
     read it: edge from 0.2 s, flow while the hand reaches (0.1-0.3 s, 2.3-2.5 s), nothing while it pulls back
     (2.0-2.2 s); the eyes land 0.1 s after a command, the robot's eye state says so and moves `ahead_px`.
-    Returns (time, nearer ball) of each saccade."""
-    d, ahead, fix, landed_at, saccades = driver(seed=seed, **rules), CENTRE, None, None, []
+    Returns (time, nearer ball) of each saccade (their events appended to `events` when given)."""
+    d, ahead, fix, landed_at, saccades = driver(seed, frame_rules, **rules), CENTRE, None, None, []
     for seq in range(120):
         t = seq / FPS
         target = BALL if t < 2.0 else GREEN
@@ -242,6 +243,8 @@ def second_gesture_saccades(seed: int, **rules) -> list[tuple[float, float]]:
         out = scene_frame(d, seq, ahead, [("ball", BALL, 80.0), ("green", GREEN, 80.0)], edge, flow,
                           fix if landed_at is None else None)
         for ev in out.saccades:
+            if events is not None:
+                events.append(ev)
             near = min((BALL, GREEN), key=lambda a: abs(a - ev.landing))
             saccades.append((t, near))
             fix, landed_at = ev.landing, t + 0.1
@@ -269,3 +272,56 @@ def test_the_moving_hand_frees_the_eyes_sooner_than_the_held_fixation_would():
                  for seed in range(6)]
         return float(np.mean(times)) - 2.2
     assert latency() < latency(motion_disengages=False)
+
+
+def test_a_held_point_at_the_fixated_object_lowers_the_gaze_change_drive_and_only_then():
+    ahead = px_at(CENTRE, math.pi / 3, 80.0)  # the eyes are on the ball at BALL
+    objects = [("ball", BALL, 80.0), ("green", GREEN, 80.0)]
+    d = driver()
+
+    def drive_in_engine() -> float:
+        (g,) = [s.amplitude for s in d.trial.engine.stimuli if s.input == "gaze_drive"]
+        return g
+    scene_frame(d, 0, ahead, objects)  # no one points: the protocol's tonic drive
+    assert d.trial.gaze_drive is None and drive_in_engine() == 4.0
+    scene_frame(d, 1, ahead, objects, edge=BALL + 0.2)  # a held point at the ball the eyes are on
+    assert d.trial.gaze_drive == 2.0 and drive_in_engine() == 2.0
+    scene_frame(d, 2, ahead, objects, edge=GREEN)  # held at the other ball
+    assert d.trial.gaze_drive is None and drive_in_engine() == 4.0
+    scene_frame(d, 3, ahead, objects, edge=BALL, flow=GREEN)  # still on the ball, moving away: rule 5 wins
+    assert d.disengaged and d.trial.gaze_drive is None
+    scene_frame(d, 4, CENTRE, objects, edge=BALL)  # the eyes on the person, not on an object
+    assert d.trial.gaze_drive is None
+    off = driver(point_engages=False)
+    scene_frame(off, 0, ahead, objects, edge=BALL)
+    assert off.trial.gaze_drive is None
+    with pytest.raises(ValueError, match="joint_gaze_drive"):
+        EyeRules(joint_gaze_drive=-1.0)
+
+
+def test_a_held_point_keeps_the_eyes_off_the_other_object_and_the_next_gesture_is_still_followed():
+    """Rule 6's point on the miniature loop: without it the other ball wins a saccade now and then while the
+    person still points at the one looked at (4 in 12 seeds when measured); with it none does, and every seed
+    still follows the second gesture to the green ball."""
+    def count(**rules) -> tuple[int, int]:
+        strays = follows = 0
+        for seed in range(12):
+            saccades = second_gesture_saccades(seed, **rules)
+            early = [near for t, near in saccades if t < 2.0]
+            later = [near for t, near in saccades if t >= 2.0]
+            strays += early[1:].count(GREEN) + later[1:].count(BALL)
+            follows += bool(later) and later[0] == GREEN
+        return strays, follows
+    (with_rule, follows), (without, _) = count(), count(point_engages=False)
+    assert with_rule < without and follows >= 11, (with_rule, without, follows)
+
+
+def test_a_record_with_the_lowered_drive_replays_to_the_same_saccades(tmp_path):
+    from deixis_fields.record import replay
+    path = tmp_path / "trial{trial}.json"
+    live: list = []
+    second_gesture_saccades(3, live, FrameRules(record_path=str(path)))
+    events, _, data = replay(tmp_path / "trial0.json", first_saccade=False)
+    assert any("gaze_drive" in seg for seg in data["segments"])
+    assert len(live) >= 2 and [(e.onset, e.landing) for e in events if e.offset is None] == \
+        [(e.onset, e.landing) for e in live]

@@ -24,8 +24,9 @@ Rules:
   run is dropped and the new run's trial begins, even one with the same number; stragglers of a run that is
   over are dropped and counted like an old trial's.
 * The eyes (eyes.py): inputs are off from a saccade's onset until the eyes have landed, the perception and
-  pointing fields are released at the saccade and on landing, and a foveated object drives the fixation node
-  unless the hand is seen moving to another place.
+  pointing fields are released at the saccade and on landing, a foveated object drives the fixation node
+  unless the hand is seen moving to another place, and a held point at that object lowers the gaze-change
+  drive.
 * A jump in sim time of more than `max_gap_steps` between frames is not integrated in full: the model
   integrates the last `max_gap_steps` steps before the frame (the earlier ones are counted as skipped), so a
   bad stamp cannot hang the service.
@@ -110,6 +111,7 @@ class FrameDriver:
         self.foveated_frames = 0
         self.fixated_angle: float | None = None  # the head-centred angle of the object the eyes are on, if any
         self.disengaged = False  # the newest pointing saw the hand moving away from it (eyes.py rule 5)
+        self.held_edge: float | None = None  # the newest pointing's edge (held-point) angle, None: no gesture
         self.gazes: dict[tuple[int, int], EyeState] = {}  # the robot's eye state per frame, never a pending frame
         self.gaze_known = False
         self.ahead_px: tuple[float, float] | None = None  # the newest integrated frame's straight-ahead pixel
@@ -194,6 +196,7 @@ class FrameDriver:
                 self.trial.reset(seed=self.setup.seed, trial=self.trial_no)
                 self.flight.reset()
                 self.disengaged = False
+                self.held_edge = None
                 self.record = self._new_record()
             self.last_key = p.stamp.key
             out = FrameOutput(p.stamp, self.trial_no, step, new_trial=new_trial,
@@ -203,7 +206,7 @@ class FrameDriver:
                 self.trial.engine.t = step - self.rules.max_gap_steps
             start = self.trial.step
             if step > start:
-                held, more = self.trial.inputs(), self.trial.more_objects()
+                held, more, drive = self.trial.inputs(), self.trial.more_objects(), self.trial.gaze_drive
                 every = self.rules.activation_every_steps
                 chunk = every if every > 0 else step - start
                 while self.trial.step < step:
@@ -212,7 +215,7 @@ class FrameDriver:
                     if every > 0:
                         out.snapshots.append((self.trial.step, self.trial.activations()))
                 if self.record is not None:
-                    self.record.add(start, step, held, more)
+                    self.record.add(start, step, held, more, drive)
             if self.rules.activation_every_steps <= 0:
                 out.snapshots.append((self.trial.step, self.trial.activations()))
             gaze = self.gazes.pop(p.stamp.key, None)
@@ -252,6 +255,7 @@ class FrameDriver:
         if p.pointing is not None:
             m = p.pointing
             self.disengaged = m.gesture and self.eyes.disengaged(m.flow_angle_rad, self.fixated_angle)
+            self.held_edge = m.edge_angle_rad if m.gesture else None
             if not m.gesture:
                 self.trial.set_pointing(None, None)
             else:
@@ -259,6 +263,7 @@ class FrameDriver:
                 fs = m.flow_strength if self.rules.use_strengths else 1.0
                 self.trial.set_pointing(self._pointed(m.edge_angle_rad), self._pointed(m.flow_angle_rad), es, fs)
         engaged = self.fixated_angle is not None and not self.disengaged
+        self.trial.set_gaze_drive(self.eyes.gaze_drive(self.held_edge, self.fixated_angle, self.disengaged))
         self.trial.set_fixation((self.eyes.fixation_level or None) if engaged else None)
 
     def _pointed(self, angle: float | None) -> float | None:

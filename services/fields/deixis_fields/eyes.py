@@ -36,6 +36,16 @@ saccade and drives the next one to where nothing is. The rules:
    tried in lock-step (two_objects, 20 trials), the edge reading as well gave the same share on the pointed
    object (81 %) with more looks away (2.85 saccades per trial against 2.55). A new movement is what a
    re-pointing person makes. Measured in services/fields/README.md ("Following the eyes").
+6. A point at what the eyes are on engages them: while the edge network reads the person's hand pointing at
+   the object the eyes are on (rule 4's test on the held point) and rule 5 has not disengaged them, the
+   gaze-change node's drive I_g is `joint_gaze_drive` (2) instead of the protocol's tonic 4. In IOWA, g is the
+   drive to leave fixation (4 always, 8 at the tone that calls the eyes away); a partner pointing at the very
+   thing looked at is the opposite of a call away, so it lowers that drive. Without it, a lone other object in
+   the periphery won a saccade against fixation in about a third of the two-object trials while the person
+   still pointed at the first. Following is untouched by construction: once the hand points elsewhere the
+   test fails and I_g is the protocol's again (and rule 5 has withdrawn I_x). A node's drive and not a field
+   input, because a stronger foveal input to the pointing field builds a self-sustained peak that outlasts the
+   point and held the eyes when the person re-pointed (measured in the README).
 
 The fields themselves are head-centred (driver.py): every angle is measured around the head's straight-ahead
 point (`ahead_px`), so what the fields hold after a saccade is still where it was on the table.
@@ -52,7 +62,7 @@ from deixis_proto import DetectedObject, EyeState
 
 @dataclass(frozen=True)
 class EyeRules:
-    """The five rules' settings (a rule is off when its setting is 0 / empty / False)."""
+    """The six rules' settings (a rule is off when its setting is 0 / empty / False)."""
 
     settle_s: float = 0.15
     fovea_radius_px: float = 16.0
@@ -61,9 +71,12 @@ class EyeRules:
     max_flight_s: float = 1.0
     pointed_fixation_tol_rad: float = 0.35
     motion_disengages: bool = True
+    point_engages: bool = True
+    joint_gaze_drive: float = 2.0
 
     def __post_init__(self) -> None:
-        for name in ("settle_s", "fovea_radius_px", "fixation_level", "max_flight_s", "pointed_fixation_tol_rad"):
+        for name in ("settle_s", "fovea_radius_px", "fixation_level", "max_flight_s", "pointed_fixation_tol_rad",
+                     "joint_gaze_drive"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -80,6 +93,13 @@ class EyeRules:
         """Does a moving hand point away from the object the eyes are on, withdrawing fixation? (Rule 5.)"""
         return self.motion_disengages and flow_rad is not None and fixated_rad is not None \
             and not self.points_at(flow_rad, fixated_rad)
+
+    def gaze_drive(self, edge_rad: float | None, fixated_rad: float | None, disengaged: bool) -> float | None:
+        """The gaze-change drive I_g while a held point is at the object the eyes are on, else None: the
+        protocol's own. (Rule 6.)"""
+        joint = self.point_engages and not disengaged and edge_rad is not None and fixated_rad is not None \
+            and self.points_at(edge_rad, fixated_rad)
+        return self.joint_gaze_drive if joint else None
 
 
 class Flight:

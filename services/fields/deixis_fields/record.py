@@ -30,19 +30,21 @@ class InputRecord:
         self._release: tuple[int, list[str]] | None = None
 
     def add(self, from_step: int, to_step: int, inputs: dict[str, tuple[float, float] | None],
-            more_objects: list[tuple[float, float]] | None = None) -> None:
+            more_objects: list[tuple[float, float]] | None = None, gaze_drive: float | None = None) -> None:
         if to_step <= from_step:
             return
         held: dict[str, Any] = {k: None if v is None else [float(v[0]), float(v[1])] for k, v in inputs.items()}
         if more_objects:  # a scene of several objects; absent otherwise, so one-object records read as before
             held["more_objects"] = [[float(a), float(s)] for a, s in more_objects]
+        if gaze_drive is not None:  # I_g in place of the protocol's (eyes.py rule 6); absent: the protocol's
+            held["gaze_drive"] = float(gaze_drive)
         release = self._release
         if release is not None and release[0] == from_step:
             held["release"] = release[1]
         self._release = None
         last = self.segments[-1] if self.segments else None
         if last and last["to_step"] == from_step and "release" not in held and \
-                all(last.get(k) == held.get(k) for k in (*LIVE_INPUTS, "more_objects")):
+                all(last.get(k) == held.get(k) for k in (*LIVE_INPUTS, "more_objects", "gaze_drive")):
             last["to_step"] = to_step
         else:
             self.segments.append({"from_step": from_step, "to_step": to_step, **held})
@@ -89,6 +91,7 @@ def hold(live: LiveTrial, seg: dict[str, Any]) -> None:
         live.set_object(*(held["object"] or [None]))
     edge, flow = held["edge"] or [None, 1.0], held["flow"] or [None, 1.0]
     live.set_pointing(edge[0], flow[0], edge[1], flow[1])
+    live.set_gaze_drive(seg.get("gaze_drive"))
 
 
 def replay(path: str | Path, model: ModelSpec | None = None, protocols: ProtocolSpec | None = None,

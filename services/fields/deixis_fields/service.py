@@ -70,6 +70,10 @@ class FieldsConfig(ServiceConfig):
         "help": "pointing within this of the fixated object's angle points at the fovea (eyes.py rule 4)"})
     motion_disengages: bool = field(default=True, metadata={
         "help": "a hand the flow network sees moving to another place withdraws the fixation drive (eyes.py rule 5)"})
+    point_engages: bool = field(default=True, metadata={
+        "help": "a held point at the object the eyes are on lowers the gaze-change drive (eyes.py rule 6)"})
+    joint_gaze_drive: float = field(default=2.0, metadata={
+        "help": "the gaze-change node's drive I_g meanwhile (the protocol's tonic drive: 4)"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -86,7 +90,8 @@ class FieldsConfig(ServiceConfig):
         """The rules around saccades (ValueError naming the setting when one is bad)."""
         names = tuple(n.strip() for n in self.release_fields.split(",") if n.strip())
         return EyeRules(self.saccade_settle_s, self.fovea_radius_px, self.fixation_level, names, self.max_flight_s,
-                        self.pointed_fixation_tol_rad, self.motion_disengages)
+                        self.pointed_fixation_tol_rad, self.motion_disengages, self.point_engages,
+                        self.joint_gaze_drive)
 
     def load(self) -> tuple[ModelSpec, ProtocolSpec]:
         """The model and its protocol file, validated (SpecError is a ValueError naming the key)."""

@@ -159,6 +159,7 @@ class LiveTrial:
         self.seed, self.trial = setup.seed, trial
         self._live: dict[str, Stimulus | None] = dict.fromkeys(LIVE_INPUTS)
         self._more: list[Stimulus] = []  # objects beyond the first (set_objects), same input channel
+        self._gaze_drive: float | None = None  # I_g in place of the protocol's (set_gaze_drive), None: as it is
         self._apply()
 
     @property
@@ -173,6 +174,7 @@ class LiveTrial:
         self.engine.reseed([self.seed], [self.trial])
         self._live = dict.fromkeys(LIVE_INPUTS)
         self._more = []
+        self._gaze_drive = None
         self._apply()
 
     def set_object(self, angle: float | None, strength: float = 1.0) -> None:
@@ -197,10 +199,25 @@ class LiveTrial:
         """A foveated object: the fixation node's drive I_x at `level` (IOWA: 7), or None for none."""
         self._set("fixation", None if level is None else 0.0, 0.0 if level is None else level)
 
+    def set_gaze_drive(self, level: float | None) -> None:
+        """The gaze-change node's drive I_g at `level` in place of the protocol's (eyes.py rule 6), or None for
+        the protocol's own; a background without a `gaze_drive` stimulus is left as it is."""
+        if level is not None and not (np.isfinite(level) and level >= 0):
+            raise ValueError(f"gaze_drive: level must be a finite number >= 0, got {level!r}")
+        if level != self._gaze_drive:
+            self._gaze_drive = None if level is None else float(level)
+            self._apply()
+
+    @property
+    def gaze_drive(self) -> float | None:
+        """The I_g held in place of the protocol's (None: the protocol's own)."""
+        return self._gaze_drive
+
     def clear_inputs(self) -> None:
         """No live input at all (the eyes are moving), in one change of the stimuli."""
         self._live = dict.fromkeys(LIVE_INPUTS)
         self._more = []
+        self._gaze_drive = None
         self._apply()
 
     def release(self, names: Sequence[str]) -> None:
@@ -229,7 +246,10 @@ class LiveTrial:
         known = self.engine.inputs_spec
         live = [s for s in self._live.values() if s is not None and s.input in known]
         more = [s for s in self._more if s.input in known] if self._live["object"] is not None else []
-        self.engine.set_stimuli(self.background + live + more)
+        level = self._gaze_drive
+        background = self.background if level is None else \
+            [dataclasses.replace(s, amplitude=level) if s.input == "gaze_drive" else s for s in self.background]
+        self.engine.set_stimuli(background + live + more)
 
     def inputs(self) -> dict[str, tuple[float, float] | None]:
         """The held live inputs: name -> (position, strength) or None."""
