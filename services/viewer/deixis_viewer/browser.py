@@ -24,8 +24,8 @@ from pathlib import Path
 
 FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-    "--disable-sync", "--no-first-run", "--disable-quic", "--enable-unsafe-swiftshader", "--window-size=1600,1000",
-)
+    "--disable-sync", "--no-first-run", "--disable-quic", "--enable-unsafe-swiftshader",
+)  # and --window-size, from chromium(window=): the window, not the emulated viewport, is what SwiftShader paints
 
 
 def chromium_path() -> str | None:
@@ -74,16 +74,22 @@ async def _cdp(ws_url: str, url: str, settle_s: float,
 
 
 @contextlib.contextmanager
-def chromium() -> Iterator[tuple[subprocess.Popen, str]]:
-    """A headless Chromium with a 1600x1000 page: (the process, the page's DevTools websocket URL)."""
+def chromium(window: tuple[int, int] = (1600, 1000)) -> Iterator[tuple[subprocess.Popen, str]]:
+    """A headless Chromium with a `window` (width, height) page: (the process, the page's DevTools websocket URL).
+
+    Why the window and not only Emulation.setDeviceMetricsOverride: the GPU process paints the window in software
+    (SwiftShader), and that sets the page's frame rate: the viewer's page drew 0.4-0.7 frames/s in a 1600x1000
+    window and 2.6-3.2 in an 800x500 one (2 cores); an 800x500 viewport emulated in a 1600x1000 window still fell
+    minutes behind.
+    """
     exe = chromium_path()
     if exe is None:
         raise FileNotFoundError("chromium not found (Debian: apt-get install chromium)")
     port = _free_port()
     with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:  # Chromium helpers may linger
         proc = subprocess.Popen(
-            [exe, *FLAGS, f"--user-data-dir={profile}", f"--remote-debugging-port={port}",
-             "--remote-debugging-address=127.0.0.1", "about:blank"],
+            [exe, *FLAGS, f"--window-size={window[0]},{window[1]}", f"--user-data-dir={profile}",
+             f"--remote-debugging-port={port}", "--remote-debugging-address=127.0.0.1", "about:blank"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )
         try:

@@ -5,6 +5,9 @@ How the lag is read: the viewer paints the wall clock into the camera image's to
 screenshot decoded at time t shows the clock of the newest frame the browser drew, so t minus that clock is how
 far the page is behind (it includes the camera's own 0.25 s between images). Run it with
 `python -m deixis_viewer.soak --seconds 600 --out out/soak`; tests/viewer runs 3 minutes of it under `-m slow`.
+`--window` sizes the Chromium window itself (what the software GPU process paints, so the page's frame rate) and
+`--flush-tick` the viewer's Rerun batcher flush (the chunks per second the page must ingest); the viewer's README
+("Memory and lag") says why both decide the lag.
 """
 
 from __future__ import annotations
@@ -84,7 +87,7 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
             lag = ((int(now * 10) - code) % CODE_SPAN) / 10 if code is not None else None
             elapsed = time.monotonic() - t0
             rows.append({"t_s": round(elapsed, 1), "lag_s": lag, "browser_mb": round(tree_rss_mb(browser_pid)),
-                         "viewer_mb": round(tree_rss_mb(viewer_pid))})
+                         "viewer_mb": round(tree_rss_mb(viewer_pid)), "load1": round(os.getloadavg()[0], 1)})
             print(json.dumps(rows[-1]), flush=True)
             for mark in (20, 60, 180, 600):
                 if elapsed >= mark and mark not in saved:
@@ -94,10 +97,15 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
     return rows
 
 
-def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, int] = (1600, 1000)) -> dict[str, Any]:
+def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, int] = (1600, 1000),
+         flush_tick_s: float | None = None) -> dict[str, Any]:
+    """`flush_tick_s`: the viewer's Rerun batcher flush period (RERUN_FLUSH_TICK_SECS; None: the SDK's 0.2 s)."""
     out.mkdir(parents=True, exist_ok=True)
     web, grpc, router = _free_port(), _free_port(), _free_port()
     env = {**os.environ, "DEIXIS_VIEWER_CLOCK_STRIPE": "true"}
+    if flush_tick_s is not None:
+        env["RERUN_FLUSH_TICK_SECS"] = str(flush_tick_s)
+    flush = env.get("RERUN_FLUSH_TICK_SECS")
     exe = str(Path(sys.executable).with_name("deixis"))
     with (out / "up.log").open("wb") as log:
         up = subprocess.Popen([exe, "up", "--listen", f"tcp/127.0.0.1:{router}", "--viewer-web-port", str(web),
@@ -112,7 +120,7 @@ def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, in
             if viewer is None:
                 raise RuntimeError("the viewer's process was not found")
             url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
-            with chromium() as (proc, ws_url):
+            with chromium(window) as (proc, ws_url):
                 rows = asyncio.run(_watch(ws_url, url, seconds, every_s, out, proc.pid, viewer, window))
         finally:
             up.send_signal(signal.SIGINT)
@@ -122,7 +130,8 @@ def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, in
                 up.kill()
     lags = [r["lag_s"] for r in rows if r["lag_s"] is not None]
     late = rows[len(rows) // 2 :]
-    result = {"seconds": seconds, "window": list(window), "samples": rows,
+    result = {"seconds": seconds, "window": list(window), "flush_tick_s": float(flush) if flush else None,
+              "load1": [rows[0]["load1"], max(r["load1"] for r in rows), rows[-1]["load1"]], "samples": rows,
               "lag_s_median": float(np.median(lags)) if lags else None,
               "lag_s_max": max(lags) if lags else None, "lag_read": f"{len(lags)}/{len(rows)}",
               "viewer_mb": [rows[0]["viewer_mb"], max(r["viewer_mb"] for r in rows), rows[-1]["viewer_mb"]],
@@ -147,9 +156,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seconds", type=float, default=600.0)
     p.add_argument("--every-s", type=float, default=15.0)
     p.add_argument("--out", default="out/soak")
-    p.add_argument("--window", default="1600x1000", type=_size, help="the page's size, WIDTHxHEIGHT pixels")
+    p.add_argument("--window", default="1600x1000", type=_size,
+                   help="the browser window's (and page's) size, WIDTHxHEIGHT pixels")
+    p.add_argument("--flush-tick", type=float, default=None, metavar="S",
+                   help="the viewer's Rerun batcher flush period in s (sets RERUN_FLUSH_TICK_SECS; SDK default 0.2)")
     a = p.parse_args(argv)
-    r = soak(a.seconds, Path(a.out), a.every_s, a.window)
+    r = soak(a.seconds, Path(a.out), a.every_s, a.window, a.flush_tick)
     print(json.dumps({k: v for k, v in r.items() if k != "samples"}, indent=2))
     return 0
 
