@@ -382,3 +382,11 @@ def test_the_zoom_panel_shows_the_fovea_where_the_head_looks_after_a_saccade():
         assert x0 <= fx and y0 <= fy and fx + FOVEA_PX <= x1 and fy + FOVEA_PX <= y1, (x0, y0, x1, y1)
         assert x1 - x0 <= FOVEA_PX + 8 and y1 - y0 <= FOVEA_PX + 8, "zoomed: the fovea, not the whole image"
         assert (x0, y0) == (112, -38), "around the new ahead_px, not the image centre (72, 32)"
+
+
+def test_the_flush_period_is_a_setting_and_a_bad_one_is_named():
+    from deixis_viewer.settings import ViewerConfig
+
+    assert ViewerConfig().flush_tick_s == 1.0
+    with pytest.raises(ValueError, match="flush_tick_s"):
+        ViewerConfig(flush_tick_s=0.0)

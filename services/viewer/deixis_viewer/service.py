@@ -73,7 +73,8 @@ class ViewerService(CameraPanel, Service):
 
     def setup(self) -> None:
         cfg = self.config
-        self.rec = rr.RecordingStream("deixis", recording_id=cfg.recording_id or str(uuid.uuid4()))
+        self.rec = rr.RecordingStream("deixis", recording_id=cfg.recording_id or str(uuid.uuid4()),
+                                      batcher_config=rr.ChunkBatcherConfig(flush_tick=cfg.flush_tick_s))
         self.url: str | None = None
         self.web_url: str | None = None
         self.panels = Panels(cfg.history_rows, self.log)

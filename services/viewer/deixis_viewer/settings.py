@@ -37,6 +37,9 @@ class ViewerConfig(ServiceConfig):
     jpeg: bool = field(default=False, metadata={
         "help": "send images as JPEG (less data; the web viewer may lag decoding them on a loaded machine)"})
     jpeg_quality: int = field(default=80, metadata={"help": "JPEG quality of the camera images (with jpeg)"})
+    flush_tick_s: float = field(default=1.0, metadata={
+        "help": "Rerun's batcher flush period: the web page ingests chunks only while it draws a frame (~10 ms "
+                "each), so fewer, larger chunks keep a slow page nearer real time (the SDK's default: 0.2 s)"})
     clock_stripe: bool = field(default=False, metadata={
         "help": "paint the wall clock into the camera image's top rows (to measure the browser's lag)"})
 
@@ -45,7 +48,8 @@ class ViewerConfig(ServiceConfig):
         for name in ("grpc_port", "web_port"):
             if not 0 < getattr(self, name) < 65536:
                 raise ValueError(f"{name} must be a TCP port, got {getattr(self, name)}")
-        for name in ("camera_rate_hz", "features_rate_hz", "now_rate_hz", "spacetime_rate_hz", "scalars_rate_hz"):
+        for name in ("camera_rate_hz", "features_rate_hz", "now_rate_hz", "spacetime_rate_hz", "scalars_rate_hz",
+                     "flush_tick_s"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0")
         if self.history_rows < 1:

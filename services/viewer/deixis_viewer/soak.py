@@ -99,13 +99,13 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
 
 def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, int] = (1600, 1000),
          flush_tick_s: float | None = None) -> dict[str, Any]:
-    """`flush_tick_s`: the viewer's Rerun batcher flush period (RERUN_FLUSH_TICK_SECS; None: the SDK's 0.2 s)."""
+    """`flush_tick_s`: the viewer's Rerun batcher flush period (its `flush_tick_s`; None: the setting as it is)."""
     out.mkdir(parents=True, exist_ok=True)
     web, grpc, router = _free_port(), _free_port(), _free_port()
     env = {**os.environ, "DEIXIS_VIEWER_CLOCK_STRIPE": "true"}
     if flush_tick_s is not None:
-        env["RERUN_FLUSH_TICK_SECS"] = str(flush_tick_s)
-    flush = env.get("RERUN_FLUSH_TICK_SECS")
+        env["DEIXIS_VIEWER_FLUSH_TICK_S"] = str(flush_tick_s)
+    flush = env.get("DEIXIS_VIEWER_FLUSH_TICK_S")
     exe = str(Path(sys.executable).with_name("deixis"))
     with (out / "up.log").open("wb") as log:
         up = subprocess.Popen([exe, "up", "--listen", f"tcp/127.0.0.1:{router}", "--viewer-web-port", str(web),
@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--window", default="1600x1000", type=_size,
                    help="the browser window's (and page's) size, WIDTHxHEIGHT pixels")
     p.add_argument("--flush-tick", type=float, default=None, metavar="S",
-                   help="the viewer's Rerun batcher flush period in s (sets RERUN_FLUSH_TICK_SECS; SDK default 0.2)")
+                   help="the viewer's Rerun batcher flush period in s (its flush_tick_s setting, default 1.0)")
     a = p.parse_args(argv)
     r = soak(a.seconds, Path(a.out), a.every_s, a.window, a.flush_tick)
     print(json.dumps({k: v for k, v in r.items() if k != "samples"}, indent=2))
