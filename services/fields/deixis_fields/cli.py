@@ -9,6 +9,7 @@ the live params.
     deixis fields sweep --objects='-5*pi/6,-2*pi/3,-pi/3' --pointing='none,-2*pi/3,-pi/6' --trials 100 --plot s.png
     deixis fields cueing --age 7 --trials 100 --seed 0 --plot cueing.png
     deixis fields cueing --age 5 --hand stays --gate-edge-ms 100   # opt-in: the edge only while the hand moves + T ms
+    deixis fields cueing --age 5 --trace-ms 600   # opt-in: a memory where edge and flow coincided, held T ms past it
     deixis fields params get            # the running service's parameters, over the bus
     deixis fields params set c_pa 5.5
 """
@@ -39,6 +40,10 @@ def _model(args: argparse.Namespace) -> tuple[ModelSpec, ProtocolSpec]:
         from .cueing import gate_edge_by_flow
 
         protocols = gate_edge_by_flow(protocols, args.gate_edge_ms)
+    if getattr(args, "trace_ms", None) is not None:  # after the gate: it finds the coincidences either way
+        from .cueing import coincidence_trace
+
+        protocols = coincidence_trace(protocols, args.trace_ms)
     return model, protocols
 
 
@@ -268,6 +273,10 @@ def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
     p.add_argument("--gate-edge-ms", type=int, default=None, metavar="T",
                    help="opt-in: the edge input only while the flow input is on or T ms after it "
                         "(cueing.gate_edge_by_flow; default off)")
+    p.add_argument("--trace-ms", type=int, default=None, metavar="T",
+                   help="opt-in: where an edge and a flow input coincide (the hand moving the way it points), "
+                        "a flow input there held T ms past their overlap, not cut when the hand goes "
+                        "(cueing.coincidence_trace; default off)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-progress", action="store_true")
 

@@ -78,6 +78,54 @@ def gate_edge_by_flow(protocols: ProtocolSpec, after_ms: int) -> ProtocolSpec:
                         params=dict(protocols.params))
 
 
+TRACE_INPUT = "flow"  # the channel that carries the coincidence trace (README: why the flow)
+SAME_PLACE = 0.1  # rad: an edge and a flow this close point at the same place
+
+
+def coincidence_trace(protocols: ProtocolSpec, hold_ms: int, *, from_start: bool = False,
+                      amplitude: float = 1.0) -> ProtocolSpec:
+    """Every protocol plus a memory of where the moving finger pointed, held `hold_ms` steps past the motion.
+
+    An opt-in change of the inputs (off by default; `deixis fields simulate|sweep|cueing --trace-ms T`): wherever
+    an `edge` and a `flow` stimulus of one protocol are on together at the same place (positions within
+    `SAME_PLACE` rad: the hand moving the way it points), a `flow` stimulus (TRACE_INPUT) at the edge's position
+    is added, on from the overlap's end to its end + hold_ms (`from_start`: from the overlap's start; the
+    stimuli sum, so during the overlap that doubles the flow), NOT cut when the hand goes. Traces at one place
+    that overlap are merged. An edge alone (static pointing), a flow alone (motion) or an edge and a flow at
+    different places (the hand moving against its finger) start no trace: by construction, not by the fields.
+    """
+    if isinstance(hold_ms, bool) or not isinstance(hold_ms, int) or hold_ms < 0:
+        raise SpecError(f"the coincidence trace's hold_ms must be an integer >= 0 (ms = steps), got {hold_ms!r}")
+    data = copy.deepcopy(protocols.data)
+    for name in protocols.names:
+        cond, table = protocols.condition(name), data["protocols"][name]
+        edges = [s for s in cond.stimuli if s.input == "edge"]
+        flows = [s for s in cond.stimuli if s.input == "flow"]
+        windows: dict[float, list[list[int]]] = {}
+        for e in edges:
+            for f in flows:
+                on, off = max(e.t_on, f.t_on), min(e.t_off, f.t_off)
+                if on >= off or abs(e.position - f.position) > SAME_PLACE:
+                    continue
+                lo, hi = (on if from_start else off), off + hold_ms
+                if lo < hi:
+                    windows.setdefault(e.position, []).append([lo, hi])
+        added = []
+        for position, spans in windows.items():
+            merged: list[list[int]] = []
+            for lo, hi in sorted(spans):
+                if merged and lo <= merged[-1][1]:
+                    merged[-1][1] = max(merged[-1][1], hi)
+                else:
+                    merged.append([lo, hi])
+            added.extend({"input": TRACE_INPUT, "position": position, "amplitude": amplitude, "t_on": lo,
+                          "t_off": hi} for lo, hi in merged)
+        if added:
+            table["stimuli"] = [*table.get("stimuli", []), *added]
+    return ProtocolSpec(data, source=f"{protocols.source} (coincidence trace, +{hold_ms} ms)",
+                        params=dict(protocols.params))
+
+
 def with_mirrors(protocols: ProtocolSpec, lo: float, hi: float) -> ProtocolSpec:
     """The protocol file plus, for every `cue_*` protocol, its mirror image about the fovea (x -> lo + hi - x)."""
     data = copy.deepcopy(protocols.data)
