@@ -133,3 +133,29 @@ def test_a_live_noise_change_applies_to_the_rest_of_the_drawn_block():
     eng.set_param("q_n", 0.3)
     eng.step(1)
     assert abs(eng.u[0, eng.slices["n"]][0] - before[0, eng.slices["n"]][0]) > 1e-6
+
+
+def test_the_compiled_single_trial_step_is_the_numpy_step_bit_for_bit(monkeypatch):
+    """One trial takes single_step.py's compiled loops: the same bits as the numpy calls, saccades included."""
+    pytest.importorskip("numba")
+    assert dynamics._single_step() is not None
+    model = ModelSpec.load("paper")
+    stimuli = [*STIMULI, Stimulus("flow", -0.5)]
+
+    def run(compiled: bool, chunks=(1, 254, 300, 645)):  # across noise blocks, one step and many at a time
+        monkeypatch.setattr(dynamics, "COMPILED", compiled)
+        eng = Engine(model, [3], [1], first_saccade=False)
+        eng.set_stimuli(stimuli)
+        events = [ev for n in chunks for ev in eng.step(n)]
+        return eng, events
+
+    fast, fast_events = run(True)
+    slow, slow_events = run(False)
+    assert len([e for e in fast_events if e.offset is not None]) >= 2  # saccades started and ended
+    assert fast_events == slow_events
+    assert np.array_equal(fast.u, slow.u) and np.array_equal(fast.fs_sum, slow.fs_sum)
+    batch = Engine(model, [3] * 3, [0, 1, 2], first_saccade=False)  # row 1 is the same trial, by the batch path
+    batch.set_stimuli(stimuli)
+    batch_events = batch.step(1200)
+    assert [(e.onset, e.offset) for e in batch_events if e.trial == 1] == [(e.onset, e.offset) for e in fast_events]
+    assert np.allclose(batch.u[1], fast.u[0], rtol=0, atol=1e-9)

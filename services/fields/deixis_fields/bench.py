@@ -1,7 +1,8 @@
 """`deixis bench fields`: how fast the engine integrates the `paper` model, one trial and a batch.
 
 Figures: single-trial steps/s, batched trial-steps/s (batch 1000), each in float64 (the default) and float32,
-with the default noise method; the batch with and without the wide-kernel split (the paper's ptr -> a
+with the default noise method (`single_step`: "compiled" where the single trial's step runs single_step.py's
+numba loops, else "numpy"); the batch with and without the wide-kernel split (the paper's ptr -> a
 applied in space, the other couplings at length 384 instead of 512), alternated, as ratios; then, per noise
 method ("convolved", the default, and "spectral", issue
 17's faster synthesis) in the same run, so that they compare as ratios on a shared machine: the `paper` and `iowa`
@@ -24,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from . import dynamics
 from .dynamics import SPLIT_ROWS
 from .engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
 from .protocol import ProtocolSpec, Stimulus
@@ -83,6 +85,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
     eng = Engine(model, [0])
     out: dict[str, Any] = {"model": model.name, "noise_method": eng.noise_method, "state_size_D": eng.D,
                            "fft_length": eng.fft_len,
+                           "single_step": "compiled" if dynamics.COMPILED and dynamics._single_step() else "numpy",
                            "batch": args.batch, "cpu_count": os.cpu_count(),
                            "load_average_1min": round(os.getloadavg()[0], 2),
                            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(unset)")}

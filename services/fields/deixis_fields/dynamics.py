@@ -11,7 +11,9 @@ flops, so every term that can ride on another call does:
 * the saccade integrator c_sacc·Σ x·f(s) is kept as Σ f(s) (one add per step) and weighed by x at offset;
 * the outputs are computed as t = tanh(β·u/2) = 2f − 1, two calls instead of four (exp, +1, reciprocal),
   with f's affine part folded into the coefficients (engine.py); the detector compares t with 2θ − 1;
-* the kernel couplings' calls are bound once per chunk (_Couple), not looked up every step.
+* the kernel couplings' calls are bound once per chunk (_Couple), not looked up every step;
+* one trial (float64) runs its pointwise work, all but tanh, the pooled product and the two transforms, as
+  three compiled loops (single_step.py, numba): 7 calls a step instead of ~16, the same bits.
 
 The detector runs before integrating (IOWA §1.8): onset when f(r) ≥ θ_start and no saccade runs, offset when
 f(r) < θ_end during one; the landing position is the centroid of f(s) at onset.
@@ -19,6 +21,7 @@ f(r) < θ_end during one; the landing position is the centroid of f(s) at onset.
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -29,6 +32,7 @@ if TYPE_CHECKING:
     from .protocol import Saccade
     from .spectra import KernelCouplings
 
+COMPILED = True  # one trial's step by single_step.py's compiled loops where numba is installed (tests: False)
 SPLIT_ROWS = 16  # chunks of at least this many trials take the split couplings (wide kernels in space)
 DIRECT_ROWS = 16  # trials per product of a wide coupling (_Direct: below OpenBLAS's threading threshold)
 
@@ -104,8 +108,8 @@ class Dynamics:
     def _steps(self, lo: int, hi: int, m: int, tagged: list) -> None:
         """m steps of the trials in rows lo:hi (views of the batch state: every update is in place)."""
         r_col, s_sl = self.slices[self.saccade.node].start, self.slices[self.saccade.motor]
-        on, off = 2.0 * self.saccade.onset - 1.0, 2.0 * self.saccade.offset - 1.0  # f ≥ θ ⟺ t ≥ 2θ − 1
-        u, in_sacc, done, acc = self.u[lo:hi], self.in_sacc[lo:hi], self.done[lo:hi], self.fs_sum[lo:hi]
+        on = 2.0 * self.saccade.onset - 1.0  # f ≥ θ ⟺ t ≥ 2θ − 1 (_saccades)
+        u, in_sacc, acc = self.u[lo:hi], self.in_sacc[lo:hi], self.fs_sum[lo:hi]
         block, k0 = self.noise.block[lo:hi], self.noise.k
         rows, P = hi - lo, len(self.pool_starts)
         f, inp = np.empty((rows, self.D), self.dtype), np.empty((rows, self.D), self.dtype)
@@ -117,18 +121,14 @@ class Dynamics:
         half_beta, W, decay, starts = self.half_beta, self.W, self.decay, self.pool_starts
         split = getattr(self, "split_couplings", None)
         couple = _Couple(split if split is not None and rows >= SPLIT_ROWS else self.kernel_couplings, f, inp)
+        if single and couple.compiled is not None and self.dtype == np.float64:
+            self._steps_compiled(lo, m, tagged, couple, pooled, any_sacc)
+            return
         for j in range(m):
             np.multiply(u, half_beta, out=f)
             np.tanh(f, out=f)  # t = tanh(β·u/2) = 2·f − 1
             if any_sacc or (f[0, r_col] >= on if single else f[:, r_col].max() >= on):
-                r = f[:, r_col]
-                start = (r >= on) & ~in_sacc & ~done
-                end = (r < off) & in_sacc
-                if start.any() or end.any():
-                    self._detect(lo, self.t + j + 1, start, end, 0.5 * (1.0 + f[:, s_sl]), in_sacc, done, acc,
-                                 tagged)
-                    pooled[:, P + 1] = ~in_sacc
-                any_sacc = bool(in_sacc.any())
+                any_sacc = self._saccades(lo, j, f, pooled, tagged)
             acc += f[:, s_sl]
             np.add.reduceat(f, starts, axis=1, out=head)
             if single:
@@ -139,6 +139,51 @@ class Dynamics:
             u *= decay
             u += inp
             u += block[:, k0 + j]
+
+    def _steps_compiled(self, lo: int, m: int, tagged: list, couple: _Couple, pooled: np.ndarray,
+                        any_sacc: bool) -> None:
+        """_steps for one trial (rows lo:lo + 1), its pointwise work in single_step.py's compiled loops.
+
+        The same operations in the same order as _steps' numpy calls, so the same bits (tests compare them):
+        per step numpy's tanh, `pre`, the pooled product, rfft, `spectral`, irfft and `post`.
+        """
+        ss, kc = couple.compiled, couple.kc
+        r_col, s0 = self.slices[self.saccade.node].start, self.slices[self.saccade.motor].start
+        on = 2.0 * self.saccade.onset - 1.0
+        f, inp, u = couple.f, couple.inp, self.u[lo:lo + 1]
+        f1, inp1, u1, acc1 = f[0], inp[0], u[0], self.fs_sum[lo]
+        P = len(self.pool_starts)
+        head, starts, W, decay, half_beta = pooled[0, :P], self.pool_starts, self.W, self.decay, self.half_beta
+        x, spec, acc, y = couple.x, couple.spec, couple.acc, couple.y
+        x1, sv1, av1, y1, w = x.reshape(-1), couple.sv[0], couple.av[0], y[0], couple.w
+        p0, n_plain, (m_starts, masks) = kc.plain_block.start, kc.n_plain * kc.n, kc.masks
+        noise, k0, n = self.noise.block[lo], self.noise.k, kc.n
+        rfft, irfft, pre, spectral, post = couple.rfft, couple.irfft, ss.pre, ss.spectral, ss.post
+        np.multiply(u, half_beta, out=f)
+        for j in range(m):
+            np.tanh(f, out=f)  # t = tanh(β·u/2) = 2·f − 1
+            if any_sacc or f1[r_col] >= on:
+                any_sacc = self._saccades(lo, j, f, pooled, tagged)
+            pre(f1, acc1, s0, starts, head, x1, p0, n_plain, m_starts, masks)
+            np.matmul(pooled, W, out=inp)
+            rfft(x, spec)
+            spectral(sv1, w, av1)
+            irfft(acc, y)
+            post(u1, decay, inp1, y1, n, noise, k0 + j, f1, half_beta)
+
+    def _saccades(self, lo: int, j: int, f: np.ndarray, pooled: np.ndarray, tagged: list) -> bool:
+        """Step j's onsets and offsets of rows lo:lo + len(f) (the gate row of `pooled` follows); any running."""
+        rows = f.shape[0]
+        in_sacc, done, acc = self.in_sacc[lo:lo + rows], self.done[lo:lo + rows], self.fs_sum[lo:lo + rows]
+        on, off = 2.0 * self.saccade.onset - 1.0, 2.0 * self.saccade.offset - 1.0  # f ≥ θ ⟺ t ≥ 2θ − 1
+        r = f[:, self.slices[self.saccade.node].start]
+        start = (r >= on) & ~in_sacc & ~done
+        end = (r < off) & in_sacc
+        if start.any() or end.any():
+            self._detect(lo, self.t + j + 1, start, end, 0.5 * (1.0 + f[:, self.slices[self.saccade.motor]]),
+                         in_sacc, done, acc, tagged)
+            pooled[:, -1] = ~in_sacc
+        return bool(in_sacc.any())
 
     def _detect(self, lo: int, t: int, start: np.ndarray, end: np.ndarray, fs: np.ndarray, in_sacc: np.ndarray,
                 done: np.ndarray, acc: np.ndarray, tagged: list) -> None:
@@ -165,6 +210,20 @@ class Dynamics:
             done |= end
 
 
+def _single_step() -> Any:
+    """single_step (numba's loops, compiled on first use), or None where numba cannot be imported."""
+    global _SINGLE
+    if _SINGLE is False:
+        try:
+            _SINGLE = importlib.import_module(f"{__package__}.single_step")
+        except Exception:  # pragma: no cover - numba missing or its cache unusable: the numpy path, same bits
+            _SINGLE = None
+    return _SINGLE
+
+
+_SINGLE: Any = False
+
+
 class _Couple:
     """KernelCouplings.add_to(f, inp) for fixed f and inp buffers, with every view and buffer bound once.
 
@@ -179,8 +238,11 @@ class _Couple:
         self.kc, self.f, self.inp = kc, f, inp
         B, n = f.shape[0], kc.n
         self.fast = bool(kc.targets) and kc.real and kc.plain_block is not None and kc.block is not None
+        self.compiled: Any = None  # single_step (numba) where one trial can take Dynamics._steps_compiled
         if not self.fast:
             return
+        if B == 1 and not kc.direct and COMPILED:
+            self.compiled = _single_step()
         x, spec, acc, y = kc._buffers(B)
         k = kc.n_plain
         self.x, self.spec, self.acc, self.y = x, spec, acc, y

@@ -126,6 +126,10 @@ class KernelCouplings:
         masked = [sp.sources[g] for g in order[len(plain):]]
         self.masked: list[tuple[slice, np.ndarray]] = [(sl, mask.astype(dtype)) for sl, mask in masked
                                                        if mask is not None]
+        # the same as arrays (for the compiled single-trial step): each one's first state index, masks × n
+        self.masks: tuple[np.ndarray, np.ndarray] = (
+            np.array([sl.start for sl, _ in self.masked], np.intp),
+            np.array([mask for _, mask in self.masked], dtype).reshape(len(self.masked), n))
         rank = {g: i for i, g in enumerate(order)}  # spectra rows follow `order`
         k = [1.0 if scale is None else float(scale[sl.start]) for sl, _ in sp.targets]
         self.targets = [(sl, [(rank[g], spec * k[t]) for g, spec in parts]) for t, (sl, parts) in enumerate(sp.targets)]
