@@ -110,7 +110,7 @@ def coincidence_trace(protocols: ProtocolSpec, hold_ms: int, *, from_start: bool
                 lo, hi = (on if from_start else off), off + hold_ms
                 if lo < hi:
                     windows.setdefault(e.position, []).append([lo, hi])
-        added = []
+        added: list[dict[str, Any]] = []
         for position, spans in windows.items():
             merged: list[list[int]] = []
             for lo, hi in sorted(spans):
