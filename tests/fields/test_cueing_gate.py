@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from deixis_fields.cueing import gate_edge_by_flow
+from deixis_fields.cue_inputs import gate_edge_by_flow
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import MODELS_DIR, SpecError
 from deixis_runtime.cli import main

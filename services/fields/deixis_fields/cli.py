@@ -37,11 +37,11 @@ def _model(args: argparse.Namespace) -> tuple[ModelSpec, ProtocolSpec]:
     protocols = ProtocolSpec.load(args.protocol_file or model.source.replace(".toml", ".protocol.toml")
                                   if model.source.endswith(".toml") else args.protocol_file or args.model)
     if getattr(args, "gate_edge_ms", None) is not None:
-        from .cueing import gate_edge_by_flow
+        from .cue_inputs import gate_edge_by_flow
 
         protocols = gate_edge_by_flow(protocols, args.gate_edge_ms)
     if getattr(args, "trace_ms", None) is not None:  # after the gate: it finds the coincidences either way
-        from .cueing import coincidence_trace
+        from .cue_inputs import coincidence_trace
 
         protocols = coincidence_trace(protocols, args.trace_ms)
     return model, protocols
@@ -272,11 +272,11 @@ def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
     p.add_argument("--set", action="append", metavar="NAME=VALUE", help="override a model parameter")
     p.add_argument("--gate-edge-ms", type=int, default=None, metavar="T",
                    help="opt-in: the edge input only while the flow input is on or T ms after it "
-                        "(cueing.gate_edge_by_flow; default off)")
+                        "(cue_inputs.gate_edge_by_flow; default off)")
     p.add_argument("--trace-ms", type=int, default=None, metavar="T",
                    help="opt-in: where an edge and a flow input coincide (the hand moving the way it points), "
                         "a flow input there held T ms past their overlap, not cut when the hand goes "
-                        "(cueing.coincidence_trace; default off)")
+                        "(cue_inputs.coincidence_trace; default off)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-progress", action="store_true")
 
