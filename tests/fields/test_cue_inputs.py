@@ -1,4 +1,6 @@
-"""The opt-in coincidence memory trace (issue 18): where the edge and the flow coincide, a flow input held T ms."""
+"""The opt-in transforms of the pointing inputs (cue_inputs.py, issue 18): the flow-gated edge (the edge seen only
+while the hand moves or T ms after) and the coincidence memory trace (where the edge and the flow coincide, a flow
+input held T ms)."""
 
 import json
 
@@ -25,6 +27,43 @@ def _added(plain, traced, name):
 def _spec(stimuli):
     return ProtocolSpec({"protocols": {"p": {"t_max": 3000, "stimuli": stimuli}}})
 
+
+# --- the flow-gated edge -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("after", [0, 100, 300])
+def test_the_paper_scenarios_edge_lasts_the_reach_and_t_more_and_the_rest_is_unchanged(after):
+    paper = ProtocolSpec.load("paper")
+    gated = gate_edge_by_flow(paper, after)
+    for name in ("congruent", "incongruent", "pointing_only"):
+        assert _windows(gated, name, "edge") == [(101, 301 + after)]
+        assert _windows(gated, name, "flow") == _windows(paper, name, "flow")
+        assert [s for s in gated.condition(name).stimuli if s.input != "edge"] == \
+            [s for s in paper.condition(name).stimuli if s.input != "edge"]
+    assert gated.condition("object") == paper.condition("object")
+    assert paper.condition("congruent").stimuli[2].t_off == 10**9  # the shipped protocol is left as it was
+
+
+def test_the_cueing_kinds_static_loses_its_edge_against_keeps_it_while_the_hand_moves():
+    cueing = ProtocolSpec.load(MODELS_DIR / "cueing.protocol.toml")
+    gated = gate_edge_by_flow(cueing, 0)
+    assert _windows(gated, "cue_static_soa500_congruent_stays", "edge") == []
+    assert _windows(gated, "cue_dynamic_soa500_congruent_stays", "edge") == [(501, 701)]
+    assert _windows(gated, "cue_against_soa500_congruent_stays", "edge") == [(501, 701)]
+    assert _windows(gated, "cue_dynamic_soa100_congruent", "edge") == [(501, 601)]  # the hand goes: cut anyway
+    assert _windows(gate_edge_by_flow(cueing, 100), "cue_dynamic_soa500_congruent", "edge") == [(501, 801)]
+
+
+def test_several_flows_gate_into_merged_pieces_and_a_bad_after_is_refused():
+    spec = _spec([{"input": "edge", "t_on": 1, "t_off": 2000},
+                  {"input": "flow", "t_on": 100, "t_off": 200}, {"input": "flow", "t_on": 250, "t_off": 300},
+                  {"input": "flow", "t_on": 900, "t_off": 1000}])
+    assert _windows(gate_edge_by_flow(spec, 60), "p", "edge") == [(100, 360), (900, 1060)]
+    assert _windows(gate_edge_by_flow(_spec([{"input": "edge", "t_on": 1}]), 300), "p", "edge") == []
+    with pytest.raises(SpecError):
+        gate_edge_by_flow(spec, -1)
+
+
+# --- the coincidence trace ----------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def cueing():
@@ -93,13 +132,14 @@ def test_a_bad_hold_is_a_clear_error(cueing, bad):
         coincidence_trace(cueing, bad)
 
 
-def test_the_cli_flag_traces_simulate_and_is_off_by_default(capsys):
+@pytest.mark.parametrize("flag, value, named", [("--gate-edge-ms", "0", "after_ms"), ("--trace-ms", "1000", "hold_ms")])
+def test_each_cli_flag_changes_simulate_and_is_off_by_default(capsys, flag, value, named):
     argv = ["fields", "simulate", "--model", "paper", "--protocol", "pointing_only", "--trials", "2", "--json",
             "--no-progress"]
     assert main(argv) == 0
     plain = json.loads(capsys.readouterr().out)
-    assert main([*argv, "--trace-ms", "1000"]) == 0
-    traced = json.loads(capsys.readouterr().out)
-    assert plain != traced
-    assert main([*argv, "--trace-ms", "-5"]) == 2
-    assert "hold_ms" in capsys.readouterr().err
+    assert main([*argv, flag, value]) == 0
+    changed = json.loads(capsys.readouterr().out)
+    assert plain != changed
+    assert main([*argv, flag, "-5"]) == 2
+    assert named in capsys.readouterr().err
