@@ -32,10 +32,10 @@ def test_a_large_chunked_batch_equals_single_trials_across_noise_blocks(monkeypa
         one.set_stimuli(STIMULI)
         for _ in range(3):
             one.step(100)
-        assert np.allclose(one.u[0], eng.u[k], rtol=0, atol=1e-9)
+        assert np.array_equal(one.u[0], eng.u[k])
 
 
-@pytest.mark.parametrize("batch", [1, 12, 20])  # 20: a chunk of >= SPLIT_ROWS, ptr -> a applied in space
+@pytest.mark.parametrize("batch", [1, 12, 20])
 def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch):
     model = ModelSpec.load("paper")
     for name in ("q_a", "q_s", "q_r", "q_x", "q_p", "q_r_field"):
@@ -54,28 +54,6 @@ def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch
     assert np.allclose(eng.u, u0 + eng.rate * (want - u0), rtol=0, atol=1e-12)
 
 
-def test_the_wide_kernel_split_is_the_transform_to_rounding():
-    """ptr -> a (σ 50) as a low-rank product + corners lets the other couplings use L = 384, not 512."""
-    model = ModelSpec.load("paper")
-    assert Engine(model, [0]).split_couplings is None  # a single trial never takes it: no SVD per live trial
-    eng = Engine(model, list(range(dynamics.SPLIT_ROWS)))
-    full, split = eng.kernel_couplings, eng.split_couplings
-    assert (full.length, split.length) == (512, 384) and not full.direct
-    (d,) = split.direct
-    assert (d.source, d.target) == (eng.slices["ptr"], eng.slices["a"]) and d.V.shape[1] <= 32 and d.m == 100
-    f = np.tanh(np.random.default_rng(1).normal(0, 2, (40, eng.D)))
-    a, b = np.zeros_like(f), np.zeros_like(f)
-    full.add_to(f, a)
-    split.add_to(f, b)
-    assert np.abs(a - b).max() < 1e-13 * np.abs(a).max()
-    eng.set_param("c_ra_inh", 12.0)  # a live change (an inhibitory surround too) refactorizes
-    a[:], b[:] = 0.0, 0.0
-    eng.kernel_couplings.add_to(f, a)
-    eng.split_couplings.add_to(f, b)
-    assert np.abs(a - b).max() < 1e-13 * np.abs(a).max()
-    assert Engine(ModelSpec.load("iowa"), [0] * dynamics.SPLIT_ROWS).split_couplings is None  # one length already
-
-
 def test_a_reseeded_engine_is_a_new_engine_of_those_seeds():
     """A live trial restarts its engine in place (no recompiling); it must run as a fresh one would."""
     model = ModelSpec.load("paper")
@@ -91,19 +69,6 @@ def test_a_reseeded_engine_is_a_new_engine_of_those_seeds():
     assert np.array_equal(eng.u, fresh.u) and eng.events == fresh.events
     with pytest.raises(ValueError, match=r"per row \(1\), got 2 and 1"):
         eng.reseed([1, 2], [0])
-
-
-def test_a_split_batch_equals_single_trials():
-    model = ModelSpec.load("paper")
-    eng = Engine(model, [3] * 40, list(range(40)))  # one chunk of 40 >= SPLIT_ROWS: the split couplings
-    assert eng.batch >= dynamics.SPLIT_ROWS
-    eng.set_stimuli(STIMULI)
-    eng.step(400)
-    for k in (0, 17, 39):
-        one = Engine(model, [3], [k])
-        one.set_stimuli(STIMULI)
-        one.step(400)
-        assert np.allclose(one.u[0], eng.u[k], rtol=0, atol=1e-9)
 
 
 def field_and_node(q_node=0.3):
@@ -135,27 +100,38 @@ def test_a_live_noise_change_applies_to_the_rest_of_the_drawn_block():
     assert abs(eng.u[0, eng.slices["n"]][0] - before[0, eng.slices["n"]][0]) > 1e-6
 
 
-def test_the_compiled_single_trial_step_is_the_numpy_step_bit_for_bit(monkeypatch):
-    """One trial takes single_step.py's compiled loops: the same bits as the numpy calls, saccades included."""
+@pytest.mark.parametrize("batch, dtype", [(1, np.float64), (3, np.float64), (1, np.float32), (3, np.float32),
+                                          (20, np.float64)])
+def test_the_compiled_step_is_the_numpy_step_bit_for_bit(monkeypatch, batch, dtype):
+    """A chunk takes compiled_step.py's loops: the same bits as the numpy calls, saccades included."""
     pytest.importorskip("numba")
-    assert dynamics._single_step() is not None
+    assert dynamics._compiled_step() is not None
     model = ModelSpec.load("paper")
     stimuli = [*STIMULI, Stimulus("flow", -0.5)]
 
     def run(compiled: bool, chunks=(1, 254, 300, 645)):  # across noise blocks, one step and many at a time
         monkeypatch.setattr(dynamics, "COMPILED", compiled)
-        eng = Engine(model, [3], [1], first_saccade=False)
+        eng = Engine(model, [3] * batch, list(range(1, batch + 1)), first_saccade=False, dtype=dtype)
         eng.set_stimuli(stimuli)
         events = [ev for n in chunks for ev in eng.step(n)]
         return eng, events
 
     fast, fast_events = run(True)
     slow, slow_events = run(False)
-    assert len([e for e in fast_events if e.offset is not None]) >= 2  # saccades started and ended
+    assert len([e for e in fast_events if e.offset is not None]) >= batch + 1  # saccades started and ended
     assert fast_events == slow_events
     assert np.array_equal(fast.u, slow.u) and np.array_equal(fast.fs_sum, slow.fs_sum)
-    batch = Engine(model, [3] * 3, [0, 1, 2], first_saccade=False)  # row 1 is the same trial, by the batch path
+
+
+def test_a_lone_trial_is_its_row_of_a_batch_bit_for_bit():
+    """Same noise stream, same operations in the same order: trial k alone is row k of a batch, to the bit."""
+    model = ModelSpec.load("paper")
+    stimuli = [*STIMULI, Stimulus("flow", -0.5)]
+    batch = Engine(model, [3] * 3, [0, 1, 2], first_saccade=False)
     batch.set_stimuli(stimuli)
     batch_events = batch.step(1200)
-    assert [(e.onset, e.offset) for e in batch_events if e.trial == 1] == [(e.onset, e.offset) for e in fast_events]
-    assert np.allclose(batch.u[1], fast.u[0], rtol=0, atol=1e-9)
+    one = Engine(model, [3], [1], first_saccade=False)
+    one.set_stimuli(stimuli)
+    one_events = [ev for n in (1, 254, 300, 645) for ev in one.step(n)]
+    assert [e for e in batch_events if e.trial == 1] == one_events and one_events
+    assert np.array_equal(batch.u[1], one.u[0]) and np.array_equal(batch.fs_sum[1], one.fs_sum[0])

@@ -1,10 +1,8 @@
 """`deixis bench fields`: how fast the engine integrates the `paper` model, one trial and a batch.
 
 Figures: single-trial steps/s, batched trial-steps/s (batch 1000), each in float64 (the default) and float32,
-with the default noise method (`single_step`: "compiled" where the single trial's step runs single_step.py's
-numba loops, else "numpy"); the batch with and without the wide-kernel split (the paper's ptr -> a
-applied in space, the other couplings at length 384 instead of 512), alternated, as ratios; then, per noise
-method ("convolved", the default, and "spectral", issue
+with the default noise method (`single_step`: "compiled" where the step runs compiled_step.py's numba
+loops, else "numpy"); then, per noise method ("convolved", the default, and "spectral", issue
 17's faster synthesis) in the same run, so that they compare as ratios on a shared machine: the `paper` and `iowa`
 models' single and batched rates (float64) and what bounds them, each measured alone on one core: the draw
 (numpy's normals/s over the normals a trial-step needs), the noise blocks (draw + synthesis or smoothing, which
@@ -26,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from . import dynamics
-from .dynamics import SPLIT_ROWS
 from .engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
 from .protocol import ProtocolSpec, Stimulus
 from .spec import ModelSpec
@@ -46,17 +43,12 @@ def _stimuli(model: ModelSpec) -> list[Stimulus]:
 
 
 def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, device: str = "numpy",
-          noise_method: str | None = None, split: bool = True) -> float:
-    """Best-of-`repeats` steps/s of an engine of `batch` trials (saccades on: the detector runs too).
-
-    `split=False`: every coupling by the one long transform, as before the wide-kernel split (spectra.py).
-    """
+          noise_method: str | None = None) -> float:
+    """Best-of-`repeats` steps/s of an engine of `batch` trials (saccades on: the detector runs too)."""
     best = 0.0
     for r in range(repeats):
         eng = (Engine(model, [r] * batch, first_saccade=False, dtype=dtype, noise_method=noise_method)
                if noise_method else make_engine(model, [r] * batch, first_saccade=False, dtype=dtype, device=device))
-        if not split:
-            eng.split_couplings = None
         eng.set_stimuli(_stimuli(model))
         eng.step(NOISE_CHUNK_STEPS)
         t0 = time.perf_counter()
@@ -85,7 +77,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
     eng = Engine(model, [0])
     out: dict[str, Any] = {"model": model.name, "noise_method": eng.noise_method, "state_size_D": eng.D,
                            "fft_length": eng.fft_len,
-                           "single_step": "compiled" if dynamics.COMPILED and dynamics._single_step() else "numpy",
+                           "single_step": "compiled" if dynamics.COMPILED and dynamics._compiled_step() else "numpy",
                            "batch": args.batch, "cpu_count": os.cpu_count(),
                            "load_average_1min": round(os.getloadavg()[0], 2),
                            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(unset)")}
@@ -102,7 +94,6 @@ def bench(argv: list[str]) -> dict[str, Any]:
             single = _rate(model, 1, max(200, args.steps // 4), dtype, args.repeats, dev)
             batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats - 1), dev) * args.batch
             torch_figures[name] = {"single_steps_per_s": round(single), "batch_trial_steps_per_s": round(batched)}
-    out["wide_kernel_split"] = _split_figures(model, args)
     out["noise_methods"] = {m: _method_figures(model, m, args) for m in NOISE_METHODS}
     out["bounds"] = out["noise_methods"][eng.noise_method]["bounds"]  # the default method's, as before
     best64 = out["float64"]
@@ -111,40 +102,6 @@ def bench(argv: list[str]) -> dict[str, Any]:
                     "batch_met": max(best64["batch_trial_steps_per_s"],
                                      out["float32"]["batch_trial_steps_per_s"]) >= GOAL_BATCH}
     return out
-
-
-def _split_figures(model: ModelSpec, args: argparse.Namespace) -> dict[str, Any]:
-    """The batch with the widest kernel applied in space and the rest at the shorter length, and without.
-
-    Alternated over the repeats (best of each), so the ratio compares like with like on a shared machine.
-    """
-    # whether a batch of args.batch is split: only one of at least SPLIT_ROWS trials is, so that many decide
-    eng = Engine(model, list(range(min(args.batch, SPLIT_ROWS))))
-    sc = eng.split_couplings
-    if sc is None:
-        return {"split": False, "fft_length": eng.fft_len}
-    best = {True: 0.0, False: 0.0}
-    for _ in range(max(1, args.repeats - 1)):
-        for split in (False, True):
-            best[split] = max(best[split], _rate(model, args.batch, args.batch_steps, np.float64, 1,
-                                                 split=split) * args.batch)
-    conv = {}
-    for split in (False, True):
-        big = Engine(model, list(range(args.batch)), first_saccade=False)
-        kc = big.split_couplings if split else big.kernel_couplings
-        assert kc is not None, "the same model and batch as `eng`, which split"
-        f, inp = big.outputs(), np.zeros((args.batch, big.D))
-        t0 = time.perf_counter()
-        for lo in range(0, args.batch, ROWS):
-            kc.add_to(f[lo:lo + ROWS], inp[lo:lo + ROWS])
-        conv[split] = time.perf_counter() - t0
-    return {"split": True, "fft_length": [eng.fft_len, sc.length],
-            "direct": [{"rank": d.V.shape[1], "corner": d.m} for d in sc.direct],
-            "transforms_per_trial_step": [sum(eng.kernel_couplings.dense.shape[:2]), sum(sc.dense.shape[:2])],
-            "batch_trial_steps_per_s": [round(best[False]), round(best[True])],
-            "batch_ratio": round(best[True] / best[False], 3),
-            "kernel_couplings_ms_per_batch_step": [round(conv[False] * 1e3, 2), round(conv[True] * 1e3, 2)],
-            "kernel_couplings_ratio": round(conv[False] / conv[True], 3)}
 
 
 def _method_figures(paper: ModelSpec, method: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -177,7 +134,7 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
     f = big.outputs()
     inp = np.zeros_like(f)
     t0 = time.perf_counter()
-    kc = big.split_couplings or big.kernel_couplings  # what a chunk of ROWS trials uses
+    kc = big.kernel_couplings
     for lo in range(0, batch, ROWS):
         kc.add_to(f[lo:lo + ROWS], inp[lo:lo + ROWS])
     conv_s = time.perf_counter() - t0

@@ -33,8 +33,6 @@ if TYPE_CHECKING:
     from .spectra import KernelCouplings
 
 COMPILED = True  # one trial's step by single_step.py's compiled loops where numba is installed (tests: False)
-SPLIT_ROWS = 16  # chunks of at least this many trials take the split couplings (wide kernels in space)
-DIRECT_ROWS = 16  # trials per product of a wide coupling (_Direct: below OpenBLAS's threading threshold)
 
 
 @dataclass(frozen=True)
@@ -119,10 +117,9 @@ class Dynamics:
         head = pooled[:, :P]
         any_sacc, single = bool(in_sacc.any()), rows == 1
         half_beta, W, decay, starts = self.half_beta, self.W, self.decay, self.pool_starts
-        split = getattr(self, "split_couplings", None)
-        couple = _Couple(split if split is not None and rows >= SPLIT_ROWS else self.kernel_couplings, f, inp)
-        if single and couple.compiled is not None and self.dtype == np.float64:
-            self._steps_compiled(lo, m, tagged, couple, pooled, any_sacc)
+        couple = _Couple(self.kernel_couplings, f, inp)
+        if couple.compiled is not None:
+            self._steps_compiled(lo, hi, m, tagged, couple, pooled, any_sacc)
             return
         for j in range(m):
             np.multiply(u, half_beta, out=f)
@@ -131,45 +128,42 @@ class Dynamics:
                 any_sacc = self._saccades(lo, j, f, pooled, tagged)
             acc += f[:, s_sl]
             np.add.reduceat(f, starts, axis=1, out=head)
-            if single:
-                np.matmul(pooled, W, out=inp)
-            else:  # not BLAS: with its threads unset, OpenBLAS makes this (rows × 9 × D) product 10-50x slower
-                np.einsum("bk,kd->bd", pooled, W, out=inp)
+            # not BLAS: with its threads unset, OpenBLAS makes this (rows × 9 × D) product 10-50x slower, and
+            # einsum's order (k ascending, no fused multiply-add) is the compiled path's, for any rows
+            np.einsum("bk,kd->bd", pooled, W, out=inp)
             couple()
             u *= decay
             u += inp
             u += block[:, k0 + j]
 
-    def _steps_compiled(self, lo: int, m: int, tagged: list, couple: _Couple, pooled: np.ndarray,
+    def _steps_compiled(self, lo: int, hi: int, m: int, tagged: list, couple: _Couple, pooled: np.ndarray,
                         any_sacc: bool) -> None:
-        """_steps for one trial (rows lo:lo + 1), its pointwise work in single_step.py's compiled loops.
+        """_steps for rows lo:hi, their pointwise work in compiled_step.py's loops.
 
         The same operations in the same order as _steps' numpy calls, so the same bits (tests compare them):
-        per step numpy's tanh, `pre`, the pooled product, rfft, `spectral`, irfft and `post`.
+        per step numpy's tanh, `pre`, rfft, `spectral`, irfft and `post`.
         """
-        ss, kc = couple.compiled, couple.kc
+        cs, kc = couple.compiled, couple.kc
         r_col, s0 = self.slices[self.saccade.node].start, self.slices[self.saccade.motor].start
         on = 2.0 * self.saccade.onset - 1.0
-        f, inp, u = couple.f, couple.inp, self.u[lo:lo + 1]
-        f1, inp1, u1, acc1 = f[0], inp[0], u[0], self.fs_sum[lo]
-        P = len(self.pool_starts)
-        head, starts, W, decay, half_beta = pooled[0, :P], self.pool_starts, self.W, self.decay, self.half_beta
-        x, spec, acc, y = couple.x, couple.spec, couple.acc, couple.y
-        x1, sv1, av1, y1, w = x.reshape(-1), couple.sv[0], couple.av[0], y[0], couple.w
-        p0, n_plain, (m_starts, masks) = kc.plain_block.start, kc.n_plain * kc.n, kc.masks
-        noise, k0, n = self.noise.block[lo], self.noise.k, kc.n
-        rfft, irfft, pre, spectral, post = couple.rfft, couple.irfft, ss.pre, ss.spectral, ss.post
+        f, inp, u, acc = couple.f, couple.inp, self.u[lo:hi], self.fs_sum[lo:hi]
+        single, f1, r = hi - lo == 1, couple.f[0], couple.f[:, r_col]
+        starts, W, decay, half_beta = self.pool_starts, self.W, self.decay, self.half_beta
+        x, spec, sums, y, sv, av, w, (pair_g, pair_t) = (couple.x, couple.spec, couple.acc, couple.y, couple.sv,
+                                                         couple.av, couple.w, couple.pairs)
+        p0, n_plain, (m_starts, masks), n = kc.plain_block.start, kc.n_plain, kc.masks, kc.n
+        noise, k0, zero = self.noise.block[lo:hi], self.noise.k, self.dtype(-0.0)
+        rfft, irfft, pre, spectral, post = couple.rfft, couple.irfft, cs.pre, cs.spectral, cs.post
         np.multiply(u, half_beta, out=f)
         for j in range(m):
             np.tanh(f, out=f)  # t = tanh(β·u/2) = 2·f − 1
-            if any_sacc or f1[r_col] >= on:
+            if any_sacc or (f1[r_col] >= on if single else r.max() >= on):
                 any_sacc = self._saccades(lo, j, f, pooled, tagged)
-            pre(f1, acc1, s0, starts, head, x1, p0, n_plain, m_starts, masks)
-            np.matmul(pooled, W, out=inp)
+            pre(f, acc, s0, starts, pooled, x, p0, n_plain, m_starts, masks, W, inp, zero)
             rfft(x, spec)
-            spectral(sv1, w, av1)
-            irfft(acc, y)
-            post(u1, decay, inp1, y1, n, noise, k0 + j, f1, half_beta)
+            spectral(sv, pair_g, pair_t, w, av)
+            irfft(sums, y)
+            post(u, decay, inp, y, n, noise, k0 + j, f, half_beta)
 
     def _saccades(self, lo: int, j: int, f: np.ndarray, pooled: np.ndarray, tagged: list) -> bool:
         """Step j's onsets and offsets of rows lo:lo + len(f) (the gate row of `pooled` follows); any running."""
@@ -210,18 +204,18 @@ class Dynamics:
             done |= end
 
 
-def _single_step() -> Any:
-    """single_step (numba's loops, compiled on first use), or None where numba cannot be imported."""
-    global _SINGLE
-    if _SINGLE is False:
+def _compiled_step() -> Any:
+    """compiled_step (numba's loops, compiled on first use), or None where numba cannot be imported."""
+    global _COMPILED_STEP
+    if _COMPILED_STEP is False:
         try:
-            _SINGLE = importlib.import_module(f"{__package__}.single_step")
+            _COMPILED_STEP = importlib.import_module(f"{__package__}.compiled_step")
         except Exception:  # pragma: no cover - numba missing or its cache unusable: the numpy path, same bits
-            _SINGLE = None
-    return _SINGLE
+            _COMPILED_STEP = None
+    return _COMPILED_STEP
 
 
-_SINGLE: Any = False
+_COMPILED_STEP: Any = False
 
 
 class _Couple:
@@ -238,20 +232,22 @@ class _Couple:
         self.kc, self.f, self.inp = kc, f, inp
         B, n = f.shape[0], kc.n
         self.fast = bool(kc.targets) and kc.real and kc.plain_block is not None and kc.block is not None
-        self.compiled: Any = None  # single_step (numba) where one trial can take Dynamics._steps_compiled
+        self.compiled: Any = None  # compiled_step (numba) where the chunk can take Dynamics._steps_compiled
         if not self.fast:
             return
-        if B == 1 and not kc.direct and COMPILED:
-            self.compiled = _single_step()
+        if COMPILED and f.dtype in (np.float64, np.float32):
+            self.compiled = _compiled_step()
         x, spec, acc, y = kc._buffers(B)
         k = kc.n_plain
         self.x, self.spec, self.acc, self.y = x, spec, acc, y
         self.plain_src, self.plain_dst = f[:, kc.plain_block].reshape(B, k, n), x[:, :k]
         self.masked = [(f[:, sl], mask, x[:, k + j]) for j, (sl, mask) in enumerate(kc.masked)]
         self.sv, self.av, self.w = spec.view(kc.dtype), acc.view(kc.dtype), kc.dense_pairs
+        # the (source, target) pairs with a coupling, by target then source (compiled_step.spectral's order)
+        g, t = np.nonzero(np.abs(kc.dense_pairs).max(axis=2).T)[::-1]
+        self.pairs = (np.ascontiguousarray(g, np.intp), np.ascontiguousarray(t, np.intp))
         self.tgt, self.ysl = inp[:, kc.block].reshape(B, -1, n), y[:, :, :n]
         self.rfft, self.irfft = rfft_into, irfft_into
-        self.direct = [_Direct(d, f, inp) for d in kc.direct]
 
     def __call__(self) -> None:
         if not self.fast:
@@ -264,36 +260,3 @@ class _Couple:
         np.einsum("bgf,gtf->btf", self.sv, self.w, out=self.av)
         self.irfft(self.acc, self.y)
         np.add(self.tgt, self.ysl, out=self.tgt)
-        for d in self.direct:
-            d()
-
-
-class _Direct:
-    """spectra.add_direct for fixed f and inp: the wide coupling's four products into bound buffers.
-
-    In blocks of DIRECT_ROWS trials: each product then stays under OpenBLAS's size threshold for threading
-    (m·n·k < 262,144), so it runs on this thread whatever OPENBLAS_NUM_THREADS says (threads woken for such
-    small products made the chunk several times slower on this loaded 2-core machine).
-    """
-
-    def __init__(self, d, f: np.ndarray, inp: np.ndarray) -> None:
-        B, m, n, r = f.shape[0], d.m, d.source.stop - d.source.start, d.V.shape[1]
-        self.d = d
-        self.parts = []
-        for lo in range(0, B, DIRECT_ROWS):
-            hi = min(B, lo + DIRECT_ROWS)
-            x, tgt = f[lo:hi, d.source], inp[lo:hi, d.target]
-            self.parts.append((x, x[:, :m], x[:, n - m:], tgt, tgt[:, n - m:], tgt[:, :m],
-                               *(np.empty((hi - lo, k), f.dtype) for k in (r, n, m))))
-
-    def __call__(self) -> None:
-        V, U, low, high, m = self.d.V, self.d.U, self.d.low, self.d.high, self.d.m
-        for x, head, tail, tgt, t_low, t_high, z, y, c in self.parts:
-            np.matmul(x, V, out=z)
-            np.matmul(z, U, out=y)
-            tgt += y
-            if m:
-                np.matmul(head, low, out=c)
-                t_low += c
-                np.matmul(tail, high, out=c)
-                t_high += c

@@ -35,12 +35,12 @@ from typing import Any
 import numpy as np
 
 from . import kernels
-from .dynamics import SPLIT_ROWS, Dynamics, SaccadeEvent
+from .dynamics import Dynamics, SaccadeEvent
 from .model import BoxInput, GaussInput, Input, KernelCoupling, LevelInput, PatternCoupling, ScalarCoupling, SumCoupling
 from .noise import NOISE_METHODS, BlockNoise, make_noise
 from .protocol import Saccade, Stimulus
 from .spec import ModelSpec, SpecError
-from .spectra import KernelCouplings, compile_spectra, split_wide
+from .spectra import KernelCouplings, compile_spectra
 
 __all__ = ["MS_PER_S", "NOISE_CHUNK_STEPS", "NOISE_METHODS", "ROWS", "STEP_MS", "Engine", "SaccadeEvent",
            "default_noise_method"]
@@ -145,7 +145,6 @@ class Engine(Dynamics):
         if getattr(self, "noise", None) is not None:
             self.noise.configure(self.amp, smoothed)
         convs: list[tuple[str, str, np.ndarray, np.ndarray | None]] = []
-        extended: list[np.ndarray | None] = []  # each kernel continued over the field (spectra.split_wide)
         sums = np.zeros((len(self.fields), D))  # Σ f(field) -> global terms and field -> node sums
         node_w = np.zeros((len(self.nodes), D))
         for c in model.couplings:
@@ -154,8 +153,6 @@ class Engine(Dynamics):
                 k = kernels.mexican_hat(c.c_exc, c.sigma_exc, c.c_inh, c.sigma_inh, c.support)
                 mask = kernels.foveal_mask(n, c.mask_sigma) if c.mask_sigma > 0 else None
                 convs.append((src, tgt, k, mask))
-                extended.append(kernels.mexican_hat_extended(c.c_exc, c.sigma_exc, c.c_inh, c.sigma_inh,
-                                                             k.size // 2, n - 1))
                 if c.c_glob:
                     if mask is not None:
                         raise SpecError(f"{self.spec.source}: a masked kernel coupling cannot have c_glob")
@@ -187,12 +184,6 @@ class Engine(Dynamics):
         sp = compile_spectra(convs, self.slices, n, self.dtype)
         self.fft_len = sp.length
         self.kernel_couplings = KernelCouplings(sp, n, self.dtype, scale=0.5 * rate)
-        # chunks of trials: the widest kernels applied in space, the rest by a shorter transform (spectra.py).
-        # Only a batch that has such chunks builds them: the factorization is an SVD, which a single live trial
-        # would redo at every new trial for nothing (and which, in BLAS, holds off signals for seconds under load)
-        narrow, direct = split_wide(convs, extended, self.slices, n) if self.batch >= SPLIT_ROWS else (convs, [])
-        self.split_couplings = (KernelCouplings(compile_spectra(narrow, self.slices, n, self.dtype, direct), n,
-                                                self.dtype, scale=0.5 * rate) if direct else None)
         const = 0.5 * (sizes @ np.vstack([sums, node_w])) * rate  # the pooled sums' and outputs' (1 + ...)/2
         ones, coupled = np.ones((1, D), self.dtype), np.zeros((1, D), self.dtype)
         self.kernel_couplings.add_to(ones, coupled)  # K ∗ (mask · 1/2) · Δt/τ: the couplings' constant part

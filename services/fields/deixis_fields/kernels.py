@@ -67,26 +67,6 @@ def offsets(n: int) -> np.ndarray:
     return np.arange(n, dtype=np.float64) - (n - 1) / 2
 
 
-def mexican_hat_extended(c_exc: float, sigma_exc: float, c_inh: float, sigma_inh: float, support: int,
-                         reach: int) -> np.ndarray:
-    """mexican_hat(..., support) continued over ±reach with the same normalization (its sums over ±support).
-
-    Why: the truncated kernel's convolution matrix is not of low rank (the cut at ±support is a jump), but
-    this smooth continuation is, and the two differ only beyond the support (spectra.split_wide).
-    """
-    d = np.arange(-reach, reach + 1, dtype=np.float64)
-
-    def part(c: float, sigma: float) -> np.ndarray:
-        if not c:
-            return np.zeros(d.size)
-        if sigma <= 0:
-            return c * (d == 0)
-        within = np.arange(-support, support + 1, dtype=np.float64)
-        return c * np.exp(-0.5 * (d / sigma) ** 2) / np.exp(-0.5 * (within / sigma) ** 2).sum()
-
-    return part(c_exc, sigma_exc) - part(c_inh, sigma_inh)
-
-
 def foveal_mask(n: int, sigma: float) -> np.ndarray:
     """S(x) = 1 − exp(−x²/2σ²): 0 at the centre sample, → 1 in the periphery."""
     x = offsets(n)

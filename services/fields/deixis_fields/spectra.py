@@ -8,14 +8,6 @@ model (tests compare a step with explicit convolution matrices).
 
 Sources are (field, mask) pairs, so a masked projection (a -> s through the foveal mask) is its own source.
 
-Wide kernels (split_wide): one kernel much wider than the rest (the paper's ptr -> a, σ = 50, half-width 200)
-alone sets L (512 instead of 384 for the others). It is smooth, so it is applied directly instead: its
-untruncated Gaussian(s) over the field are a low-rank matrix (rank ~24 to 1e-16 for σ = 50 over 301 samples),
-and what the ±4σ truncation takes away lives only in the two corners of the n × n matrix (offsets beyond the
-support), applied as two small dense products. The remaining couplings then share the shorter transform.
-Exact to rounding (the factorization is checked against the convolution matrix when it is built, ≤ 1e-13 of
-its largest entry, else the coupling stays in the transform).
-
 The noise smoothing G_σq ∗ ξ has its own, shorter transform (σ_q = 2 needs n + 9 samples, not n + 201): it is
 applied to whole blocks of pre-drawn noise (noise.py), outside the per-step work.
 """
@@ -26,8 +18,6 @@ import importlib
 from dataclasses import dataclass
 
 import numpy as np
-
-from . import kernels
 
 try:  # pocketfft's ufuncs, as numpy.fft calls them (zero-padding to the output length; no Python wrapper)
     # imported by name: the private module has no stubs, so it is typed as a plain module (attributes Any)
@@ -65,38 +55,12 @@ def irfft_into(a: np.ndarray, out: np.ndarray) -> None:
 
 
 @dataclass
-class Direct:
-    """One wide kernel coupling applied in space: target += (src·V)·U + corners (see split_wide).
-
-    V (n, r) already carries the singular values and the source mask, U (r, n) the target's scale; `low`
-    (m, m) maps the source's first m units to the target's last m, `high` its last m to the target's first m.
-    """
-
-    source: slice
-    target: slice
-    V: np.ndarray
-    U: np.ndarray
-    low: np.ndarray
-    high: np.ndarray
-
-    @property
-    def m(self) -> int:
-        return self.low.shape[0]
-
-    def scaled(self, k: float, dtype: type) -> Direct:
-        """This coupling with its output × k (the target's Δt/τ/2), cast to the engine's dtype."""
-        return Direct(self.source, self.target, self.V.astype(dtype), (self.U * k).astype(dtype),
-                      (self.low * k).astype(dtype), (self.high * k).astype(dtype))
-
-
-@dataclass
 class Spectra:
-    """What one step needs: the transform length, the sources, each target's products (+ direct couplings)."""
+    """What one step needs: the transform length, the sources, each target's products."""
 
     length: int
     sources: list[tuple[slice, np.ndarray | None]]
     targets: list[tuple[slice, list[tuple[int, np.ndarray]]]]
-    direct: list[Direct] | None = None
 
 
 class KernelCouplings:
@@ -113,8 +77,6 @@ class KernelCouplings:
         """`scale` (per state element, e.g. the engine's Δt/τ) multiplies each target's couplings."""
         self.n, self.length, self.dtype = n, sp.length, dtype
         self.cdtype = np.result_type(dtype, np.complex64)
-        self.direct = [d.scaled(1.0 if scale is None else float(scale[d.target.start]), dtype)
-                       for d in sp.direct or []]
         order = sorted(range(len(sp.sources)), key=lambda g: (sp.sources[g][1] is not None, sp.sources[g][0].start))
         plain = [g for g in order if sp.sources[g][1] is None]
         self.plain = [sp.sources[g][0] for g in plain]
@@ -159,8 +121,6 @@ class KernelCouplings:
 
     def add_to(self, f: np.ndarray, inp: np.ndarray) -> None:
         """inp[:, target] += Σ_source K ∗ (mask · f[:, source]) for every kernel coupling (rows are trials)."""
-        for d in self.direct:
-            add_direct(d, f, inp)
         if not self.targets:
             return
         n, B, k = self.n, f.shape[0], self.n_plain
@@ -189,71 +149,6 @@ class KernelCouplings:
         else:
             for t, (sl, _) in enumerate(self.targets):
                 inp[:, sl] += y[:, t, :n]
-
-
-def add_direct(d: Direct, f: np.ndarray, inp: np.ndarray) -> None:
-    """inp[:, d.target] += the wide coupling d of f[:, d.source] (low-rank product and the two corners)."""
-    x, m, n = f[:, d.source], d.m, d.source.stop - d.source.start
-    tgt = inp[:, d.target]
-    tgt += (x @ d.V) @ d.U
-    if m:
-        tgt[:, n - m:] += x[:, :m] @ d.low
-        tgt[:, :m] += x[:, n - m:] @ d.high
-
-
-def low_rank_coupling(kernel: np.ndarray, extended: np.ndarray, n: int, mask: np.ndarray | None,
-                      tol: float = 1e-13) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """(V, U, low, high) with x·T = (x·V)·U + corners for T the n × n convolution matrix of `kernel`.
-
-    `extended` is the same kernel (same normalization) over offsets ±(n − 1): smooth, so its matrix is of low
-    rank; T differs from it only where |i − j| exceeds the kernel's support, which for m = n − support − 1 > 0
-    lies in the two m × m corners. None when the rank needed (singular values above 1e-15 of the largest)
-    is over n/8 or the corners leave more than `tol` of T's largest entry unexplained.
-    """
-    T = kernels.conv_matrix(kernel, n)
-    E = kernels.conv_matrix(extended, n)
-    P, sv, Qt = np.linalg.svd(E)
-    r = int((sv > 1e-15 * sv[0]).sum()) if sv.size and sv[0] > 0 else 0
-    if r > n // 8:
-        return None
-    V, U = P[:, :r] * sv[:r], Qt[:r]
-    R = T - V @ U
-    m = max(0, n - kernel.size // 2 - 1)
-    low, high = R[:m, n - m:].copy(), R[n - m:, :m].copy()
-    R[:m, n - m:] = 0.0
-    R[n - m:, :m] = 0.0
-    if np.abs(R).max(initial=0.0) > tol * max(np.abs(T).max(initial=0.0), 1e-300):
-        return None
-    if mask is not None:  # (x·mask)·V: the mask folds into the rows
-        V, low, high = mask[:, None] * V, mask[:m, None] * low, mask[n - m:, None] * high
-    return V, U, low, high
-
-
-def split_wide(convs: list[Conv], extended: list[np.ndarray | None], slices: dict[str, slice],
-               n: int) -> tuple[list[Conv], list[Direct]]:
-    """Move the widest kernel couplings out of the transform when that shortens it (module docstring).
-
-    `extended[i]` is conv i's kernel over ±(n − 1) with its own normalization (None: cannot be split). Only
-    the couplings of the largest half-width move, and only if every one of them factorizes; otherwise
-    nothing changes.
-    """
-    if len(convs) < 2:
-        return convs, []
-    halves = [k.size // 2 for _, _, k, _ in convs]
-    widest = max(halves)
-    rest = [h for h in halves if h < widest]
-    if not rest or _length(max(rest), n) >= _length(widest, n):
-        return convs, []
-    keep, direct = [], []
-    for (src, tgt, k, mask), ext, h in zip(convs, extended, halves, strict=True):
-        if h < widest:
-            keep.append((src, tgt, k, mask))
-            continue
-        lr = None if ext is None else low_rank_coupling(k, ext, n, mask)
-        if lr is None:
-            return convs, []
-        direct.append(Direct(slices[src], slices[tgt], *lr))
-    return keep, direct
 
 
 def _length(half: int, n: int) -> int:
@@ -286,9 +181,8 @@ def _wrapped_spectrum(kernel: np.ndarray, length: int) -> np.ndarray:
     return np.fft.rfft(wrapped)
 
 
-def compile_spectra(convs: list[Conv], slices: dict[str, slice], n: int, dtype: type,
-                    direct: list[Direct] | None = None) -> Spectra:
-    """Group kernel couplings by source and target; cast to the engine's dtype (`direct`: applied in space)."""
+def compile_spectra(convs: list[Conv], slices: dict[str, slice], n: int, dtype: type) -> Spectra:
+    """Group kernel couplings by source and target; cast to the engine's dtype."""
     half = max([k.size // 2 for _, _, k, _ in convs] + [0])
     length = _length(half, n)  # the real transforms here take even lengths
     sources: list[tuple[str, np.ndarray | None]] = []
@@ -304,7 +198,6 @@ def compile_spectra(convs: list[Conv], slices: dict[str, slice], n: int, dtype: 
     cdtype = np.result_type(dtype, np.complex64)
     targets = list(dict.fromkeys(t for _, t in spectra))
     return Spectra(
-        direct=direct,
         length=length,
         sources=[(slices[s], None if m is None else m.astype(dtype)) for s, m in sources],
         targets=[(slices[t], [(g, sp.astype(cdtype)) for (g, t2), sp in spectra.items() if t2 == t])
