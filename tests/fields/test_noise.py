@@ -134,6 +134,23 @@ def test_the_convolved_method_is_still_the_old_stream_exactly():
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
+def test_the_convolved_smoothing_compiled_and_by_numpy_are_the_same_bits():
+    """The taps in space (compiled_step.smooth_noise) and the numpy fallback sum the same terms in one order."""
+    from deixis_fields import dynamics
+    from deixis_fields.noise import smooth_noise_numpy
+
+    pytest.importorskip("numba")
+    raw = np.random.default_rng(5).standard_normal((3, 7, 2 * N + 2))
+    taps = np.array([G * Q, G * 0.4])
+    fast, slow = np.zeros_like(raw), np.zeros_like(raw)
+    dynamics._compiled_step().smooth_noise(raw, fast, 1, N, taps)
+    smooth_noise_numpy(raw, slow, 1, N, taps)
+    assert np.array_equal(fast, slow) and not fast[..., 0].any() and not fast[..., -1].any()
+    want = np.array([[np.convolve(raw[b, j, 1 + N:1 + 2 * N], G * 0.4, mode="same") for j in range(7)]
+                     for b in range(3)])
+    np.testing.assert_allclose(fast[..., 1 + N:1 + 2 * N], want, rtol=0, atol=1e-14)
+
+
 def test_the_spectral_stream_is_float32_normals_on_the_modes():
     rngs = [np.random.default_rng([4, 2])]
     noise = make_noise("spectral", rngs, N + 1, np.float64, prefetch=False)

@@ -9,7 +9,8 @@ is one jitted loop over the chunk's rows, each row's work done while it is in ca
   pooled product [pools | 1 | gate] · W (einsum's order: k ascending, no fused multiply-adds);
 * `spectral`: the kernel spectra's product, summed over the sources that reach each target in einsum's order
   (the pairs with no coupling, 13 of the paper's 20, are skipped: adding their zeros changes no bit);
-* `post`: the couplings added to the inputs, u ← (u·(1 − Δt/τ) + inputs) + noise, and the next β·u/2.
+* `post`: the couplings added to the inputs, u ← (u·(1 − Δt/τ) + inputs) + noise, and the next β·u/2;
+* `smooth_noise` (noise.py's thread, per block): the "convolved" noise's G_σq ∗ ξ, 17 taps in space.
 
 Every operation is the same IEEE operation in the same order as the numpy path it replaces (tests compare
 the two paths bit for bit), so a trial does not change with the path it took, and a lone trial is its row of
@@ -151,3 +152,29 @@ def _update(u: np.ndarray, decay: np.ndarray, inp: np.ndarray, noise: np.ndarray
         v = (u[i] * decay[i] + inp[i]) + noise[i]
         u[i] = v
         f[i] = v * half_beta[i]
+
+
+@njit(cache=True, nogil=True)
+def smooth_noise(raw: np.ndarray, out: np.ndarray, s0: int, n: int,
+                 taps: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Per trial, step and field f: out[..., s0 + f·n + i] = Σ_k taps[f, k]·raw[..., s0 + f·n + i + k − h], k
+    ascending from 0, over the raw samples inside the field (zero-padded, linear convolution; h = K // 2)."""
+    F, K = taps.shape
+    h = K // 2
+    for b in range(raw.shape[0]):
+        for j in range(raw.shape[1]):
+            for f in range(F):
+                o = s0 + f * n
+                x, y, g = raw[b, j, o:o + n], out[b, j, o:o + n], taps[f]
+                for i in range(n):
+                    y[i] = 0.0
+                for k in range(K):
+                    d = k - h
+                    lo, hi = max(0, -d), min(n, n - d)
+                    _axpy(y[lo:hi], g[k], x[lo + d:hi + d])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _axpy(y: np.ndarray, c: float, x: np.ndarray) -> None:  # pragma: no cover - compiled
+    for i in range(y.size):
+        y[i] += c * x[i]

@@ -12,7 +12,7 @@ thread pool draws the next block ahead only within it), so a trial that stops ne
 The two methods (`NOISE_METHODS`; the engine's `noise_method`):
 
 * `"convolved"` (the default, every published result): D float64 white normals per step, one per unit and node; the
-  smoothed fields' parts convolved with G_σq by one zero-padded FFT per block (ConvolvedNoise, here).
+  smoothed fields' parts convolved with G_σq's taps in space (ConvolvedNoise, here).
 * `"spectral"` (selectable, not the default: the paper's incongruent onsets moved outside their CIs with
   it, see engine.py): smoothed fields synthesised from float32 normals on only the
   spectral modes the Gaussian keeps (noise_spectral.py), ~2.5x fewer normals, no forward transform; same
@@ -23,10 +23,9 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
-
-from .spectra import irfft_into, noise_spectra, rfft_into
 
 DERIVE_TRIAL_STEPS = 128  # trial-steps drawn and derived together (cache-sized)
 BLOCK_TRIAL_STEPS = 4096  # trial-steps per block: the block (B × C × D numbers) stays a few tens of MB
@@ -142,63 +141,88 @@ class BlockNoise:
     def _fill(self, raw: np.ndarray, block: np.ndarray, steps: int | None = None) -> None:
         """Draw `steps` steps of every trial from its own generator (in order: the stream is the per-step one).
 
-        Trials go in groups of about DERIVE_TRIAL_STEPS trial-steps, drawn and derived at once, so that a
-        group's raw and derived noise stay in cache between the draw and the transform.
+        In groups of about DERIVE_TRIAL_STEPS trial-steps (trials together, or a trial's steps in runs),
+        drawn and derived at once, so that a group's raw and derived noise stay in cache between the draw
+        and the transform: streaming whole megabyte blocks through the cache slowed the integrating thread,
+        which shares it, by a quarter.
         """
         s = self.C if steps is None else steps
         g = max(1, DERIVE_TRIAL_STEPS // s)
+        run = s if g > 1 else max(1, DERIVE_TRIAL_STEPS)
         for lo in range(0, len(self.rngs), g):
             hi = min(len(self.rngs), lo + g)
-            for i in range(lo, hi):
-                self.rngs[i].standard_normal((s, self.Z), dtype=self.raw_dtype, out=raw[i, :s])
-            self._derive(raw[lo:hi, :s], block[lo:hi, :s])
+            for a in range(0, s, run):
+                b = min(s, a + run)
+                for i in range(lo, hi):
+                    self.rngs[i].standard_normal((b - a, self.Z), dtype=self.raw_dtype, out=raw[i, a:b])
+                self._derive(raw[lo:hi, a:b], block[lo:hi, a:b])
         self.drawn_steps += s
 
 
 class ConvolvedNoise(BlockNoise):
-    """The first method: D float64 white normals per step; smoothed fields get G_σq ∗ ξ by a zero-padded FFT.
+    """The first method: D float64 white normals per step; smoothed fields get q·√Δt·(G_σq ∗ ξ) directly.
 
-    Each block's smoothing is one FFT of all its steps and fields (length 320 for σ_q = 2: n + 9 samples
-    suffice, not n + support of the kernel couplings), with q·√Δt folded into the spectra.
+    The smoothing is the zero-padded linear convolution with the 2·round(4σ_q) + 1 taps (17 for σ_q = 2), the
+    amplitude folded into the taps, in one compiled loop per block (compiled_step.smooth_noise; without numba
+    the same sums in the same order by numpy, slower). Why not an FFT of the block, as before: 17 taps cost a
+    few µs a step, the transforms twice that, and pocketfft on this thread slowed the integrating thread's own
+    transforms by a fifth (a process of its own did not: contention inside the one process).
     """
 
     method = "convolved"
 
     def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True) -> None:
         super().__init__(rngs, D, dtype, prefetch)
-        self.white = np.arange(D)
-        self.smooth: list[tuple[slice, np.ndarray, int]] = []  # run of fields, spectra × q, field size
-        self.length = 0
+        self.white_runs = [slice(0, D)]  # the white units as runs of adjacent ones (slices, not a fancy index)
+        self.smooth: list[tuple[int, int, np.ndarray]] = []  # runs of fields: first unit, size n, taps × q
 
     def _layout(self, smoothed: Smoothed) -> None:
-        """Runs of adjacent fields become one transform with the amplitude folded into each field's spectrum."""
-        n_of = {sl.stop - sl.start for sl, _ in smoothed}
-        self.length, spectra = (noise_spectra(smoothed, max(n_of), self.dtype) if smoothed else (0, []))
+        """Runs of adjacent fields of one size and kernel width share one loop, each field's q in its taps."""
         white = np.ones(self.D, bool)
-        runs: list[tuple[slice, list[np.ndarray], int]] = []
-        for (sl, _), spec in zip(smoothed, spectra, strict=True):
+        runs: list[tuple[int, int, list[np.ndarray]]] = []
+        for sl, g in sorted(smoothed, key=lambda p: p[0].start):
             white[sl] = False
-            n = sl.stop - sl.start
-            scaled = spec * self.amp[sl.start]
-            if runs and runs[-1][0].stop == sl.start and runs[-1][2] == n:
-                runs[-1] = (slice(runs[-1][0].start, sl.stop), [*runs[-1][1], scaled], n)
+            n, taps = sl.stop - sl.start, g * float(self.amp[sl.start])
+            s0, n0, prev = runs[-1] if runs else (0, 0, [])
+            if runs and s0 + n0 * len(prev) == sl.start and n0 == n and prev[0].size == taps.size:
+                prev.append(taps)
             else:
-                runs.append((sl, [scaled], n))
-        self.white = np.flatnonzero(white)
-        self.smooth = [(sl, np.array(specs), n) for sl, specs, n in runs]
+                runs.append((sl.start, n, [taps]))
+        edges = np.flatnonzero(np.diff(np.r_[0, white.astype(np.int8), 0]))  # white runs' starts and stops
+        self.white_runs = [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+        self.smooth = [(s0, n, np.array(taps, self.dtype)) for s0, n, taps in runs]
 
     def _derive(self, raw: np.ndarray, out: np.ndarray) -> None:
         """out = q·√Δt · (G ∗ raw) for smoothed fields, q·√Δt · raw elsewhere."""
-        out[..., self.white] = raw[..., self.white] * self.amp[self.white]  # (fancy index: not an out=)
-        L = self.length
-        for sl, spec, n in self.smooth:  # runs of fields: spec is (fields, L//2+1), scaled by each field's q
-            x = np.ascontiguousarray(raw[..., sl].reshape(*raw.shape[:-1], -1, n))
-            s = np.empty((*x.shape[:-1], L // 2 + 1), spec.dtype)
-            rfft_into(x, s)
-            s *= spec
-            y: np.ndarray = np.empty((*x.shape[:-1], L), self.dtype)
-            irfft_into(s, y)
-            out[..., sl].reshape(x.shape)[...] = y[..., :n]
+        for st in self.white_runs:
+            np.multiply(raw[..., st], self.amp[st], out=out[..., st])
+        compiled = _compiled_smooth()
+        for s0, n, taps in self.smooth:
+            if compiled is not None:
+                compiled(raw, out, s0, n, taps)
+            else:
+                smooth_noise_numpy(raw, out, s0, n, taps)
+
+
+def smooth_noise_numpy(raw: np.ndarray, out: np.ndarray, s0: int, n: int, taps: np.ndarray) -> None:
+    """compiled_step.smooth_noise by numpy: per field, y = 0, then y[i] += taps[k]·x[i + k − h], k ascending."""
+    K = taps.shape[1]
+    h = K // 2
+    for f in range(taps.shape[0]):
+        x, y = raw[..., s0 + f * n:s0 + (f + 1) * n], out[..., s0 + f * n:s0 + (f + 1) * n]
+        y[...] = 0.0
+        for k in range(K):
+            d = k - h
+            lo, hi = max(0, -d), min(n, n - d)
+            y[..., lo:hi] += taps[f, k] * x[..., lo + d:hi + d]
+
+
+def _compiled_smooth() -> Any:
+    """compiled_step.smooth_noise, or None where numba cannot be imported (the numpy sums, same bits)."""
+    from .dynamics import _compiled_step
+
+    cs = _compiled_step()
+    return None if cs is None else cs.smooth_noise
 
 
 def make_noise(method: str, rngs: list[np.random.Generator], D: int, dtype: type,

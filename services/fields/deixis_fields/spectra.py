@@ -8,8 +8,8 @@ model (tests compare a step with explicit convolution matrices).
 
 Sources are (field, mask) pairs, so a masked projection (a -> s through the foveal mask) is its own source.
 
-The noise smoothing G_σq ∗ ξ has its own, shorter transform (σ_q = 2 needs n + 9 samples, not n + 201): it is
-applied to whole blocks of pre-drawn noise (noise.py), outside the per-step work.
+The "spectral" noise's synthesis has its own, shorter transform (noise_length: σ_q = 2 needs n + 9 samples,
+not n + 201), applied to whole blocks of pre-drawn noise (noise_spectral.py), outside the per-step work.
 """
 
 from __future__ import annotations
@@ -216,10 +216,3 @@ def noise_length(kernels: list[np.ndarray], n: int) -> int:
 def wrapped_spectrum(kernel: np.ndarray, length: int) -> np.ndarray:
     """rfft of a centred odd kernel placed with its centre at index 0 (the spectrum of K ∗ on a circle)."""
     return _wrapped_spectrum(kernel, length)
-
-
-def noise_spectra(smoothed: list[tuple[slice, np.ndarray]], n: int, dtype: type) -> tuple[int, list[np.ndarray]]:
-    """The noise smoothing G_σq per smoothed field: the transform length and each kernel's rfft."""
-    length = noise_length([g for _, g in smoothed], n)
-    cdtype = np.result_type(dtype, np.complex64)
-    return length, [_wrapped_spectrum(g, length).astype(cdtype) for _, g in smoothed]
