@@ -1,16 +1,17 @@
 """`deixis bench fields`: how fast the engine integrates the `paper` model, one trial and a batch.
 
-Figures: single-trial steps/s, batched trial-steps/s (batch 1000), each in float64 (the default) and float32,
-with the default noise method (`single_step`: "compiled" where the step runs compiled_step.py's numba
-loops, else "numpy"); then, per noise method ("convolved", the default, and "spectral", issue
-17's faster synthesis) in the same run, so that they compare as ratios on a shared machine: the `paper` and `iowa`
-models' single and batched rates (float64) and what bounds them, each measured alone on one core: the draw
-(numpy's normals/s over the normals a trial-step needs), the noise blocks (draw + synthesis or smoothing, which
-the engine runs on a second thread when it can), the kernel couplings of one batch step and the rest of the
-step; and how much noise a stopping trial draws per step it integrates (1.0: none wasted). The machine's load
-average is printed too (the CPU is shared, so the second thread only helps when a core is free). `--device cpu`
-(or cuda) adds the torch back end's figures on that device, float64 and float32, with the numpy figures of the
-same run beside them.
+Figures: single-trial steps/s (the best and the median of --repeats fresh trials, after a 1-s warm-up) and
+batched trial-steps/s (batch 1000), each in float64 (the default) and float32, with the default noise method
+(`step`: "compiled" where the step runs compiled_step.py's numba loops, else "numpy"); then, per noise method
+("convolved", the default, and "spectral", issue 17's faster synthesis) in the same run, so that they compare
+as ratios on a shared machine: the `paper` and `iowa` models' single and batched rates (float64) and what
+bounds them, each measured alone on one core: the draw (numpy's normals/s over the normals a trial-step
+needs), the noise blocks (draw + smoothing or synthesis, which the engine runs on a second thread), the kernel
+couplings of one batch step (the transforms and the spectral product) and the rest of the step; and how much
+noise a stopping trial draws per step it integrates (1.0: none wasted). The machine's load average is printed
+too (the CPU is shared, so the second thread only helps when a core is free). `--device cpu` (or cuda) adds
+the torch back end's figures on that device, float64 and float32, with the numpy figures of the same run
+beside them.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from .trial import make_engine
 
 GOAL_SINGLE = 25_000
 GOAL_BATCH = 250_000
+WARM_UP_S = 1.0
 
 
 def _stimuli(model: ModelSpec) -> list[Stimulus]:
@@ -42,10 +44,10 @@ def _stimuli(model: ModelSpec) -> list[Stimulus]:
     return [Stimulus("visual", 110.0, 1.0, 46), Stimulus("gaze_drive", 0.0, 4.0)]
 
 
-def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, device: str = "numpy",
-          noise_method: str | None = None) -> float:
-    """Best-of-`repeats` steps/s of an engine of `batch` trials (saccades on: the detector runs too)."""
-    best = 0.0
+def _rates(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, device: str = "numpy",
+           noise_method: str | None = None) -> list[float]:
+    """steps/s of `repeats` fresh engines of `batch` trials (saccades on: the detector runs too)."""
+    rates = []
     for r in range(repeats):
         eng = (Engine(model, [r] * batch, first_saccade=False, dtype=dtype, noise_method=noise_method)
                if noise_method else make_engine(model, [r] * batch, first_saccade=False, dtype=dtype, device=device))
@@ -53,8 +55,24 @@ def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, d
         eng.step(NOISE_CHUNK_STEPS)
         t0 = time.perf_counter()
         eng.step(steps)
-        best = max(best, steps / (time.perf_counter() - t0))
-    return best
+        rates.append(steps / (time.perf_counter() - t0))
+    return rates
+
+
+def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, device: str = "numpy",
+          noise_method: str | None = None) -> float:
+    """Best-of-`repeats` steps/s (the least disturbed run: this machine is shared)."""
+    return max(_rates(model, batch, steps, dtype, repeats, device, noise_method))
+
+
+def _warm_up(model: ModelSpec, seconds: float = WARM_UP_S) -> None:
+    """Step a trial for a while before timing: the first second of a process measured 20-25 % slow here
+    (the headline figure, measured first, came out below the same engine's per-method figures)."""
+    eng = Engine(model, [0], first_saccade=False)
+    eng.set_stimuli(_stimuli(model))
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        eng.step(200)
 
 
 def bench(argv: list[str]) -> dict[str, Any]:
@@ -63,7 +81,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap.add_argument("--steps", type=int, default=2000, help="steps of the single-trial run")
     ap.add_argument("--batch", type=int, default=1000)
     ap.add_argument("--batch-steps", type=int, default=48, help="steps of the batched run")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5, help="single-trial runs (best and median); batches half")
     ap.add_argument("--device", action="append", default=[],
                     help="also measure the torch back end on this device (cpu, cuda, cuda:N); repeatable")
     ap.add_argument("--torch-threads", type=int, default=1, help="torch's CPU threads for the torch figures")
@@ -77,14 +95,17 @@ def bench(argv: list[str]) -> dict[str, Any]:
     eng = Engine(model, [0])
     out: dict[str, Any] = {"model": model.name, "noise_method": eng.noise_method, "state_size_D": eng.D,
                            "fft_length": eng.fft_len,
-                           "single_step": "compiled" if dynamics.COMPILED and dynamics._compiled_step() else "numpy",
+                           "step": "compiled" if dynamics.COMPILED and dynamics._compiled_step() else "numpy",
                            "batch": args.batch, "cpu_count": os.cpu_count(),
                            "load_average_1min": round(os.getloadavg()[0], 2),
                            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(unset)")}
+    _warm_up(model)
     for name, dtype in (("float64", np.float64), ("float32", np.float32)):
-        single = _rate(model, 1, args.steps, dtype, args.repeats)
-        batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats - 1)) * args.batch
-        out[name] = {"single_steps_per_s": round(single), "batch_trial_steps_per_s": round(batched)}
+        singles = _rates(model, 1, args.steps, dtype, args.repeats)
+        batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats // 2)) * args.batch
+        out[name] = {"single_steps_per_s": round(max(singles)),
+                     "single_steps_per_s_median": round(float(np.median(singles))),
+                     "batch_trial_steps_per_s": round(batched)}
     for dev in args.device:
         import torch
 
@@ -92,7 +113,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
         out[f"torch_{dev}"] = torch_figures
         for name, dtype in (("float64", np.float64), ("float32", np.float32)):
             single = _rate(model, 1, max(200, args.steps // 4), dtype, args.repeats, dev)
-            batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats - 1), dev) * args.batch
+            batched = _rate(model, args.batch, args.batch_steps, dtype, max(1, args.repeats // 2), dev) * args.batch
             torch_figures[name] = {"single_steps_per_s": round(single), "batch_trial_steps_per_s": round(batched)}
     out["noise_methods"] = {m: _method_figures(model, m, args) for m in NOISE_METHODS}
     out["bounds"] = out["noise_methods"][eng.noise_method]["bounds"]  # the default method's, as before
@@ -111,7 +132,7 @@ def _method_figures(paper: ModelSpec, method: str, args: argparse.Namespace) -> 
         out[model.name] = {
             "single_steps_per_s": round(_rate(model, 1, args.steps, np.float64, args.repeats, noise_method=method)),
             "batch_trial_steps_per_s": round(_rate(model, args.batch, args.batch_steps, np.float64,
-                                                   max(1, args.repeats - 1), noise_method=method) * args.batch)}
+                                                   max(1, args.repeats // 2), noise_method=method) * args.batch)}
     out["bounds"] = _bounds(paper, method, args.batch)
     out["noise_drawn_per_step_used"] = _waste(paper, method)
     return out
@@ -127,19 +148,15 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     rng.standard_normal(buf.shape, dtype=noise.raw_dtype, out=buf)
     normals = buf.size / (time.perf_counter() - t0)
+    noise._fill(noise.raw, noise.block, noise.C)  # warm: numba loads (or compiles) its loops on first use
     t0 = time.perf_counter()
     noise._fill(noise.raw, noise.block, noise.C)
     noise_s = (time.perf_counter() - t0) / noise.C
     noise.n_block, noise.k = noise.C, 0
-    f = big.outputs()
-    inp = np.zeros_like(f)
-    t0 = time.perf_counter()
-    kc = big.kernel_couplings
-    for lo in range(0, batch, ROWS):
-        kc.add_to(f[lo:lo + ROWS], inp[lo:lo + ROWS])
-    conv_s = time.perf_counter() - t0
+    conv_s = _couplings_s(big)
     m = min(8, noise.C)
     with np.errstate(over="ignore"):
+        big._advance(1, [])  # warm, as above
         t0 = time.perf_counter()
         big._advance(m, [])
         step_s = (time.perf_counter() - t0) / m
@@ -156,6 +173,28 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
         "rest_bound_trial_steps_per_s": round(batch / rest_s),
         "one_core_trial_steps_per_s": round(batch / (noise_s + step_s)),
     }
+
+
+def _couplings_s(eng: Engine) -> float:
+    """Seconds of one batch step's kernel couplings as the step makes them, chunk by chunk: the two transforms
+    and the spectral product (compiled), or the numpy path's whole coupling call."""
+    f, inp = 2.0 * eng.outputs() - 1.0, np.zeros((eng.batch, eng.D), eng.dtype)
+    total = 0.0
+    for lo in range(0, eng.batch, ROWS):
+        c = dynamics._Couple(eng.kernel_couplings, f[lo:lo + ROWS].copy(), inp[lo:lo + ROWS].copy())
+        if c.compiled is not None:
+            c.plain_dst[...] = c.plain_src  # the transform's input rows, as `pre` leaves them
+            for src, mask, out in c.masked:
+                np.multiply(src, mask, out=out)
+            t0 = time.perf_counter()
+            c.rfft(c.x, c.spec)
+            c.compiled.spectral(c.sv, *c.pairs, c.w, c.av)
+            c.irfft(c.acc, c.y)
+        else:
+            t0 = time.perf_counter()
+            c()
+        total += time.perf_counter() - t0
+    return total
 
 
 def _waste(model: ModelSpec, method: str) -> float:

@@ -12,8 +12,9 @@ flops, so every term that can ride on another call does:
 * the outputs are computed as t = tanh(β·u/2) = 2f − 1, two calls instead of four (exp, +1, reciprocal),
   with f's affine part folded into the coefficients (engine.py); the detector compares t with 2θ − 1;
 * the kernel couplings' calls are bound once per chunk (_Couple), not looked up every step;
-* one trial (float64) runs its pointwise work, all but tanh, the pooled product and the two transforms, as
-  three compiled loops (single_step.py, numba): 7 calls a step instead of ~16, the same bits.
+* every chunk (one trial or many, float64 or float32) runs its pointwise work, all but tanh and the two
+  transforms, as three compiled loops over its rows (compiled_step.py, numba): 6 calls a step instead of ~16,
+  the same bits as the numpy calls, so a lone trial is its row of a batch.
 
 The detector runs before integrating (IOWA §1.8): onset when f(r) ≥ θ_start and no saccade runs, offset when
 f(r) < θ_end during one; the landing position is the centroid of f(s) at onset.
@@ -32,7 +33,7 @@ if TYPE_CHECKING:
     from .protocol import Saccade
     from .spectra import KernelCouplings
 
-COMPILED = True  # one trial's step by single_step.py's compiled loops where numba is installed (tests: False)
+COMPILED = True  # the step by compiled_step.py's loops where numba is installed (tests: False, the numpy calls)
 
 
 @dataclass(frozen=True)

@@ -51,7 +51,7 @@ STEP_MS = 1.0
 MS_PER_S = 1000.0
 
 NOISE_CHUNK_STEPS = 8  # the smallest noise block (noise.py draws larger blocks for small batches)
-ROWS = 128  # trials integrated together: a chunk's working set stays in cache (a batch is a loop over chunks)
+ROWS = 32  # trials integrated together: a chunk's transforms stay in cache (128 rows ran 1.1-1.2x slower)
 
 
 def default_noise_method(spec: ModelSpec | None = None) -> str:

@@ -104,7 +104,7 @@ class KernelCouplings:
                 self.dense[g, t] += spec
         # Symmetric kernels (every eq. (3) kernel) have real spectra: then the product is one real einsum over
         # the complex spectra viewed as float pairs (one trial: ~3x faster than the complex broadcast sum; a
-        # chunk of 128: ~10 % faster than the per-pair complex products).
+        # chunk of 128: ~10 % faster than the per-pair complex products; the compiled step skips the zero pairs).
         peak = float(np.abs(self.dense).max(initial=0.0)) or 1.0
         self.real = bool(np.abs(self.dense.imag).max(initial=0.0) <= 1e-12 * peak)
         self.dense_pairs: np.ndarray | None = (np.ascontiguousarray(
