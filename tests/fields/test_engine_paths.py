@@ -60,7 +60,10 @@ def test_a_reseeded_engine_is_a_new_engine_of_those_seeds():
     eng = Engine(model, [1], [4])
     eng.set_stimuli(STIMULI)
     eng.step(300)
+    buffers = [a for pair in eng.noise._pairs for a in pair]
     eng.reseed([2], [5])
+    after = [a for pair in eng.noise._pairs for a in pair]
+    assert all(a is b for a, b in zip(after, buffers, strict=True))  # the same blocks, already faulted in
     fresh = Engine(model, [2], [5])
     for e in (eng, fresh):
         assert e.t == 0 and not e.events

@@ -234,7 +234,11 @@ class Engine(Dynamics):
         self.amplitude, self.landing = np.full(B, np.nan), np.full(B, np.nan)
         self.events: list[SaccadeEvent] = []
         self._pending: dict[int, tuple[int, float]] = {}
-        self.noise = make_noise(self.noise_method, self.rngs, self.D, self.dtype)
+        old = getattr(self, "noise", None)
+        if old is not None and old.method == self.noise_method and len(old.rngs) == B and old.D == self.D:
+            old.restart(self.rngs)  # the same buffers, already faulted in (a live trial reseeds every trial)
+        else:
+            self.noise = make_noise(self.noise_method, self.rngs, self.D, self.dtype)
         self.noise.configure(self.amp, self.noise_smoothed)
         self.set_stimuli([])
 

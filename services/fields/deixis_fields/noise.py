@@ -108,6 +108,18 @@ class BlockNoise:
     def _derive(self, raw: np.ndarray, block: np.ndarray) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def restart(self, rngs: list[np.random.Generator]) -> None:
+        """Fresh generators on the same buffers (a reseeded engine, as many trials): nothing drawn or ahead.
+
+        Why: a live service reseeds its engine every trial; new blocks would be ~10 MB of fresh pages to
+        fault in each time, in the noise thread's first blocks.
+        """
+        self._wait()
+        if len(rngs) != len(self.rngs):
+            raise ValueError(f"restart needs {len(self.rngs)} generators, got {len(rngs)}")
+        self.rngs = list(rngs)
+        self._cur = self.n_block = self.k = self._ahead = self.drawn_steps = 0
+
     def select(self, keep: np.ndarray) -> None:
         self._wait()
         self.rngs = [self.rngs[i] for i in keep]
