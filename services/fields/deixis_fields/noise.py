@@ -13,8 +13,8 @@ The two methods (`NOISE_METHODS`; the engine's `noise_method`):
 
 * `"convolved"` (the default, every published result): D float64 white normals per step, one per unit and node; the
   smoothed fields' parts convolved with G_σq's taps in space (ConvolvedNoise, here).
-* `"spectral"` (selectable, not the default: the paper's incongruent onsets moved outside their CIs with
-  it, see engine.py): smoothed fields synthesised from float32 normals on only the
+* `"spectral"` (selectable, not the default: its onsets agree over seeds 1-7, but every seed-level table of
+  the READMEs is a convolved one, see engine.py): smoothed fields synthesised from float32 normals on only the
   spectral modes the Gaussian keeps (noise_spectral.py), ~2.5x fewer normals, no forward transform; same
   variance per unit (edges included) and the same spatial correlation up to 1e-3 of the variance.
 """
@@ -153,21 +153,16 @@ class BlockNoise:
     def _fill(self, raw: np.ndarray, block: np.ndarray, steps: int | None = None) -> None:
         """Draw `steps` steps of every trial from its own generator (in order: the stream is the per-step one).
 
-        In groups of about DERIVE_TRIAL_STEPS trial-steps (trials together, or a trial's steps in runs),
-        drawn and derived at once, so that a group's raw and derived noise stay in cache between the draw
-        and the transform: streaming whole megabyte blocks through the cache slowed the integrating thread,
-        which shares it, by a quarter.
+        Trials go in groups of about DERIVE_TRIAL_STEPS trial-steps, drawn and derived at once, so that a
+        group's raw and derived noise stay in cache between the draw and the transform.
         """
         s = self.C if steps is None else steps
         g = max(1, DERIVE_TRIAL_STEPS // s)
-        run = s if g > 1 else max(1, DERIVE_TRIAL_STEPS)
         for lo in range(0, len(self.rngs), g):
             hi = min(len(self.rngs), lo + g)
-            for a in range(0, s, run):
-                b = min(s, a + run)
-                for i in range(lo, hi):
-                    self.rngs[i].standard_normal((b - a, self.Z), dtype=self.raw_dtype, out=raw[i, a:b])
-                self._derive(raw[lo:hi, a:b], block[lo:hi, a:b])
+            for i in range(lo, hi):
+                self.rngs[i].standard_normal((s, self.Z), dtype=self.raw_dtype, out=raw[i, :s])
+            self._derive(raw[lo:hi, :s], block[lo:hi, :s])
         self.drawn_steps += s
 
 
