@@ -244,9 +244,7 @@ class _Couple:
         self.plain_src, self.plain_dst = f[:, kc.plain_block].reshape(B, k, n), x[:, :k]
         self.masked = [(f[:, sl], mask, x[:, k + j]) for j, (sl, mask) in enumerate(kc.masked)]
         self.sv, self.av, self.w = spec.view(kc.dtype), acc.view(kc.dtype), kc.dense_pairs
-        # the (source, target) pairs with a coupling, by target then source (compiled_step.spectral's order)
-        g, t = np.nonzero(np.abs(kc.dense_pairs).max(axis=2).T)[::-1]
-        self.pairs = (np.ascontiguousarray(g, np.intp), np.ascontiguousarray(t, np.intp))
+        self.pairs = kc.pairs
         self.tgt, self.ysl = inp[:, kc.block].reshape(B, -1, n), y[:, :, :n]
         self.rfft, self.irfft = rfft_into, irfft_into
 
