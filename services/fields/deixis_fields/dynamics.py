@@ -248,13 +248,17 @@ class _Couple:
         self.tgt, self.ysl = inp[:, kc.block].reshape(B, -1, n), y[:, :, :n]
         self.rfft, self.irfft = rfft_into, irfft_into
 
+    def gather(self) -> None:
+        """The transform's input rows from f: the unmasked fields copied, each masked one times its mask."""
+        np.copyto(self.plain_dst, self.plain_src)
+        for src, mask, out in self.masked:
+            np.multiply(src, mask, out=out)
+
     def __call__(self) -> None:
         if not self.fast:
             self.kc.add_to(self.f, self.inp)
             return
-        np.copyto(self.plain_dst, self.plain_src)
-        for src, mask, out in self.masked:
-            np.multiply(src, mask, out=out)
+        self.gather()
         self.rfft(self.x, self.spec)
         np.einsum("bgf,gtf->btf", self.sv, self.w, out=self.av)
         self.irfft(self.acc, self.y)
