@@ -153,10 +153,10 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
     noise._fill(noise.raw, noise.block, noise.C)
     noise_s = (time.perf_counter() - t0) / noise.C
     noise.n_block, noise.k = noise.C, 0
-    conv_s = _couplings_s(big)
     m = min(8, noise.C)
     with np.errstate(over="ignore"):
-        big._advance(1, [])  # warm, as above
+        big._advance(1, [])  # warm, as above (the step's loops, the spectral product's among them)
+        conv_s = _couplings_s(big)
         t0 = time.perf_counter()
         big._advance(m, [])
         step_s = (time.perf_counter() - t0) / m
@@ -183,9 +183,7 @@ def _couplings_s(eng: Engine) -> float:
     for lo in range(0, eng.batch, ROWS):
         c = dynamics._Couple(eng.kernel_couplings, f[lo:lo + ROWS].copy(), inp[lo:lo + ROWS].copy())
         if c.compiled is not None:
-            c.plain_dst[...] = c.plain_src  # the transform's input rows, as `pre` leaves them
-            for src, mask, out in c.masked:
-                np.multiply(src, mask, out=out)
+            c.gather()  # the transform's input rows, as `pre` leaves them
             t0 = time.perf_counter()
             c.rfft(c.x, c.spec)
             c.compiled.spectral(c.sv, *c.pairs, c.w, c.av)
