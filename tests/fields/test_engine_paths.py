@@ -109,6 +109,7 @@ def test_the_compiled_step_is_the_numpy_step_bit_for_bit(monkeypatch, batch, dty
     """A chunk takes compiled_step.py's loops: the same bits as the numpy calls, saccades included."""
     pytest.importorskip("numba")
     assert dynamics._compiled_step() is not None
+    assert dynamics._compiled_step().FUSED  # rocket-fft is a dependency: float64 chunks take compiled_step.step
     model = ModelSpec.load("paper")
     stimuli = [*STIMULI, Stimulus("flow", -0.5)]
 

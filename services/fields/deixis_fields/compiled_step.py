@@ -15,7 +15,8 @@ is one jitted loop over the chunk's rows, each row's work done while it is in ca
 Every operation is the same IEEE operation in the same order as the numpy path it replaces (tests compare
 the two paths bit for bit), so a trial does not change with the path it took, and a lone trial is its row of
 a batch. tanh stays numpy's (its SIMD implementation is not libm's, and it is faster), the transforms
-pocketfft's.
+pocketfft's: numpy's ufuncs, or in float64 (`step`, one call for all but tanh) numpy.fft inside numba
+through rocket-fft, which wraps the same pocketfft and gives the same bits.
 
 Compiled on first use and cached on disk (`cache=True`), so a service pays the compile once per install;
 each dtype (float64, float32) is its own compiled version.
@@ -23,9 +24,12 @@ each dtype (float64, float32) is its own compiled version.
 
 from __future__ import annotations
 
+from importlib.util import find_spec
+
 import numpy as np
 from numba import njit
 
+FUSED = find_spec("rocket_fft") is not None  # numpy.fft inside numba (`step`); else the ufunc transforms
 PW_BLOCKSIZE = 128  # numpy's pairwise summation block (numpy/_core/src/umath/loops_utils.h.src)
 
 
@@ -152,6 +156,30 @@ def _update(u: np.ndarray, decay: np.ndarray, inp: np.ndarray, noise: np.ndarray
         v = (u[i] * decay[i] + inp[i]) + noise[i]
         u[i] = v
         f[i] = v * half_beta[i]
+
+
+@njit(cache=True, nogil=True)
+def step(f: np.ndarray, acc: np.ndarray, s0: int, starts: np.ndarray, pooled: np.ndarray, x: np.ndarray,
+         p0: int, n_plain: int, m_starts: np.ndarray, masks: np.ndarray, W: np.ndarray, inp: np.ndarray,
+         zero: float, length: int, pair_g: np.ndarray, pair_t: np.ndarray, w: np.ndarray, u: np.ndarray,
+         decay: np.ndarray, noise: np.ndarray, k: int, half_beta: np.ndarray) -> None:  # pragma: no cover
+    """One step after tanh, row by row: `pre`, the rfft, `spectral`, the irfft and `post` (float64 only).
+
+    The transforms are numpy.fft's inside numba (rocket-fft: pocketfft, numpy's own library, giving numpy's
+    bits in float64; in float32 its twiddles differ, so float32 keeps the ufunc calls): one call a step
+    where there were five, each row's work while its buffers are in cache, and no ufunc set-up (numpy's
+    rfft of a trial's 5 rows took 13 µs, this 6).
+    """
+    n, T = x.shape[2], w.shape[1]
+    for b in range(f.shape[0]):
+        r = slice(b, b + 1)
+        pre(f[r], acc[r], s0, starts, pooled[r], x[r], p0, n_plain, m_starts, masks, W, inp[r], zero)
+        spec = np.fft.rfft(x[b], n=length)
+        sums = np.empty((1, T, spec.shape[1]), spec.dtype)
+        spectral(spec.view(np.float64).reshape(1, spec.shape[0], -1), pair_g, pair_t, w,
+                 sums.view(np.float64))
+        y = np.fft.irfft(sums[0], n=length)
+        post(u[r], decay, inp[r], y.reshape(1, T, length), n, noise[r], k, f[r], half_beta)
 
 
 @njit(cache=True, nogil=True)

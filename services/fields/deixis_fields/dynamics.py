@@ -14,7 +14,8 @@ flops, so every term that can ride on another call does:
 * the kernel couplings' calls are bound once per chunk (_Couple), not looked up every step;
 * every chunk (one trial or many, float64 or float32) runs its pointwise work, all but tanh and the two
   transforms, as three compiled loops over its rows (compiled_step.py, numba): 6 calls a step instead of ~16,
-  the same bits as the numpy calls, so a lone trial is its row of a batch.
+  the same bits as the numpy calls, so a lone trial is its row of a batch; in float64 the transforms run
+  inside the compiled code too (rocket-fft), so a step is two calls: numpy's tanh and compiled_step.step.
 
 The detector runs before integrating (IOWA §1.8): onset when f(r) ≥ θ_start and no saccade runs, offset when
 f(r) < θ_end during one; the landing position is the centroid of f(s) at onset.
@@ -142,7 +143,7 @@ class Dynamics:
         """_steps for rows lo:hi, their pointwise work in compiled_step.py's loops.
 
         The same operations in the same order as _steps' numpy calls, so the same bits (tests compare them):
-        per step numpy's tanh, `pre`, rfft, `spectral`, irfft and `post`.
+        per step numpy's tanh, `pre`, rfft, `spectral`, irfft and `post`; in float64 all but tanh in one call.
         """
         cs, kc = couple.compiled, couple.kc
         r_col, s0 = self.slices[self.saccade.node].start, self.slices[self.saccade.motor].start
@@ -156,6 +157,15 @@ class Dynamics:
         noise, k0, zero = self.noise.block[lo:hi], self.noise.k, self.dtype(-0.0)
         rfft, irfft, pre, spectral, post = couple.rfft, couple.irfft, cs.pre, cs.spectral, cs.post
         np.multiply(u, half_beta, out=f)
+        if cs.FUSED and f.dtype == np.float64:  # rocket-fft's float32 transforms are not numpy's bits
+            step, length = cs.step, kc.length
+            for j in range(m):
+                np.tanh(f, out=f)
+                if any_sacc or (f1[r_col] >= on if single else r.max() >= on):
+                    any_sacc = self._saccades(lo, j, f, pooled, tagged)
+                step(f, acc, s0, starts, pooled, x, p0, n_plain, m_starts, masks, W, inp, zero, length, pair_g,
+                     pair_t, w, u, decay, noise, k0 + j, half_beta)
+            return
         for j in range(m):
             np.tanh(f, out=f)  # t = tanh(β·u/2) = 2·f − 1
             if any_sacc or (f1[r_col] >= on if single else r.max() >= on):
