@@ -174,12 +174,26 @@ def step(f: np.ndarray, acc: np.ndarray, s0: int, starts: np.ndarray, pooled: np
     for b in range(f.shape[0]):
         r = slice(b, b + 1)
         pre(f[r], acc[r], s0, starts, pooled[r], x[r], p0, n_plain, m_starts, masks, W, inp[r], zero)
-        spec = np.fft.rfft(x[b], n=length)
-        sums = np.empty((1, T, spec.shape[1]), spec.dtype)
-        spectral(spec.view(np.float64).reshape(1, spec.shape[0], -1), pair_g, pair_t, w,
-                 sums.view(np.float64))
-        y = np.fft.irfft(sums[0], n=length)
+        y = _convolve(x[b], length, pair_g, pair_t, w)
         post(u[r], decay, inp[r], y.reshape(1, T, length), n, noise[r], k, f[r], half_beta)
+
+
+@njit(cache=True, nogil=True)
+def _convolve(x: np.ndarray, length: int, pair_g: np.ndarray, pair_t: np.ndarray,
+              w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """One row's kernel couplings (float64): rfft of its G source rows, `spectral`, irfft of its T targets."""
+    spec = np.fft.rfft(x, n=length)
+    sums = np.empty((1, w.shape[1], spec.shape[1]), spec.dtype)
+    spectral(spec.view(np.float64).reshape(1, spec.shape[0], -1), pair_g, pair_t, w, sums.view(np.float64))
+    return np.fft.irfft(sums[0], n=length)
+
+
+@njit(cache=True, nogil=True)
+def couplings(x: np.ndarray, length: int, pair_g: np.ndarray, pair_t: np.ndarray, w: np.ndarray,
+              y: np.ndarray) -> None:  # pragma: no cover - compiled
+    """y[b] = the couplings of row b, as `step` makes them (the bench times this part of a step alone)."""
+    for b in range(x.shape[0]):
+        y[b] = _convolve(x[b], length, pair_g, pair_t, w)
 
 
 @njit(cache=True, nogil=True)
