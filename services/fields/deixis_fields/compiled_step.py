@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 FUSED = find_spec("rocket_fft") is not None  # numpy.fft inside numba (`step`); else the ufunc transforms
+GROUP_ROWS = 8  # rows per transform call in `step` (see there)
 PW_BLOCKSIZE = 128  # numpy's pairwise summation block (numpy/_core/src/umath/loops_utils.h.src)
 
 
@@ -163,37 +164,44 @@ def step(f: np.ndarray, acc: np.ndarray, s0: int, starts: np.ndarray, pooled: np
          p0: int, n_plain: int, m_starts: np.ndarray, masks: np.ndarray, W: np.ndarray, inp: np.ndarray,
          zero: float, length: int, pair_g: np.ndarray, pair_t: np.ndarray, w: np.ndarray, u: np.ndarray,
          decay: np.ndarray, noise: np.ndarray, k: int, half_beta: np.ndarray) -> None:  # pragma: no cover
-    """One step after tanh, row by row: `pre`, the rfft, `spectral`, the irfft and `post` (float64 only).
+    """One step after tanh, GROUP_ROWS rows at a time: `pre`, the rfft, `spectral`, the irfft and `post`.
 
-    The transforms are numpy.fft's inside numba (rocket-fft: pocketfft, numpy's own library, giving numpy's
-    bits in float64; in float32 its twiddles differ, so float32 keeps the ufunc calls): one call a step
-    where there were five, each row's work while its buffers are in cache, and no ufunc set-up (numpy's
-    rfft of a trial's 5 rows took 13 µs, this 6).
+    Float64 only. The transforms are numpy.fft's inside numba (rocket-fft: pocketfft, numpy's own library,
+    giving numpy's bits in float64; in float32 its twiddles differ, so float32 keeps the ufunc calls): one
+    call a step where there were five, and no ufunc set-up (numpy's rfft of a trial's 5 rows took 13 µs,
+    this 6). Rows go in groups because each transform call costs ~2 µs besides its rows (0.85 µs each): a
+    chunk's couplings took 9.1-13.1 µs a trial one row at a time and 8.0-9.8 in groups of 8 (alternated in
+    one process), whose buffers (~400 KB) still stay in cache. A row's bits do not depend on its group.
     """
-    n, T = x.shape[2], w.shape[1]
-    for b in range(f.shape[0]):
-        r = slice(b, b + 1)
+    n, B = x.shape[2], f.shape[0]
+    for b0 in range(0, B, GROUP_ROWS):
+        b1 = min(B, b0 + GROUP_ROWS)
+        r = slice(b0, b1)
         pre(f[r], acc[r], s0, starts, pooled[r], x[r], p0, n_plain, m_starts, masks, W, inp[r], zero)
-        y = _convolve(x[b], length, pair_g, pair_t, w)
-        post(u[r], decay, inp[r], y.reshape(1, T, length), n, noise[r], k, f[r], half_beta)
+        post(u[r], decay, inp[r], _convolve(x[r], length, pair_g, pair_t, w), n, noise[r], k, f[r], half_beta)
 
 
 @njit(cache=True, nogil=True)
 def _convolve(x: np.ndarray, length: int, pair_g: np.ndarray, pair_t: np.ndarray,
               w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
-    """One row's kernel couplings (float64): rfft of its G source rows, `spectral`, irfft of its T targets."""
-    spec = np.fft.rfft(x, n=length)
-    sums = np.empty((1, w.shape[1], spec.shape[1]), spec.dtype)
-    spectral(spec.view(np.float64).reshape(1, spec.shape[0], -1), pair_g, pair_t, w, sums.view(np.float64))
-    return np.fft.irfft(sums[0], n=length)
+    """The kernel couplings of rows x (rows, G, n), float64: the rfft of every source row, `spectral`, the
+    irfft of every target row; (rows, T, length)."""
+    B, G, n = x.shape
+    T = w.shape[1]
+    spec = np.fft.rfft(x.reshape(B * G, n), n=length)
+    F = spec.shape[1]
+    sums = np.empty((B, T, F), spec.dtype)
+    spectral(spec.view(np.float64).reshape(B, G, 2 * F), pair_g, pair_t, w, sums.view(np.float64))
+    return np.fft.irfft(sums.reshape(B * T, F), n=length).reshape(B, T, length)
 
 
 @njit(cache=True, nogil=True)
 def couplings(x: np.ndarray, length: int, pair_g: np.ndarray, pair_t: np.ndarray, w: np.ndarray,
               y: np.ndarray) -> None:  # pragma: no cover - compiled
-    """y[b] = the couplings of row b, as `step` makes them (the bench times this part of a step alone)."""
-    for b in range(x.shape[0]):
-        y[b] = _convolve(x[b], length, pair_g, pair_t, w)
+    """y = the couplings of x's rows, grouped as `step` groups them (the bench times this part of a step)."""
+    for b0 in range(0, x.shape[0], GROUP_ROWS):
+        b1 = min(x.shape[0], b0 + GROUP_ROWS)
+        y[b0:b1] = _convolve(x[b0:b1], length, pair_g, pair_t, w)
 
 
 @njit(cache=True, nogil=True)
