@@ -50,7 +50,10 @@ RUN set -eu; \
     pip install -q --no-deps . ; \
     pip uninstall -q -y pip setuptools wheel 2>/dev/null || true; \
     python3 -c "import torch, cv2, mujoco, zenoh, rerun, deixis_runtime"; \
-    deixis --help >/dev/null
+    deixis --help >/dev/null; \
+    # one float64 trial, so numba's cache of the engine's compiled step (~8 s to compile) ships in the image
+    # instead of being compiled by every new fields container (numba recompiles where the CPU differs)
+    deixis fields simulate --model paper --protocol object --trials 1 --no-progress --json >/dev/null
 
 FROM ${BASE_IMAGE}
 ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MUJOCO_GL=egl PATH=/opt/venv/bin:$PATH
