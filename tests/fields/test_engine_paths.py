@@ -139,3 +139,24 @@ def test_a_lone_trial_is_its_row_of_a_batch_bit_for_bit():
     one_events = [ev for n in (1, 254, 300, 645) for ev in one.step(n)]
     assert [e for e in batch_events if e.trial == 1] == one_events and one_events
     assert np.array_equal(batch.u[1], one.u[0]) and np.array_equal(batch.fs_sum[1], one.fs_sum[0])
+
+
+def test_the_compiled_couplings_are_the_ufunc_transforms_bit_for_bit():
+    """compiled_step.couplings (numpy.fft inside numba, rows in groups; what `step` and the bench's couplings
+    bound use) gives the ufunc transforms' and spectral product's bits, for a chunk that is not a whole group."""
+    cs = dynamics._compiled_step()
+    if cs is None or not cs.FUSED:
+        pytest.skip("numba or rocket-fft missing")
+    model = ModelSpec.load("paper")
+    eng = Engine(model, [2] * 11, list(range(11)), first_saccade=False)
+    eng.set_stimuli(STIMULI)
+    eng.step(40)
+    f = 2.0 * eng.outputs() - 1.0
+    c = dynamics._Couple(eng.kernel_couplings, f, np.zeros_like(f))
+    c.gather()
+    c.rfft(c.x, c.spec)
+    cs.spectral(c.sv, *c.pairs, c.w, c.av)
+    c.irfft(c.acc, c.y)
+    fused = np.empty_like(c.y)
+    cs.couplings(c.x, c.kc.length, *c.pairs, c.w, fused)
+    assert np.abs(c.y).max() > 1e-3 and np.array_equal(fused, c.y)

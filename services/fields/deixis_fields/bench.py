@@ -177,7 +177,8 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
 
 def _couplings_s(eng: Engine) -> float:
     """Seconds of one batch step's kernel couplings as the step makes them, chunk by chunk: the two transforms
-    and the spectral product (compiled: in float64 inside numba, row by row), or the numpy path's whole call."""
+    and the spectral product (compiled: in float64 inside numba, in step's groups of rows), or the numpy
+    path's whole call."""
     f, inp = 2.0 * eng.outputs() - 1.0, np.zeros((eng.batch, eng.D), eng.dtype)
     for _ in range(2):  # the first pass warms (numba loads `couplings` on its first call), the second is timed
         total = _couplings_pass(eng, f, inp)
@@ -191,7 +192,7 @@ def _couplings_pass(eng: Engine, f: np.ndarray, inp: np.ndarray) -> float:
         if c.compiled is not None:
             c.gather()  # the transform's input rows, as `pre` leaves them
             t0 = time.perf_counter()
-            if c.compiled.FUSED and eng.dtype == np.float64:  # inside compiled_step.step, row by row
+            if c.compiled.FUSED and eng.dtype == np.float64:  # as compiled_step.step makes them
                 c.compiled.couplings(c.x, c.kc.length, *c.pairs, c.w, c.y)
             else:
                 c.rfft(c.x, c.spec)
