@@ -111,7 +111,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if out:
         out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    results = []
+    results, noise_method = [], None
     try:
         with processes(out / "logs" if out else None) as (launcher, bus):
             run = Run(cfg, launcher, bus)
@@ -123,6 +123,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             for name in scenarios:
                 log.info("scenario %s: %d trial(s), seed %d", name, cfg.trials, cfg.seed)
                 results.append(run.scenario(name))
+                noise_method = run.noise_method
             if cfg.viewer == "serve":
                 sys.stderr.write(f"done; the viewer stays up at {url} until Ctrl-C\n")
                 _wait_for_interrupt()
@@ -130,7 +131,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
         return 1
     summary = {"scenarios": results, "order_congruent_object_incongruent": order_ok(results),
-               "wall_s": time.monotonic() - t0, "seed": cfg.seed, "trials": cfg.trials,
+               "wall_s": time.monotonic() - t0, "seed": cfg.seed, "noise_method": noise_method, "trials": cfg.trials,
                "ball_angle_rad": ball, "point_angle_rad": point}
     summary = to_jsonable(summary)
     if out:

@@ -60,6 +60,7 @@ def cmd_cueing(args: argparse.Namespace) -> int:
             run = Run(cfg, launcher, bus)
             run.start_stages()
             scored, details = run_task(run, cfg.trials, cfg.seed, progress=progress)
+            noise_method = run.noise_method
     except ServiceFailed as e:
         sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
         return 1
@@ -67,7 +68,8 @@ def cmd_cueing(args: argparse.Namespace) -> int:
     cells, effects = tabulate(scored)
     ref_cells, ref_effects = field_model(cfg.trials, cfg.seed, args.age)
     age = args.age or "the model file's default"
-    summary = to_jsonable({"task": "cueing", "trials_per_cell": cfg.trials, "seed": cfg.seed, "age": age,
+    summary = to_jsonable({"task": "cueing", "trials_per_cell": cfg.trials, "seed": cfg.seed,
+                           "noise_method": noise_method, "age": age,
                            "pipeline": to_json(cells, effects), "field_model": to_json(ref_cells, ref_effects),
                            "conditions": details, "wall_s": wall})
     if cfg.out:

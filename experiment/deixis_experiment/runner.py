@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from deixis_proto import ACK, ACTIVATION, GAZE, SACCADE, TRUTH, Topic
+from deixis_proto import ACK, ACTIVATION, GAZE, SACCADE, TRUTH, Topic, info_key
 from deixis_runtime import Bus
 from deixis_runtime.polling import wait_for
 
@@ -91,6 +91,7 @@ class Run:
     def __init__(self, cfg: ExperimentConfig, launcher: Launcher, bus: Bus) -> None:
         self.cfg, self.launcher, self.bus = cfg, launcher, bus
         self.observer = Observer()
+        self.noise_method: str | None = None  # the fields service's, from its info (the summary names it)
         topics: tuple[Topic[Any], ...] = (TRUTH, GAZE, ACTIVATION, SACCADE, ACK)
         for topic in topics:
             bus.subscribe(topic, lambda m: self.observer.add(m))
@@ -116,6 +117,7 @@ class Run:
         self.observer = Observer()
         self.launcher.start("fields", {**fields_settings(cfg, record_dir), **(fields or {})})
         wait_live(self.bus, [*STAGES, "fields"], 90, self.launcher)
+        self.noise_method = self._fields_noise_method()
         t0 = time.monotonic()
         self.launcher.start("robot_sim", robot_sim if robot_sim is not None else scenario_settings(cfg, name))
         budget = 60.0 + cfg.trials * cfg.duration_s * 30
@@ -128,6 +130,7 @@ class Run:
         trials = [t for t in self.observer.snapshot() if t.frames]
         crossings = threshold_steps(record_dir, trials) if record_dir else None
         result = summarise(name, trials, wall_s, crossings)
+        result["noise_method"] = self.noise_method
         if record_dir:
             result["replay"] = replay_check(record_dir, trials)
         if cfg.out and trials:
@@ -136,6 +139,14 @@ class Run:
             result["figure_trial"] = shown.index
         return result
 
+
+    def _fields_noise_method(self) -> str | None:
+        """The noise method the fields service integrates with (its info; None if it does not answer): the
+        same seed gives other trials under another method."""
+        for info in self.bus.query(info_key("fields", self.bus.prefix), timeout_s=2.0):
+            if info.get("noise_method"):
+                return str(info["noise_method"])
+        return None
 
     def _drain_in_flight(self, timeout_s: float = 2.0) -> None:
         """robot_sim has exited, so the fields service acked every frame, after publishing that frame's saccade

@@ -267,3 +267,4 @@ def test_experiment_profile_writes_the_table_and_summary(stack):
     summary = json.loads((stack.dir / "out" / "summary.json").read_text())
     assert summary["order_congruent_object_incongruent"] is True
     assert [s["scenario"] for s in summary["scenarios"]] == ["object", "congruent", "incongruent"]
+    assert summary["noise_method"] == "convolved"  # from the fields container's info

@@ -70,3 +70,27 @@ def test_simulate_replays_recorded_inputs(tmp_path, capsys):
     assert onset is not None and out["onset_step"] == onset and out["trial"] == 2
     assert main(["fields", "simulate", "--model", "paper", "--inputs", str(path), "--seed", "10", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["onset_step"] != onset  # another seed, another trial
+
+
+def test_results_name_their_noise_method(monkeypatch, capsys):
+    """The same seed gives other trials under another noise method, so every report says which one ran."""
+    argv = ["fields", "simulate", "--model", "iowa", "--protocol", "none", "--trials", "2", "--json", "--no-progress"]
+    monkeypatch.delenv("DEIXIS_FIELDS_NOISE", raising=False)
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["noise_method"] == "convolved"
+    monkeypatch.setenv("DEIXIS_FIELDS_NOISE", "spectral")
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["noise_method"] == "spectral"
+    assert main([a for a in argv if a != "--json"]) == 0  # the text report too
+    assert "(spectral noise)" in capsys.readouterr().out
+
+
+def test_a_replay_under_another_noise_method_is_refused(tmp_path, monkeypatch, capsys):
+    from deixis_fields.record import InputRecord
+
+    path = tmp_path / "rec.json"
+    InputRecord("paper", 9, 2, noise_method="convolved").write(path)
+    monkeypatch.setenv("DEIXIS_FIELDS_NOISE", "spectral")
+    assert main(["fields", "simulate", "--model", "paper", "--inputs", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "recorded with noise method 'convolved'" in err and "DEIXIS_FIELDS_NOISE=convolved" in err

@@ -68,6 +68,7 @@ def test_lockstep_congruent_trial_saccades_to_the_ball_and_replays_identically(t
         assert acts.messages[-1].samples == 301 and set(acts.messages[-1].fields) >= {"p", "ptr", "a", "s"}
     events, _, data = replay(record)
     assert data["seed"] == 5 and events[0].onset == sacc.onset_step
+    assert data["noise_method"] == "convolved"  # the record names the noise its seed was drawn with
     assert events[0].landing == pytest.approx(sacc.angle_rad)
 
 

@@ -44,6 +44,7 @@ def test_congruent_saccade_goes_to_the_ball(congruent):
 def test_the_bus_adds_nothing_to_the_field_model(congruent):
     replay = congruent["replay"]
     assert replay["checked"] == 1 and replay["same_onset"] == 1, replay
+    assert congruent["noise_method"] == "convolved"  # the fields service's, asked over the bus
 
 
 def test_figure_is_written(congruent):

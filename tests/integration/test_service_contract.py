@@ -97,6 +97,11 @@ def test_it_answers_its_info_query(up, name):
     assert reply["name"] == name and isinstance(reply["pid"], int) and "counters" in reply
 
 
+def test_the_fields_service_names_its_noise_method(up):
+    (reply,) = up["info"]["fields"]
+    assert reply["noise_method"] == "convolved"
+
+
 @pytest.mark.parametrize("name", SERVICES)
 def test_it_answers_its_params_query(up, name):
     (reply,) = up["params"][name]

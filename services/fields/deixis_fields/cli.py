@@ -112,7 +112,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         setup = TrialSetup(model, protocols, args.seed, batch=args.batch, device=args.device)
         cells = sweep(setup, objects, pointings, args.trials, args.template, bar.update)
     out: dict[str, Any] = {"model": model.name, "template": args.template, "trials": args.trials,
-                           "seed": args.seed, "objects": objects, "pointing": pointings, "cells": to_json(cells)}
+                           "seed": args.seed, "noise_method": setup.noise_method, "objects": objects,
+                           "pointing": pointings, "cells": to_json(cells)}
     if args.plot:
         plot_grid(cells, objects, pointings, args.plot,
                   f"{model.name}, template {args.template}: {args.trials} trials a cell, seed {args.seed}")
@@ -127,6 +128,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_cueing(args: argparse.Namespace) -> int:
     from .cueing import HANDS, format_table, plot_cueing, run_cueing, to_json
+    from .engine import default_noise_method
 
     try:
         model, protocols = _model(args)
@@ -145,7 +147,7 @@ def cmd_cueing(args: argparse.Namespace) -> int:
                                     device=args.device, progress=bar.update)
     age = model.variant or "default"
     out = {"model": model.name, "age": age, "hand": args.hand, "trials": args.trials, "seed": args.seed,
-           **to_json(cells, effects)}
+           "noise_method": default_noise_method(model), **to_json(cells, effects)}
     title = (f"{model.name}, {age} months, the hand {args.hand}: {args.trials} trials a cell, seed {args.seed}")
     if args.plot:
         out["plot"] = plot_cueing(cells, effects, args.plot, title)
@@ -167,12 +169,14 @@ def _check_run(args: argparse.Namespace) -> None:
 
 
 def _replay(args: argparse.Namespace, model: ModelSpec, protocols: ProtocolSpec) -> int:
+    from .engine import default_noise_method
     from .record import replay
 
     events, last, data = replay(args.inputs, model, protocols, seed=args.seed if args.seed_given else None)
     first = events[0] if events else None
     out = {"inputs": args.inputs, "model": model.name, "seed": args.seed if args.seed_given else data["seed"],
-           "trial": data["trial"], "steps": last, "onset_step": first.onset if first else None,
+           "noise_method": default_noise_method(model), "trial": data["trial"], "steps": last,
+           "onset_step": first.onset if first else None,
            "landing": first.landing if first else None,
            "events": [{"onset": e.onset, "offset": e.offset, "amplitude": e.amplitude, "landing": e.landing}
                       for e in events]}

@@ -124,7 +124,8 @@ class FrameDriver:
             return None
         model = self.trial.model  # the variant (an age) goes with the record, so it replays at that age
         return InputRecord(model.name, self.setup.seed, self.trial_no, dict(model.overrides),
-                           variant=None if model.variant is None else str(model.variant))
+                           variant=None if model.variant is None else str(model.variant),
+                           noise_method=self.trial.engine.noise_method)
 
     def offer(self, msg: Objects | PointingEstimate | EyeState) -> None:
         """Take one input message (from any thread). An eye state completes a pending frame but never makes

@@ -21,11 +21,14 @@ class InputRecord:
     """Segments of held inputs, appended as a live trial advances, written as JSON."""
 
     def __init__(self, model: str, seed: int, trial: int, params: dict[str, float] | None = None,
-                 variant: str | None = None) -> None:
-        # the variant (the age) is kept only when given: a record without one replays at the file's default
+                 variant: str | None = None, noise_method: str | None = None) -> None:
+        # the variant (the age) is kept only when given: a record without one replays at the file's default;
+        # so is the noise method (a record without one was made with "convolved", the only one then)
         self.meta: dict[str, Any] = {"model": model, "seed": seed, "trial": trial, "params": dict(params or {})}
         if variant is not None:
             self.meta["variant"] = str(variant)
+        if noise_method is not None:
+            self.meta["noise_method"] = str(noise_method)
         self.segments: list[dict[str, Any]] = []
         self._release: tuple[int, list[str]] | None = None
 
@@ -75,6 +78,10 @@ def start(path: str | Path, model: ModelSpec | None = None, protocols: ProtocolS
         model.set_param(name, value)
     protocols = protocols or ProtocolSpec.load(data["model"])
     setup = TrialSetup(model, protocols, data["seed"] if seed is None else seed, first_saccade=first_saccade)
+    recorded = data.get("noise_method", "convolved")
+    if recorded != setup.noise_method:  # the same seed gives other noise: the replay would not be the run
+        raise SpecError(f"{path}: recorded with noise method {recorded!r}, this replay would take "
+                        f"{setup.noise_method!r} (set DEIXIS_FIELDS_NOISE={recorded})")
     live = LiveTrial(setup, trial=int(data["trial"]))
     return live, data
 

@@ -197,7 +197,8 @@ class FieldsService(Service):
 
     def info(self) -> dict[str, Any]:
         base = super().info()
-        base.update(frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
+        base.update(noise_method=self.driver.trial.engine.noise_method,
+                    frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
                     trial=self.driver.trial_no, model_step=self.driver.trial.step,
                     late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps,
                     stale_trial=self.driver.stale_trial, source_runs=self.driver.source_runs.restarts,

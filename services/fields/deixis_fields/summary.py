@@ -69,7 +69,8 @@ def summarize(result: BatchResult, scoring: Scoring) -> dict[str, Any]:
         valid &= correct
     n = int(result.onset.size)
     out: dict[str, Any] = {
-        "model": result.model, "protocol": result.protocol, "seed": result.seed, "trials": n,
+        "model": result.model, "protocol": result.protocol, "seed": result.seed,
+        "noise_method": result.noise_method, "trials": n,
         "saccades": int(sacc.sum()), "no_saccade_before_t_max": int(n - sacc.sum()),
         "onset": describe(onsets), "offset": describe(offsets), "rt": describe(rt[valid]),
         "rt_definition": f"{scoring.rt_from} - {scoring.rt_origin_step} + {scoring.latency_steps}",
@@ -108,7 +109,7 @@ def format_text(s: dict[str, Any]) -> str:
         lo, hi = d["median_ci95"]
         return (f"{name:<9} median {d['median']:8.1f}  [95% CI {lo:.0f}-{hi:.0f}]  mean {d['mean']:8.1f}  "
                 f"sd {d['sd']:7.1f}  q25 {d['q25']:8.1f}  q75 {d['q75']:8.1f}  (n={d['n']})")
-    rows = [f"{s['model']} / {s['protocol']}: {s['trials']} trials, seed {s['seed']}, "
+    rows = [f"{s['model']} / {s['protocol']}: {s['trials']} trials, seed {s['seed']} ({s['noise_method']} noise), "
             f"{s['saccades']} saccades ({s['no_saccade_before_t_max']} without one before t_max)",
             line("onset", s["onset"]), line("offset", s["offset"]),
             line("rt", s["rt"]) + f"   rt = {s['rt_definition']}, {s['valid_trials']} valid",

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from .engine import STEP_MS, Engine, SaccadeEvent
+from .engine import STEP_MS, Engine, SaccadeEvent, default_noise_method
 from .protocol import ProtocolSpec, Stimulus
 from .spec import ModelSpec
 
@@ -60,6 +60,12 @@ class TrialSetup:
     background: str = "background"  # the condition whose stimuli a live trial holds throughout
 
     @property
+    def noise_method(self) -> str:
+        """The noise method its engines take (engine.default_noise_method): results name it, so a seed's
+        trials can be told apart from another method's with the same seed."""
+        return default_noise_method(self.model)
+
+    @property
     def stops_at_first_saccade(self) -> bool:
         return self.protocols.first_saccade if self.first_saccade is None else self.first_saccade
 
@@ -82,6 +88,7 @@ class BatchResult:
     amplitude: np.ndarray
     landing: np.ndarray
     t_max: int
+    noise_method: str = "convolved"  # the engines' (Engine.noise_method)
 
 
 def run_condition(setup: TrialSetup, name: str, trials: int,
@@ -122,7 +129,8 @@ def run_condition(setup: TrialSetup, name: str, trials: int,
             progress(len(ids))
     arrays = {k: np.concatenate(v) for k, v in out.items()}
     return BatchResult(setup.model.name, name, setup.seed, arrays["onset"].astype(int),
-                       arrays["offset"].astype(int), arrays["amplitude"], arrays["landing"], cond.t_max)
+                       arrays["offset"].astype(int), arrays["amplitude"], arrays["landing"], cond.t_max,
+                       setup.noise_method)
 
 
 def make_engine(model: ModelSpec, seeds: list[int], trials: list[int] | None = None, saccade=None,
