@@ -192,12 +192,7 @@ def _couplings_pass(eng: Engine, f: np.ndarray, inp: np.ndarray) -> float:
         if c.compiled is not None:
             c.gather()  # the transform's input rows, as `pre` leaves them
             t0 = time.perf_counter()
-            if c.compiled.FUSED and eng.dtype == np.float64:  # as compiled_step.step makes them
-                c.compiled.couplings(c.x, c.kc.length, *c.pairs, c.w, c.y)
-            else:
-                c.rfft(c.x, c.spec)
-                c.compiled.spectral(c.sv, *c.pairs, c.w, c.av)
-                c.irfft(c.acc, c.y)
+            c.convolve()
         else:
             t0 = time.perf_counter()
             c()

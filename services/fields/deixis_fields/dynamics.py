@@ -157,7 +157,7 @@ class Dynamics:
         noise, k0, zero = self.noise.block[lo:hi], self.noise.k, self.dtype(-0.0)
         rfft, irfft, pre, spectral, post = couple.rfft, couple.irfft, cs.pre, cs.spectral, cs.post
         np.multiply(u, half_beta, out=f)
-        if cs.FUSED and f.dtype == np.float64:  # rocket-fft's float32 transforms are not numpy's bits
+        if couple.fused:
             step, length = cs.step, kc.length
             for j in range(m):
                 np.tanh(f, out=f)
@@ -244,10 +244,13 @@ class _Couple:
         B, n = f.shape[0], kc.n
         self.fast = bool(kc.targets) and kc.real and kc.plain_block is not None and kc.block is not None
         self.compiled: Any = None  # compiled_step (numba) where the chunk can take Dynamics._steps_compiled
+        # and its transforms too (compiled_step.step): float64 only, rocket-fft's float32 ones are not numpy's bits
+        self.fused = False
         if not self.fast:
             return
         if COMPILED and f.dtype in (np.float64, np.float32):
             self.compiled = _compiled_step()
+            self.fused = self.compiled is not None and self.compiled.FUSED and f.dtype == np.float64
         x, spec, acc, y = kc._buffers(B)
         k = kc.n_plain
         self.x, self.spec, self.acc, self.y = x, spec, acc, y
@@ -263,6 +266,16 @@ class _Couple:
         np.copyto(self.plain_dst, self.plain_src)
         for src, mask, out in self.masked:
             np.multiply(src, mask, out=out)
+
+    def convolve(self) -> None:
+        """y = the couplings of the gathered rows x, as the compiled step makes them (the bench times this)."""
+        cs = self.compiled
+        if self.fused:
+            cs.couplings(self.x, self.kc.length, *self.pairs, self.w, self.y)
+        else:
+            self.rfft(self.x, self.spec)
+            cs.spectral(self.sv, *self.pairs, self.w, self.av)
+            self.irfft(self.acc, self.y)
 
     def __call__(self) -> None:
         if not self.fast:
