@@ -88,7 +88,7 @@ class BatchResult:
     amplitude: np.ndarray
     landing: np.ndarray
     t_max: int
-    noise_method: str = "convolved"  # the engines' (Engine.noise_method)
+    noise_method: str  # the engines' (Engine.noise_method): the same seed gives other trials under another
 
 
 def run_condition(setup: TrialSetup, name: str, trials: int,
