@@ -10,6 +10,8 @@ is one jitted loop over the chunk's rows, each row's work done while it is in ca
 * `spectral`: the kernel spectra's product, summed over the sources that reach each target in einsum's order
   (the pairs with no coupling, 13 of the paper's 20, are skipped: adding their zeros changes no bit);
 * `post`: the couplings added to the inputs, u ← (u·(1 − Δt/τ) + inputs) + noise, and the next β·u/2;
+* `step` (float64): `pre`, both transforms, `spectral` and `post` in one call, 8 rows at a time
+  (`couplings`: its transforms and product alone, which the bench times);
 * `smooth_noise` (noise.py's thread, per block): the "convolved" noise's G_σq ∗ ξ, 17 taps in space.
 
 Every operation is the same IEEE operation in the same order as the numpy path it replaces (tests compare
