@@ -139,7 +139,6 @@ class Run:
             result["figure_trial"] = shown.index
         return result
 
-
     def _fields_noise_method(self) -> str | None:
         """The noise method the fields service integrates with (its info; None if it does not answer): the
         same seed gives other trials under another method."""
