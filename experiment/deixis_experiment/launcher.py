@@ -20,6 +20,7 @@ from typing import Any, Protocol
 
 from deixis_runtime import Bus, BusConfig, Router, registry
 from deixis_runtime.config import replace
+from deixis_runtime.lifeline import child_env
 from deixis_runtime.polling import free_port, wait_for
 from deixis_runtime.service import Service
 from deixis_runtime.status import live_services
@@ -74,7 +75,8 @@ class ProcessLauncher:
         argv = [sys.executable, "-m", "deixis_runtime.cli", "service", name, "--bus.connect", self.endpoint,
                 *flags(settings)]
         log = open(self.log_dir / f"{name}.log", "a")
-        env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+        # child_env: the service dies with this process even when it is SIGKILLed (no orphans on the bus)
+        env = child_env(dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
         self.procs[name] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                             env=env)
 

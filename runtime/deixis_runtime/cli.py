@@ -281,6 +281,10 @@ def prepare_outputs(args: argparse.Namespace) -> str | None:
 def main(argv: list[str] | None = None) -> int:
     """Run one command. Run as the program (argv None), `router` and `service` end through exit_now."""
     as_program = argv is None
+    if as_program:  # started by `deixis up` (or another parent that marked us): die with it, even on its SIGKILL
+        from .lifeline import tie_to_parent
+
+        tie_to_parent()
     argv = list(sys.argv[1:] if argv is None else argv)
     p = parser(with_plugins=not argv or argv[0] not in BUILTIN)
     args, rest = p.parse_known_args(argv)

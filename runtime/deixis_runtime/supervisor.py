@@ -4,7 +4,9 @@ Each child's output is prefixed with its name; a child that exits on its own is 
 backoff (reset once it has stayed up for a while), from its warm spare when it has one (standby.py), except
 one that exits with CONFIG_ERROR (a bad setting fails the same way every time: it stays stopped, and
 `deixis up` ends with 2 once nothing else is left);
-SIGINT / SIGTERM stop everything within `stop_timeout_s` (SIGTERM, then SIGKILL for what is left).
+SIGINT / SIGTERM stop everything within `stop_timeout_s` (SIGTERM, then SIGKILL for what is left); a
+`deixis up` that dies without a stop (SIGKILL, a crash) takes its children with it (lifeline.py): every child
+is started from the main thread, which the kernel's parent-death signal is tied to.
 `deixis up` refuses to start when its router's port is already taken, rather than letting its services join a
 bus it did not start.
 """
@@ -20,6 +22,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from .lifeline import child_env
 from .standby import SPARE_DELAY_S, Spare
 
 log = logging.getLogger("deixis.up")
@@ -94,7 +97,7 @@ class Supervisor:
 
     def _popen(self, name: str, argv: list[str], spare: bool = False) -> subprocess.Popen:
         proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, process_group=0,
-                                stdin=subprocess.PIPE if spare else subprocess.DEVNULL)
+                                stdin=subprocess.PIPE if spare else subprocess.DEVNULL, env=child_env())
         threading.Thread(target=_pump, args=(proc.stdout, name, self.out), daemon=True).start()
         return proc
 
@@ -109,8 +112,10 @@ class Supervisor:
     def _spawn(self, c: Child) -> None:
         # Its own process group: a Ctrl-C reaches `deixis up` alone, which stops the services first and the
         # router last, instead of the terminal signalling all at once (services then log a lost router).
+        # child_env: the child dies with this process, even when this one is SIGKILLed (lifeline.py).
         c.proc = subprocess.Popen(
-            c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, process_group=0
+            c.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, process_group=0,
+            env=child_env(),
         )
         c.started_at = time.monotonic()
         c.pumps = [threading.Thread(target=_pump, args=(c.proc.stdout, c.name, self.out), daemon=True)]
