@@ -24,6 +24,7 @@ f(r) < θ_end during one; the landing position is the centroid of f(s) at onset.
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -194,8 +195,9 @@ class Dynamics:
                 done: np.ndarray, acc: np.ndarray, tagged: list) -> None:
         """Onsets (landing = centroid of f(s)) and offsets (amplitude = x-weighted Σ f(s)) of rows lo + i."""
         for i in np.flatnonzero(start):
-            row, total = lo + i, fs[i].sum()
-            land = float(fs[i] @ self.sacc_x / total) if total > 0 else float("nan")
+            # math.fsum, correctly rounded, rather than a BLAS dot whose order is the CPU kernel's choice
+            row, total = lo + i, math.fsum(fs[i])
+            land = math.fsum(fs[i] * self.sacc_x) / total if total > 0 else float("nan")
             self._pending[int(self.trial_ids[row])] = (t, land)
             if self.onset[row] < 0:
                 self.onset[row], self.landing[row] = t, land
@@ -204,7 +206,7 @@ class Dynamics:
         for i in np.flatnonzero(end):
             row = lo + i
             trial = int(self.trial_ids[row])
-            amplitude = 0.5 * float(acc[i] @ self.sacc_units)  # acc = Σ t = Σ (2f − 1); Σ x = 0
+            amplitude = 0.5 * math.fsum(acc[i] * self.sacc_units)  # acc = Σ t = Σ (2f − 1); Σ x = 0
             t_on, land = self._pending.pop(trial, (-1, float("nan")))
             if self.offset[row] < 0:
                 self.offset[row], self.amplitude[row] = t, amplitude

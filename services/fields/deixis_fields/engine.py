@@ -184,7 +184,8 @@ class Engine(Dynamics):
         sp = compile_spectra(convs, self.slices, n, self.dtype)
         self.fft_len = sp.length
         self.kernel_couplings = KernelCouplings(sp, n, self.dtype, scale=0.5 * rate)
-        const = 0.5 * (sizes @ np.vstack([sums, node_w])) * rate  # the pooled sums' and outputs' (1 + ...)/2
+        # the pooled sums' and outputs' (1 + ...)/2, in a fixed order (no BLAS: kernels.ordered_dot says why)
+        const = 0.5 * kernels.ordered_dot(sizes, np.vstack([sums, node_w])) * rate
         ones, coupled = np.ones((1, D), self.dtype), np.zeros((1, D), self.dtype)
         self.kernel_couplings.add_to(ones, coupled)  # K ∗ (mask · 1/2) · Δt/τ: the couplings' constant part
         self.W_const = const + coupled[0]
@@ -267,7 +268,7 @@ class Engine(Dynamics):
     @property
     def integ(self) -> np.ndarray:
         """The saccade integrator c_sacc·Σ x·f(s) of every trial since its last offset (read-only)."""
-        return 0.5 * (self.fs_sum @ self.sacc_units)  # Σ f = Σ (1 + t)/2, and Σ x = 0 over the field
+        return 0.5 * (self.fs_sum * self.sacc_units).sum(axis=1)  # Σ f = Σ (1 + t)/2, and Σ x = 0 over the field
 
     def set_stimuli(self, stimuli: Sequence[Stimulus]) -> None:
         """The external input from now on: the sum of these stimuli (replacing the previous set)."""

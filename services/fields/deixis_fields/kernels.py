@@ -7,7 +7,21 @@ sampled, sum-normalized Gaussians truncated at ±round(4·σ_max) as in the IOWA
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def exp(x: np.ndarray) -> np.ndarray:
+    """e**x element by element through the C library's exp, not numpy's.
+
+    Why: numpy picks its SIMD exp by the CPU's features at run time (AVX2 and AVX-512 machines give different
+    last bits), and every kernel, pattern and stimulus is built from exp, so the same seed would give other
+    trials on another CPU. These arrays are built once per parameter or stimulus set, so the scalar loop costs
+    microseconds.
+    """
+    x = np.asarray(x, np.float64)
+    return np.fromiter((math.exp(v) for v in x.ravel().tolist()), np.float64, x.size).reshape(x.shape)
 
 
 def support_of(*sigmas: float, multiplier: float = 4.0) -> int:
@@ -22,7 +36,7 @@ def gauss_normalized(sigma: float, support: int) -> np.ndarray:
     if sigma <= 0:
         g = (d == 0).astype(np.float64)
     else:
-        g = np.exp(-0.5 * (d / sigma) ** 2)
+        g = exp(-0.5 * (d / sigma) ** 2)
     return g / g.sum()
 
 
@@ -40,6 +54,20 @@ def mexican_hat(
     if c_inh:
         k = k - c_inh * gauss_normalized(sigma_inh, support)
     return k
+
+
+def ordered_dot(weights: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Σ_k weights[k]·rows[k], k ascending, one rounded multiply and one rounded add at a time.
+
+    Why not `weights @ rows`: a BLAS product's summation order and its use of fused multiply-adds are the
+    CPU kernel's choice (OpenBLAS picks one per processor, and OPENBLAS_CORETYPE overrides it), so the same
+    model compiled on two machines would differ in the last bits and every trial after. Elementwise IEEE
+    operations in a fixed order give the same bits on every machine. Used only where the engine compiles.
+    """
+    out = np.zeros(rows.shape[1:], np.result_type(weights, rows, np.float64))
+    for w, row in zip(np.asarray(weights, np.float64), rows, strict=True):
+        out += w * row
+    return out
 
 
 def conv_matrix(kernel: np.ndarray, n_src: int, n_tgt: int | None = None) -> np.ndarray:
@@ -70,7 +98,7 @@ def offsets(n: int) -> np.ndarray:
 def foveal_mask(n: int, sigma: float) -> np.ndarray:
     """S(x) = 1 − exp(−x²/2σ²): 0 at the centre sample, → 1 in the periphery."""
     x = offsets(n)
-    return 1.0 - np.exp(-0.5 * (x / sigma) ** 2)
+    return 1.0 - exp(-0.5 * (x / sigma) ** 2)
 
 
 def pattern(n: int, offset: float, amplitude: float, sigma: float, centre: float) -> np.ndarray:
@@ -78,7 +106,7 @@ def pattern(n: int, offset: float, amplitude: float, sigma: float, centre: float
     x = np.arange(n, dtype=np.float64)
     if sigma <= 0 or amplitude == 0:
         return np.full(n, float(offset))
-    return offset + amplitude * np.exp(-0.5 * ((x - centre) / sigma) ** 2)
+    return offset + amplitude * exp(-0.5 * ((x - centre) / sigma) ** 2)
 
 
 def gauss_stimulus(n: int, amplitude: float, sigma: float, centre: float) -> np.ndarray:
@@ -98,5 +126,9 @@ def box_stimulus(n: int, centre: int, width: int, amplitude: float, smoothing: n
     lo = centre - width // 2 + support
     hi = lo + width
     world[max(lo, 0) : max(min(hi, world.size), 0)] = amplitude
-    smooth = np.convolve(world, smoothing, mode="same")
-    return smooth[support : support + n]
+    # the window's samples of world ∗ smoothing, tap by tap (np.convolve's inner products are BLAS dots,
+    # whose order is the CPU kernel's: ordered_dot says why that matters)
+    out = np.zeros(n)
+    for k, tap in enumerate(smoothing[::-1]):
+        out += tap * world[k : k + n]
+    return out
