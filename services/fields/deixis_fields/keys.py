@@ -14,6 +14,7 @@ import difflib
 import math
 import operator
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 _OPS: dict[type[ast.AST], Callable[..., float]] = {
@@ -75,6 +76,49 @@ def check_keys(table: Any, allowed: set[str], required: set[str], where: str) ->
 Reader = Callable[[Any, Mapping[str, float], str], Any]
 
 
+@dataclass(frozen=True)
+class Range:
+    """The values a numeric key may take, and why: a model file or a live change outside it is refused.
+
+    Why ranges and not only finiteness: a value the engine can hold but the model cannot mean (a negative width,
+    a time constant of 1e300, a gain of 1e300) ran, and drove activations to 1e298 or froze a field; a width of
+    1e300 asked for a kernel of 8e300 samples. Each kind of key has one range (model.py), so a parameter used by
+    a key inherits that key's range (ModelSpec.param_range).
+    """
+
+    lo: float
+    hi: float
+    why: str
+    lo_open: bool = False  # (lo, ...: for what must be positive
+    hi_open: bool = False
+
+    def holds(self, v: float) -> bool:
+        return ((v > self.lo if self.lo_open else v >= self.lo)
+                and (v < self.hi if self.hi_open else v <= self.hi))
+
+    def negated(self) -> Range:
+        """The range of x where -x is in this one (a key set to "-name")."""
+        return Range(-self.hi, -self.lo, self.why, lo_open=self.hi_open, hi_open=self.lo_open)
+
+    def intersect(self, other: Range) -> Range:
+        """Where both hold (a parameter several keys use); `why` is this one's."""
+        lo = max(self.lo, other.lo)
+        hi = min(self.hi, other.hi)
+        lo_open = (self.lo_open and self.lo == lo) or (other.lo_open and other.lo == lo)
+        hi_open = (self.hi_open and self.hi == hi) or (other.hi_open and other.hi == hi)
+        return Range(lo, hi, self.why, lo_open, hi_open)
+
+    def __str__(self) -> str:
+        return f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}{')' if self.hi_open else ']'}"
+
+
+def in_range(value: Any, rng: Range | None, where: str) -> Any:
+    """`value` if it is in `rng` (or no range applies), else a SpecError naming the key, the value and the range."""
+    if rng is not None and isinstance(value, int | float) and not isinstance(value, bool) and not rng.holds(value):
+        raise SpecError(f"{where} = {value:g} is outside {rng} ({rng.why})")
+    return value
+
+
 def number(value: Any, params: Mapping[str, float], where: str) -> float:
     return evaluate(value, params, where)
 
@@ -95,9 +139,18 @@ def flag(value: Any, params: Mapping[str, float], where: str) -> bool:
     return value
 
 
-def key(default: Any = dataclasses.MISSING, help: str = "", read: Reader = number) -> Any:
-    """One key of a model file: its default (none: required), its meaning and how its value is read."""
-    return dataclasses.field(default=default, metadata={"help": help, "read": read})
+def key(default: Any = dataclasses.MISSING, help: str = "", read: Reader = number, valid: Range | None = None) -> Any:
+    """One key of a model file: its default (none: required), its meaning, how its value is read and, for a
+    number, the range it must lie in (`valid`)."""
+    return dataclasses.field(default=default, metadata={"help": help, "read": read, "range": valid})
+
+
+def range_of(cls: type, name: str) -> Range | None:
+    """The declared range of key `name` of `cls`, if it has one."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            return f.metadata.get("range")
+    return None
 
 
 def table_keys(cls: type) -> tuple[set[str], set[str]]:
@@ -117,7 +170,8 @@ def build(cls: type, table: dict[str, Any], params: Mapping[str, float], where: 
           extra: frozenset[str] = frozenset()) -> Any:
     """An instance of `cls` from a file's table: keys checked, each value read as its field declares."""
     check_table(cls, table, where, extra)
-    values = {f.name: f.metadata["read"](table[f.name], params, f"{where}.{f.name}")
+    values = {f.name: in_range(f.metadata["read"](table[f.name], params, f"{where}.{f.name}"),
+                               f.metadata.get("range"), f"{where}.{f.name}")
               for f in dataclasses.fields(cls) if f.name in table}
     return cls(**values)
 
@@ -127,5 +181,6 @@ def describe(cls: type) -> dict[str, str]:
     out = {}
     for f in dataclasses.fields(cls):
         default = "required" if f.default is dataclasses.MISSING else f"default {f.default!r}"
-        out[f.name] = f"{f.metadata['help']} ({default})"
+        rng = f.metadata.get("range")
+        out[f.name] = f"{f.metadata['help']} ({default}{'' if rng is None else f', in {rng}'})"
     return out

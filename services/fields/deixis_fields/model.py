@@ -13,7 +13,26 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from .keys import flag, integer, key, text
+from .keys import Range, flag, integer, key, text
+
+# The range of each kind of number (keys.Range), from what the model means by it. Bounds are an order of
+# magnitude or more past every shipped model (iowa, paper at every age: largest strength 50, largest width 50
+# samples, time constants 4.9-60 steps) and short of where the numbers stop meaning anything (a test's pure
+# integrator has tau = 1e15).
+TIME = Range(0.0, 1e15, "a time constant in steps: positive (the engine also needs it >= the time step), at "
+             "most 1e15, where 1 - dt/tau is already 1 to float64's precision (a pure integrator): a larger one "
+             "means nothing more", lo_open=True)
+LEVEL = Range(-1e3, 1e3, "a resting level: the shipped models' are -5; past 1e3 the sigmoid is flat")
+STEEPNESS = Range(0.0, 1e3, "the output's steepness: positive (0 makes a constant output, a negative one an "
+                  "inverted sigmoid); past 1e3 it is a step function", lo_open=True)
+NOISE = Range(0.0, 1e3, "a noise strength: >= 0 (its sign means nothing); past 1e3 the noise drowns any input")
+WIDTH = Range(0.0, 1e4, "a width in samples: >= 0 (0: none); past 1e4 samples a Gaussian is flat over any "
+              "space and its sampled kernel (8 sigma + 1 values) only costs memory")
+GAIN = Range(-1e3, 1e3, "a strength: |c| <= 1e3, 20x the largest shipped one; past it activations leave the "
+             "sigmoid's range and, with a gain of 1e300, overflow")
+MAGNITUDE = Range(0.0, 1e3, "a kernel's strength: >= 0 (eq. (3) subtracts the inhibitory and global terms "
+                  "itself, so a sign would turn inhibition into excitation), at most 1e3 as any gain")
+SUPPORT = Range(0, 1e4, "a kernel half-width in samples, as a width")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,11 +50,13 @@ class Element:
     """A field (one activation per sample) or a node (one activation) of eq. (1)."""
 
     kind: str = key(help="'field' or 'node'", read=text)
-    tau: float = key(help="time constant τ in steps (>= the time step: Euler is stable only for Δt/τ <= 1)")
-    h: float = key(help="resting level h")
-    beta: float = key(help="steepness β of the output σ(β·u)")
-    noise: float = key(0.0, help="noise strength q (u gets q·√Δt·ξ per step)")
-    noise_sigma: float = key(0.0, help="width σ_q of the noise's spatial smoothing, in samples (fields only)")
+    tau: float = key(help="time constant τ in steps (>= the time step: Euler is stable only for Δt/τ <= 1)",
+                     valid=TIME)
+    h: float = key(help="resting level h", valid=LEVEL)
+    beta: float = key(help="steepness β of the output σ(β·u)", valid=STEEPNESS)
+    noise: float = key(0.0, help="noise strength q (u gets q·√Δt·ξ per step)", valid=NOISE)
+    noise_sigma: float = key(0.0, help="width σ_q of the noise's spatial smoothing, in samples (fields only)",
+                              valid=WIDTH)
 
     @property
     def is_field(self) -> bool:
@@ -60,13 +81,14 @@ class KernelCoupling(Coupling):
     KIND: ClassVar[str] = "kernel"
     ENDS: ClassVar[tuple[tuple[str, str], ...]] = (("field", "field"),)
 
-    c_exc: float = key(0.0, help="excitatory strength")
-    sigma_exc: float = key(0.0, help="excitatory width, in samples")
-    c_inh: float = key(0.0, help="inhibitory strength")
-    sigma_inh: float = key(0.0, help="inhibitory width, in samples")
-    c_glob: float = key(0.0, help="global inhibition: c_glob·Σ f(source) off every target sample")
-    mask_sigma: float = key(0.0, help="width of the foveal mask on the source's output (0: no mask)")
-    support: int | None = key(None, help="kernel half-width in samples (default round(4·σ_max))", read=integer)
+    c_exc: float = key(0.0, help="excitatory strength", valid=MAGNITUDE)
+    sigma_exc: float = key(0.0, help="excitatory width, in samples", valid=WIDTH)
+    c_inh: float = key(0.0, help="inhibitory strength", valid=MAGNITUDE)
+    sigma_inh: float = key(0.0, help="inhibitory width, in samples", valid=WIDTH)
+    c_glob: float = key(0.0, help="global inhibition: c_glob·Σ f(source) off every target sample", valid=MAGNITUDE)
+    mask_sigma: float = key(0.0, help="width of the foveal mask on the source's output (0: no mask)", valid=WIDTH)
+    support: int | None = key(None, help="kernel half-width in samples (default round(4·σ_max))", read=integer,
+                              valid=SUPPORT)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,7 +98,7 @@ class SumCoupling(Coupling):
     KIND: ClassVar[str] = "sum"
     ENDS: ClassVar[tuple[tuple[str, str], ...]] = (("field", "node"),)
 
-    weight: float = key(help="the weight of the summed output")
+    weight: float = key(help="the weight of the summed output", valid=GAIN)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -86,9 +108,9 @@ class PatternCoupling(Coupling):
     KIND: ClassVar[str] = "pattern"
     ENDS: ClassVar[tuple[tuple[str, str], ...]] = (("node", "field"),)
 
-    offset: float = key(0.0, help="the pattern's constant part")
-    amplitude: float = key(0.0, help="the Gaussian's height")
-    sigma: float = key(0.0, help="the Gaussian's width, in samples")
+    offset: float = key(0.0, help="the pattern's constant part", valid=GAIN)
+    amplitude: float = key(0.0, help="the Gaussian's height", valid=GAIN)
+    sigma: float = key(0.0, help="the Gaussian's width, in samples", valid=WIDTH)
     position: float | None = key(None, help="the Gaussian's centre, model coordinates (default the centre)")
 
 
@@ -99,7 +121,7 @@ class ScalarCoupling(Coupling):
     KIND: ClassVar[str] = "scalar"
     ENDS: ClassVar[tuple[tuple[str, str], ...]] = (("node", "node"), ("node", "field"))
 
-    weight: float = key(help="the weight of the node's output")
+    weight: float = key(help="the weight of the node's output", valid=GAIN)
 
 
 COUPLINGS: dict[str, type[Coupling]] = {c.KIND: c for c in (KernelCoupling, SumCoupling, PatternCoupling,
@@ -123,10 +145,10 @@ class BoxInput(Input):
 
     SHAPE: ClassVar[str] = "box"
 
-    c_smooth: float = key(1.0, help="strength of the smoothing kernel")
-    sigma_smooth: float = key(0.0, help="width of the smoothing kernel, in samples")
+    c_smooth: float = key(1.0, help="strength of the smoothing kernel", valid=MAGNITUDE)
+    sigma_smooth: float = key(0.0, help="width of the smoothing kernel, in samples", valid=WIDTH)
     support: int | None = key(None, help="smoothing half-width in samples (default round(4·σ_smooth))",
-                              read=integer)
+                              read=integer, valid=SUPPORT)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -135,8 +157,8 @@ class GaussInput(Input):
 
     SHAPE: ClassVar[str] = "gauss"
 
-    sigma: float = key(help="the Gaussian's width, in samples")
-    amplitude: float = key(1.0, help="height per unit of stimulus amplitude")
+    sigma: float = key(help="the Gaussian's width, in samples", valid=WIDTH)
+    amplitude: float = key(1.0, help="height per unit of stimulus amplitude", valid=GAIN)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -19,8 +19,13 @@ from typing import Any
 
 import tomli_w
 
-from .keys import SpecError, build, check_keys, check_table, evaluate
+from .keys import Range, SpecError, build, check_keys, check_table, evaluate, range_of
 from .model import COUPLINGS, INPUTS, Element, Model, Space
+
+# A parameter no key uses by its plain name (only inside expressions, or not at all) gets this range: the
+# widest any key has (a time constant's); the keys the expression reaches still check what it evaluates to.
+ANY_PARAM = Range(-1e15, 1e15, "a model parameter: no key of this model takes it as it is, so the widest range of "
+                  "any key applies (the keys its expressions reach check what they evaluate to)")
 
 __all__ = ["MODELS_DIR", "ModelSpec", "SpecError", "check_keys", "evaluate", "read_table", "write_table"]
 
@@ -133,19 +138,53 @@ class ModelSpec:
         values.update(self.overrides)
         return values
 
+    def uses(self, name: str) -> list[tuple[str, Range]]:
+        """Where the model takes parameter `name` as a key's whole value (`"name"` or `"-name"`), with the range
+        that puts on the parameter: what `param_range` intersects."""
+        d, out = self.data, []
+        tables: list[tuple[str, type, dict[str, Any]]] = [("space", Space, d["space"])]
+        tables += [(f"elements.{n}", Element, e) for n, e in d["elements"].items()]
+        tables += [(f"couplings[{i}]", COUPLINGS[c["kind"]], c) for i, c in enumerate(d.get("couplings", []))]
+        tables += [(f"inputs.{n}", INPUTS[i["shape"]], i) for n, i in d.get("inputs", {}).items()]
+        for where, cls, table in tables:
+            for k, v in table.items():
+                rng = range_of(cls, k) if k not in ("kind", "shape") else None
+                if rng is None or not isinstance(v, str):
+                    continue
+                if v.strip() == name:
+                    out.append((f"{where}.{k}", rng))
+                elif v.replace(" ", "") == f"-{name}":
+                    out.append((f"{where}.{k}", rng.negated()))
+        return out
+
+    def param_range(self, name: str) -> tuple[Range, list[str]]:
+        """The values parameter `name` may take: the intersection of the ranges of the keys that take it as it
+        is (ANY_PARAM where none does), and those keys."""
+        uses = self.uses(name)
+        rng = ANY_PARAM
+        for i, (_, r) in enumerate(uses):
+            rng = r if i == 0 else rng.intersect(r)
+        return rng, [w for w, _ in uses]
+
     def set_param(self, name: str, value: float) -> None:
-        """A live override; the caller recompiles (Engine.set_param does both)."""
+        """A live override, refused (nothing changed) outside the parameter's range (`param_range`) or where
+        an expression of it takes a key out of that key's range; the caller recompiles (Engine.set_param)."""
         if name not in self.data.get("params", {}):
             raise SpecError(f"{self.source}: unknown parameter {name!r}")
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
             raise SpecError(f"{self.source}: parameter {name!r} must be a finite number, got {value!r}")
+        rng, keys = self.param_range(name)
+        if not rng.holds(value):
+            used = f" (it is {', '.join(keys)})" if keys else ""
+            raise SpecError(f"{self.source}: parameter {name!r} = {value:g} is outside its range {rng}{used}: "
+                            f"{rng.why}")
         old = self.overrides.get(name)
         self.overrides[name] = float(value)
         try:
             self.model()
-        except SpecError:
+        except SpecError as e:
             self.overrides.pop(name) if old is None else self.overrides.__setitem__(name, old)
-            raise
+            raise SpecError(f"parameter {name!r} = {value:g} refused: {e}") from e
 
     def model(self) -> Model:
         """The file with every number evaluated (variant and live overrides applied), as frozen typed objects."""
