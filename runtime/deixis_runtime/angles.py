@@ -27,3 +27,24 @@ def parse_angle(text: str, flag: str = "angle") -> float:
     if not math.isfinite(value):
         raise ValueError(f"{flag}: {text!r} is not an angle (radians, e.g. -2.09, -2pi/3, -2*pi/3 or -pi/6)")
     return value
+
+
+# a value that starts with a minus sign and is not an option: a number or an expression of pi, or a list of them
+_NEGATIVE_VALUE = re.compile(r"^-(?:\d|\.\d|pi|π)")
+
+
+def glue_negative_values(argv: list[str]) -> list[str]:
+    """`--ball-angle -2pi/3` as `--ball-angle=-2pi/3`, for every long option followed by such a value.
+
+    Why: argparse takes any token that starts with `-` and is not a plain negative number for an option, so
+    `--ball-angle -2pi/3` (the form every other flag is written in) would fail with "expected one argument".
+    No option name starts with a digit or `pi`, so the glued token cannot be one.
+    """
+    out: list[str] = []
+    for i, tok in enumerate(argv):
+        prev = argv[i - 1] if i else ""
+        if out and _NEGATIVE_VALUE.match(tok) and prev.startswith("--") and "=" not in prev and prev != "--":
+            out[-1] = f"{prev}={tok}"
+        else:
+            out.append(tok)
+    return out

@@ -7,19 +7,30 @@ from __future__ import annotations
 
 import contextlib
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 from deixis_proto import Message, Topic
 
 from .bus import Bus
 from .config import BusConfig, replace
-from .polling import free_port, wait_for
+from .polling import free_port
+from .polling import wait_for as _wait_for
 from .router import Router
 from .service import Service
 
 S = TypeVar("S", bound=Service)
-__all__ = ["Net", "Recorder", "free_port", "loopback", "running", "wait_for"]
+__all__ = ["DEADLINE_SLACK", "Net", "Recorder", "free_port", "loopback", "running", "wait_for"]
+
+# A test's deadline is for a thing to happen at all, not how fast: every wait_for here waits this many times the
+# deadline a test names (the seconds it takes on a quiet machine, with margin). At a load of 40 on 2 cores a
+# service's start or a router's return took up to ~5x its quiet time; how fast belongs to `deixis bench ...`.
+DEADLINE_SLACK = 6.0
+
+
+def wait_for(pred: Callable[[], Any], timeout_s: float = 5.0, interval_s: float = 0.01, what: str = "") -> Any:
+    """polling.wait_for with DEADLINE_SLACK times the deadline: returns as soon as `pred` holds."""
+    return _wait_for(pred, timeout_s * DEADLINE_SLACK, interval_s, what)
 
 
 class Net:

@@ -20,3 +20,21 @@ def test_both_spellings_read_the_same(text, value):
 def test_anything_else_is_one_clear_error_naming_the_flag(text):
     with pytest.raises(ValueError, match=r"--ball-angle: .* is not an angle \(radians, e\.g\. -2\.09, -2pi/3, -2\*pi"):
         parse_angle(text, "--ball-angle")
+
+
+def test_a_negative_angle_after_its_flag_is_its_value():
+    from deixis_runtime.angles import glue_negative_values
+
+    argv = ["experiment", "--ball-angle", "-2pi/3", "--point-angle", "-pi/6", "--trials", "-3", "--out", "x"]
+    assert glue_negative_values(argv) == ["experiment", "--ball-angle=-2pi/3", "--point-angle=-pi/6",
+                                          "--trials=-3", "--out", "x"]
+    assert glue_negative_values(["--objects", "-pi/2,-1.2", "-v"]) == ["--objects=-pi/2,-1.2", "-v"]
+    assert glue_negative_values(["--a=1", "-2", "--", "-pi"]) == ["--a=1", "-2", "--", "-pi"]
+
+
+def test_the_readme_s_ball_angle_syntax_parses():
+    from deixis_runtime.angles import glue_negative_values
+    from deixis_runtime.cli import parser
+
+    args = parser().parse_args(glue_negative_values(["experiment", "--ball-angle", "-2pi/3", "--trials", "1"]))
+    assert args.ball_angle == "-2pi/3"

@@ -169,6 +169,12 @@ def _fields_varied(png: bytes) -> float:
     return float(counts.max() / counts.sum())
 
 
+# The longest wait for the page to show what it must (the first screenshot that does ends it): Rerun's WASM viewer
+# compiles and paints in software, 2-4 s quiet here and past 90 s at a load of 40 on 2 cores. How fast the page
+# keeps up is the soak's (`python -m deixis_viewer.soak`, the slow tier).
+BROWSER_DEADLINE_S = 300
+
+
 @pytest.mark.browser
 @pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
 def test_web_viewer_shows_the_camera_and_the_fields_in_a_real_browser(tmp_path: Path):
@@ -180,7 +186,7 @@ def test_web_viewer_shows_the_camera_and_the_fields_in_a_real_browser(tmp_path: 
             _feed(net, viewer)
             assert viewer.web_url == web_url(viewer.config.web_port, viewer.url)
             shot = tmp_path / "viewer.png"
-            console = screenshot(viewer.web_url, shot, settle_s=90, timeout_s=150,
+            console = screenshot(viewer.web_url, shot, settle_s=BROWSER_DEADLINE_S, timeout_s=BROWSER_DEADLINE_S + 60,
                                  ready=lambda png: _blue_pixels(png) > 500 and _fields_varied(png) < 0.5)
     assert any("Starting app" in line for line in console), console[:20]
     img = cv2.imread(str(shot))
@@ -206,12 +212,13 @@ def test_deixis_view_serves_a_recording_to_the_web_viewer(tmp_path: Path):
     web, grpc = free_port(), free_port()
     exe = Path(sys.executable).with_name("deixis")
     proc = subprocess.Popen([str(exe), "view", str(rrd), "--web-port", str(web), "--grpc-port", str(grpc),
-                             "--seconds", "150", "--quiet"], stdout=subprocess.PIPE, text=True)
+                             "--seconds", str(BROWSER_DEADLINE_S + 90), "--quiet"], stdout=subprocess.PIPE, text=True)
     try:
         url = proc.stdout.readline().strip()
         assert url == web_url(web, f"rerun+http://127.0.0.1:{grpc}/proxy"), url
         shot = tmp_path / "view.png"
-        screenshot(url, shot, settle_s=90, timeout_s=150, ready=lambda png: _blue_pixels(png) > 500)
+        screenshot(url, shot, settle_s=BROWSER_DEADLINE_S, timeout_s=BROWSER_DEADLINE_S + 60,
+                   ready=lambda png: _blue_pixels(png) > 500)
         assert _blue_pixels(shot.read_bytes()) > 500, f"the recording's camera is not on the page: {shot}"
     finally:
         proc.terminate()
