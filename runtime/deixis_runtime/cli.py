@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from . import registry
+from .angles import glue_negative_values
 from .certs import OPERATOR, CertsError
 from .config import BusConfig, ConfigError, flatten
 from .logsetup import setup_logging
@@ -285,7 +286,7 @@ def main(argv: list[str] | None = None) -> int:
         from .lifeline import tie_to_parent
 
         tie_to_parent()
-    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = glue_negative_values(list(sys.argv[1:] if argv is None else argv))  # `--ball-angle -2pi/3`
     p = parser(with_plugins=not argv or argv[0] not in BUILTIN)
     args, rest = p.parse_known_args(argv)
     problem = prepare_outputs(args)
