@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from typing import Any, Generic, TypeVar, cast
@@ -20,6 +19,7 @@ import zenoh
 from deixis_proto import DEFAULT_PREFIX, DecodeError, Message, Topic, decode, encode, encoding_of
 
 from .config import BusConfig
+from .ratelog import RateLimitedLog
 from .session import open_session
 
 M = TypeVar("M", bound=Message)
@@ -56,26 +56,6 @@ class Counters:
     def snapshot(self) -> dict[str, dict[str, int]]:
         with self._lock:
             return {k: dict(v) for k, v in self._c.items()}
-
-
-class RateLimitedLog:
-    """At most one line per key per `period_s`, with the count of what was suppressed in between."""
-
-    def __init__(self, logger: logging.Logger, period_s: float = 5.0) -> None:
-        self.logger, self.period_s = logger, period_s
-        self._last: dict[str, float] = {}
-        self._suppressed: dict[str, int] = defaultdict(int)
-        self._lock = threading.Lock()
-
-    def warning(self, key: str, text: str) -> None:
-        now = time.monotonic()
-        with self._lock:
-            if now - self._last.get(key, -1e9) < self.period_s:
-                self._suppressed[key] += 1
-                return
-            self._last[key] = now
-            n, self._suppressed[key] = self._suppressed[key], 0
-        self.logger.warning("%s%s", text, f" ({n} more suppressed)" if n else "")
 
 
 class Publisher(Generic[M]):
@@ -164,6 +144,7 @@ class Bus:
     def __init__(self, session: zenoh.Session, prefix: str = DEFAULT_PREFIX, name: str = "deixis") -> None:
         self.session, self.prefix, self.name = session, prefix, name
         self.counters = Counters()
+        # every per-message failure path of a service logs through this: one line per kind per period
         self.rejections = RateLimitedLog(logging.getLogger(f"deixis.{name}"))
         self._declared: list[Any] = []
         self._closed = False
@@ -196,9 +177,10 @@ class Bus:
             return
         try:
             callback(msg)
-        except Exception:
+        except Exception as e:
             self.counters.add(key, "errors")
-            log.exception("%s: handler of %s failed; the service goes on", self.name, key)
+            self.rejections.exception(f"{key}:handler", f"{self.name}: handler of {key} failed; the service goes on "
+                                      f"({self.counters.get(key, 'errors')} so far)", e)
 
     def subscribe(self, topic: Topic[M], callback: Callable[[M], None]) -> zenoh.Subscriber:
         """Every message of `topic`, decoded and validated, to `callback` on a Zenoh thread.
@@ -275,6 +257,7 @@ class Bus:
         if self._closed:
             return
         self._closed = True
+        self.rejections.flush()
         for d in reversed(self._declared):
             try:
                 d.undeclare()

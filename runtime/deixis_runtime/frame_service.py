@@ -2,8 +2,8 @@
 
 Why a base: perception and features (and any stage a user adds) share the same loop: take the newest frame,
 turn it into an RGB array the stage accepts, answer it, and when the frame does not fit count it, log it
-rate-limited and go on; when answering raises, count it, log it and go on. A subclass says what it accepts
-(`accepts`) and answers one frame (`answer`).
+rate-limited and go on; when answering raises, count it, log it rate-limited (ratelog.py) and go on. A subclass
+says what it accepts (`accepts`) and answers one frame (`answer`).
 
 Every frame the contract allows is answered: a frame of another size but the same aspect ratio as the stage's
 working size is resized to it (`self.frame_scale` says by how much, for stages that report pixels); a mono8
@@ -78,9 +78,10 @@ class FrameService(Service):
         try:
             self.answer(frame, rgb)
             self.processed += 1
-        except Exception:  # a bug on one frame must not take the service down
+        except Exception as e:  # a bug on one frame must not take the service down, nor flood its log
             self.bus.counters.add(self.camera_key, "errors")
-            self.log.exception("frame %d failed; going on", frame.stamp.seq)
+            self.bus.rejections.exception(f"{self.camera_key}:answer", f"frame {frame.stamp.seq} failed; going on "
+                                          f"({self.bus.counters.get(self.camera_key, 'errors')} so far)", e)
             self.on_skip(frame)
 
     def info(self) -> dict[str, Any]:

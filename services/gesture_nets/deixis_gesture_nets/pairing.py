@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from deixis_proto import SourceRuns
+from deixis_runtime.ratelog import RateLimitedLog
 
 Key = tuple[int, int]  # (trial, seq), as `Stamp.key`
 log = logging.getLogger(__name__)
@@ -57,6 +58,7 @@ class Pairer:
     def __init__(self, max_wait_s: float = 0.5, max_pending: int = 64, restart_after: int = 8) -> None:
         if max_wait_s <= 0 or max_pending < 1 or restart_after < 1:
             raise ValueError("max_wait_s must be > 0, max_pending >= 1 and restart_after >= 1")
+        self.notes = RateLimitedLog(log)  # a run or a restart once per period: forged stamps make no flood
         self.restart_after = restart_after
         self.max_wait_s = max_wait_s
         self.max_pending = max_pending
@@ -119,7 +121,8 @@ class Pairer:
             return False, []
         self.restarts += 1
         self._stale_run.clear()
-        log.info("the source started a new run: following it from trial %d", int(key[0]))
+        self.notes.log(logging.INFO, "run", f"the source started a new run: following it from trial {int(key[0])} "
+                  f"({self.restarts} restarts so far)")
         return True, self._switch(int(key[0]))
 
     def _follow_restart(self, out: list[Pair]) -> list[Pair]:
@@ -127,8 +130,8 @@ class Pairer:
         if len(self._stale_run) < self.restart_after:
             return out
         run, self._stale_run = self._stale_run, []
-        log.warning("trial went back from %d to %d for %d halves in a row: the source restarted; following it",
-                    self.trial, run[0][1][0], len(run))
+        self.notes.warning("restart", f"trial went back from {self.trial} to {run[0][1][0]} for {len(run)} halves in a "
+                                 f"row: the source restarted; following it")
         self.restarts += 1
         self.stale_trial -= len(run)
         out += self._switch(run[0][1][0])

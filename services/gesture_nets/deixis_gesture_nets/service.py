@@ -25,6 +25,7 @@ import numpy as np
 
 from deixis_proto import EDGES, FLOW, POINTING, EdgeFeatures, FlowFeatures, PointingEstimate
 from deixis_runtime import Service, ServiceConfig
+from deixis_runtime.ratelog import limited
 
 from .pairing import Pair, Pairer
 from .pointer import Pointer, Thresholds
@@ -76,6 +77,7 @@ class GestureNetsService(Service):
         self.ready: queue.Queue[Pair] = queue.Queue()
         self.answered = 0
         self.skipped_stale = 0
+        self.errors = 0  # frames that could not be answered (a bug or a bad input: counted, logged rate-limited)
         self._skipping = 0  # skips in the current run of them
         self.out = self.bus.publisher(POINTING)
         self.bus.subscribe(EDGES, self.on_edges)
@@ -111,7 +113,7 @@ class GestureNetsService(Service):
         trial, skipped after a pause), the current trial and the thresholds."""
         t = self.pointer.thresholds
         p = self.pairer
-        return {**super().info(), "answered": self.answered, "edges_only": p.edges_only,
+        return {**super().info(), "answered": self.answered, "errors": self.errors, "edges_only": p.edges_only,
                 "unpaired_flow": p.unpaired_flow, "stale_trial": p.stale_trial, "restarts": p.restarts,
                 "duplicates": p.duplicates,
                 "skipped_stale": self.skipped_stale, "trial": p.trial, "trials": p.trials,
@@ -130,8 +132,9 @@ class GestureNetsService(Service):
             try:
                 self.out.put(self.answer(pair))
                 self.answered += 1
-            except Exception:
-                self.log.exception("frame %s: could not answer", pair.key)
+            except Exception as e:  # counted, and logged once per kind per period (a bad stream is not a flood)
+                self.errors += 1
+                self.bus.rejections.exception("answer", f"frame {pair.key}: could not answer ({self.errors} so far)", e)
 
     def stale(self, pair: Pair) -> bool:
         """Whether `pair` lags the newest frame of its trial by more than `max_lag_s` (then it is skipped)."""
@@ -141,8 +144,9 @@ class GestureNetsService(Service):
             self._skipping += 1
             return True
         if self._skipping:
-            self.log.warning("skipped %d frames more than %.1f s behind the newest (after a pause); %d in all",
-                             self._skipping, self.config.max_lag_s, self.skipped_stale)
+            limited(self.log).warning("stale", f"skipped {self._skipping} frames more than "
+                                      f"{self.config.max_lag_s:.1f} s behind the newest (after a pause); "
+                                      f"{self.skipped_stale} in all")
             self._skipping = 0
         return False
 
