@@ -7,7 +7,8 @@ each identity gets only what its service does:
   and the camera service may publish camera frames;
 - declare the subscribers it needs (listed here, beside the service code: a service that reads a new topic
   needs a line in SUBSCRIBES), its own info and params queryables, and its own liveliness token;
-- query nothing. Only the operator queries: `deixis status` (info, liveliness) and parameter changes. Zenoh's
+- query nothing but its own info and liveliness token (its container's healthcheck, `deixis status --check`
+  as itself). Only the operator queries the rest: `deixis status` (info, liveliness) and parameters. Zenoh's
   ACL sees a query's key, not its payload, so it cannot tell a parameter read from a set: queries on
   `*/params` (and every other query) are the operator's alone, and the operator publishes nothing.
 Egress (what the router hands a link) is open for every known identity on the prefix: a link receives only what
@@ -72,6 +73,9 @@ def _ingress(identity: str, prefix: str) -> dict[str, list[str]]:
         "declare_queryable": own_queryables,
         "reply": own_queryables,
         "liveliness_token": [alive_key(identity, prefix)],
+        # its own healthcheck (`deixis status --check NAME` as NAME): its token and its info, nothing else
+        "query": [info_key(identity, prefix)],
+        "liveliness_query": [alive_key(identity, prefix)],
     }
 
 

@@ -46,3 +46,20 @@ def format_rows(rows: list[dict[str, Any]]) -> str:
 def status(cfg: BusConfig) -> list[dict[str, Any]]:
     with Bus.open(cfg, "status") as bus:
         return live_services(bus)
+
+
+def check(cfg: BusConfig, name: str, timeout_s: float) -> str | None:
+    """None when `name` is healthy: its liveliness token is on the router and its info queryable answers;
+    else the one line saying which is missing. What a container's healthcheck runs (`deixis status --check`).
+
+    Why both: a token says the process holds a session; an answer says its event loop still runs (a hung
+    service keeps its token).
+    """
+    with Bus.open(cfg, "status") as bus:
+        key = alive_key(name, bus.prefix)
+        if not any(r.ok is not None for r in bus.session.liveliness().get(key, timeout=timeout_s)):
+            return f"{name}: no liveliness token on {key}"
+        info = bus.query(info_key(name, bus.prefix), timeout_s=timeout_s)
+        if not info or "error" in info[0]:
+            return f"{name}: live, but its info queryable did not answer within {timeout_s:g} s"
+    return None

@@ -12,7 +12,7 @@ import subprocess
 import pytest
 import zenoh
 
-from deixis_proto import CAMERA, SACCADE, SaccadeCommand, Stamp, encode
+from deixis_proto import CAMERA, SACCADE, SaccadeCommand, Stamp, encode, info_key
 from deixis_runtime import Bus, BusConfig, BusUnreachable, Service
 from deixis_runtime.access import access_control, publishes
 from deixis_runtime.certs import CertsError, Identity, make_certs
@@ -54,8 +54,9 @@ def test_policy_is_deny_by_default_and_only_fields_may_command_the_eyes():
         ["camera", "replay", "robot_sim"]
     assert sorted(puts["replay"]) == sorted(puts["robot_sim"])  # replay stands in for the robot, nothing more
     assert "operator" not in puts
-    queries = [r["id"].split(":")[0] for r in acl["rules"] if r["messages"] == ["query"]]
-    assert queries == ["operator"]
+    queries = {r["id"].split(":")[0]: r["key_exprs"] for r in acl["rules"] if r["messages"] == ["query"]}
+    assert queries.pop("operator") == ["deixis/**"]
+    assert queries and all(keys == [info_key(n)] for n, keys in queries.items()), queries  # healthchecks
     assert publishes("camera") == ("robot_sim/camera/left",)
 
 
@@ -129,6 +130,22 @@ def test_service_runs_secured_and_the_operator_sees_it(certs):
             operator = net.bus("status", "operator")
             rows = wait_for(lambda: operator.query("deixis/info/*"), 5, interval_s=0.1, what="fields' info")
             assert [r["name"] for r in rows] == ["fields"]
+        finally:
+            svc.stop()
+
+
+def test_a_service_s_healthcheck_runs_as_itself_and_sees_only_itself(certs):
+    from deixis_runtime.cli import main
+
+    with loopback(certs_dir=certs) as net:
+        argv = ["status", "--connect", net.endpoint, "--secure", "--certs", certs, "--timeout-s", "2"]
+        assert main([*argv, "--check", "fields", "--identity", "fields"]) == 1  # not started yet
+        svc = _Echo(_Echo.config_cls(bus=net.bus_config), net.bus("fields")).start()
+        try:
+            wait_for(lambda: main([*argv, "--check", "fields", "--identity", "fields"]) == 0, 10, interval_s=0.2,
+                     what="fields healthy, checked as fields")
+            assert main([*argv, "--check", "fields", "--identity", "perception"]) == 1  # not its own: no answer
+            assert main([*argv, "--check", "fields"]) == 0  # the operator may check anyone
         finally:
             svc.stop()
 
