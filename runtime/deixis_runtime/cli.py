@@ -65,7 +65,7 @@ def _cmd_up(args: argparse.Namespace) -> int:
 
 
 def _cmd_status(args: argparse.Namespace) -> int:
-    from .status import format_rows, status
+    from .status import check, format_rows, status
 
     try:
         cfg = BusConfig(
@@ -76,6 +76,13 @@ def _cmd_status(args: argparse.Namespace) -> int:
         sys.stderr.write(f"deixis status: --connect: {e}\n")
         return 2
     try:
+        if args.check:
+            problem = check(cfg, args.check, args.timeout_s)
+            if problem:
+                sys.stderr.write(f"deixis status: {problem}\n")
+                return 1
+            print(f"{args.check}: healthy")
+            return 0
         rows = status(cfg)
     except (BusUnreachable, ConfigError, CertsError) as e:
         sys.stderr.write(f"deixis status: {e}\n")
@@ -222,6 +229,9 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     s.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
     s.add_argument("--certs", default="certs", help="folder of `deixis certs`")
     s.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
+    s.add_argument("--check", metavar="NAME", default=None,
+                   help="exit 0 if service NAME is live and answers its info query, else 1 with the reason "
+                        "(3: no router); a container's healthcheck, as NAME's own identity")
     s.set_defaults(func=_cmd_status)
 
     pa = sub.add_parser("params", help="read a running service's parameters, or set its live ones")
