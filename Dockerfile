@@ -11,7 +11,10 @@
 # load left out (pip's caches, torch's C++ headers, tests and test binaries, packages' tests, torch's and
 # Rerun's symbol tables, Rerun's native viewer binary). Whatever build/docker-local/ held (wheels, a CA bundle)
 # stays in the build stage.
-ARG BASE_IMAGE=python:3.11-slim-bookworm
+# The public base by digest, so that a rebuild of the tag upstream does not change this image (refresh:
+# `docker buildx imagetools inspect python:3.11-slim-bookworm`). Where Docker Hub cannot be reached,
+# scripts/docker-build.sh passes the name without the digest: scripts/docker-base.sh's local stand-in.
+ARG BASE_IMAGE=python:3.11-slim-bookworm@sha256:a83ba18aef0f865b1a4a611c2cf460fe446f2795673bbb9fe43be570439e3b39
 
 # The dependency list alone, read from pyproject.toml: the next stage copies this file; with BuildKit an
 # unchanged list (the usual case: the code or an entry point changed) keeps the install layer cached.
@@ -30,8 +33,9 @@ RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-ins
  && rm -rf /var/lib/apt/lists/* && python3 -m venv /opt/venv
 # Optional local inputs, all in build/docker-local/ (scripts/docker-build.sh stages them): *.whl (used before
 # any index), ca.crt (trusted by pip, for a TLS-inspecting proxy) and requirements.txt (the dependency list). The
-# glob lets the build go on when the folder is absent: scripts/docker-deps.sh is the one source that always is.
-COPY scripts/docker-deps.sh build/docker-local* /local/
+# glob lets the build go on when the folder is absent: scripts/docker-deps.sh and requirements.lock (every
+# version, as scripts/setup.sh installs them) are the sources that always are.
+COPY scripts/docker-deps.sh requirements.lock build/docker-local* /local/
 # Dependencies before the code, so that changing the code reuses these layers. First from the staged list, a
 # layer the classic builder caches on that file's content alone; then from the list read from pyproject.toml
 # (the install for a plain `docker build`; a no-op after the staged one).

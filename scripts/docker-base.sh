@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Make the Dockerfile's base image available to the local engine.
 #
-# Why: the Dockerfile names a public base (python:3.11-slim-bookworm) so that users anywhere build the same
+# Why: the Dockerfile names a public base (python:3.11-slim-bookworm, by digest) so that users anywhere build the same
 # image. Where Docker Hub cannot be reached (a sandbox, an offline CI runner) but a Debian mirror can, this
 # builds a stand-in from Debian bookworm with debootstrap and tags it with the public name: the engine then uses
 # the local image and never pulls, so there is still one Dockerfile. The stand-in has what the Dockerfile needs
@@ -27,7 +27,15 @@ if timeout 120 docker pull -q "$base" >/dev/null 2>&1; then
   echo "docker-base: pulled $base"
   exit 0
 fi
-echo "docker-base: cannot pull $base; building a stand-in from Debian bookworm"
+# a local image cannot carry the public digest: the stand-in takes the name alone (docker-build.sh passes it)
+standin=${base%@*}
+if [ "$(docker image inspect -f '{{index .Config.Labels "deixis.stand-in"}}' "$standin" 2>/dev/null)" = 1 ] \
+   || { docker image inspect "$standin" >/dev/null 2>&1 && [ "$standin" != "$base" ]; }; then
+  echo "docker-base: cannot pull $base; using the local $standin"
+  exit 0
+fi
+echo "docker-base: cannot pull $base; building a stand-in from Debian bookworm as $standin"
+base=$standin
 
 mirror_from_apt() {
   # the first Debian (not security) URI of this machine's apt sources, deb822 or one-line form
@@ -60,6 +68,6 @@ rm -rf "$root"/var/cache/apt/archives/*.deb "$root"/var/lib/apt/lists/* "$root"/
 find "$root/usr/share/locale" -mindepth 1 -maxdepth 1 ! -name 'locale.alias' -exec rm -rf {} + 2>/dev/null || true
 tar -C "$root" -c . | docker import \
   -c 'ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' \
-  -c 'ENV LANG=C.UTF-8' -c 'CMD ["python3"]' \
+  -c 'ENV LANG=C.UTF-8' -c 'CMD ["python3"]' -c 'LABEL deixis.stand-in=1' \
   -m "deixis stand-in for $base (debootstrap bookworm)" - "$base" >/dev/null
 echo "docker-base: built $base in $(( $(date +%s) - start )) s ($(docker image inspect -f '{{.Size}}' "$base" | awk '{printf "%.0f MB", $1/1e6}'))"

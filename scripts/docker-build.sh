@@ -22,6 +22,11 @@ cd "$(dirname "$0")/.."
 image=${DEIXIS_IMAGE:-deixis:latest}
 stage=build/docker-local
 scripts/docker-base.sh
+base=$(sed -n 's/^ARG BASE_IMAGE=//p' Dockerfile | head -1)
+base_arg=()
+if ! docker image inspect "$base" >/dev/null 2>&1; then
+  base_arg=(--build-arg "BASE_IMAGE=${base%@*}")  # the public digest cannot be pulled here: the local stand-in
+fi
 
 rm -rf "$stage"
 mkdir -p "$stage"
@@ -66,7 +71,7 @@ fi
 start=$(date +%s)
 # the legacy builder's deprecation notice (a CLI without buildx) is noise here; the build's status is docker's
 set +e
-docker build -t "$image" "$@" . 2>&1 | grep --line-buffered -v -e '^DEPRECATED' -e 'legacy builder' \
+docker build -t "$image" ${base_arg[@]+"${base_arg[@]}"} "$@" . 2>&1 | grep --line-buffered -v -e '^DEPRECATED' -e 'legacy builder' \
   -e 'buildx component' -e 'Install the buildx' -e 'docs.docker.com/go/buildx'
 status=${PIPESTATUS[0]}
 set -e

@@ -9,19 +9,22 @@
 # wheels and CA bundle, if any).
 #
 #   docker-deps.sh REQUIREMENTS_FILE          (TORCH_INDEX: where torch comes from when no wheel is staged)
+#
+# Every version is requirements.lock's (/local/requirements.lock), as for scripts/setup.sh.
 set -euo pipefail
 req=$1
+lock=/local/requirements.lock
 if [ -f /local/ca.crt ]; then export PIP_CERT=/local/ca.crt; fi
 torch=$(grep '^torch' "$req" || true)
 if [ -n "$torch" ]; then
   # the CPU build: a staged wheel, else the PyTorch CPU index (PyPI's default wheel carries CUDA)
   if ls /local/torch-*.whl >/dev/null 2>&1; then
-    pip install -q --find-links /local "$torch"
+    pip install -q --find-links /local -c "$lock" "$torch"
   else
-    pip install -q --index-url "${TORCH_INDEX:?}" "$torch"
+    pip install -q --index-url "${TORCH_INDEX:?}" -c "$lock" "$torch"
   fi
 fi
-pip install -q --find-links /local -r "$req"
+pip install -q --find-links /local -c "$lock" -r "$req"
 
 site=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
 if [ -x "$site/rerun_cli/rerun" ]; then

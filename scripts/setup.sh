@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up everything deixis needs on a fresh Debian 12 machine: system packages (Mesa EGL for MuJoCo's
 # offscreen rendering, Chromium for the viewer's browser test, docker-compose to validate compose.yaml) and
-# a virtual environment in .venv with the project installed. Idempotent: a second run installs nothing.
+# a virtual environment in .venv with the project installed at the versions of requirements.lock. Idempotent: a second run installs nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,10 +21,11 @@ fi
 
 PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
+# every version from requirements.lock (scripts/lock.sh refreshes it), so that each install of a commit is the same
 if ! .venv/bin/python -c "import deixis_runtime, torch, mujoco, zenoh, rerun, cv2" 2>/dev/null \
-   || [ pyproject.toml -nt .venv/.deixis-installed ]; then
+   || [ pyproject.toml -nt .venv/.deixis-installed ] || [ requirements.lock -nt .venv/.deixis-installed ]; then
   .venv/bin/pip install -q --upgrade pip
-  .venv/bin/pip install -q -e '.[test]'
+  .venv/bin/pip install -q -c requirements.lock -e '.[test]'
   touch .venv/.deixis-installed
 fi
 .venv/bin/rerun analytics disable >/dev/null 2>&1 || true
