@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Sequence, Sized
 from typing import Annotated, ClassVar, Protocol
 
 import msgspec
@@ -130,6 +130,12 @@ def finite_all(name: str, values: Sequence[float]) -> None:
 def length(name: str, values: Sequence[object], n: int) -> None:
     if len(values) != n:
         raise ValueError(f"{name} must have {n} values, got {len(values)}")
+
+
+def at_most(name: str, values: Sized, n: int) -> None:
+    """A list or map built in Python (the decoder checks the wire's itself) holds at most `n` entries."""
+    if len(values) > n:
+        raise ValueError(f"{name} must have at most {n} entries, got {len(values)}")
 
 
 def in_range(name: str, value: float, lo: float, hi: float) -> None:

@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 import msgspec
 from msgspec import Meta
 
-from .base import Angle, Count, Finite, Message, NonNegative, Stamp, finite, finite_all, in_range, length
+from .base import Angle, Count, Finite, Message, NonNegative, Stamp, at_most, finite, finite_all, in_range, length
 
 # The feature layout the two feature messages carry (reference/gesture-frontend.md §2): the fovea's 7 x 7
 # receptive fields, row-major from the top left; per field 4 edge orientations (0, 45, 90, 135 degrees, y up)
@@ -34,6 +34,20 @@ Point = tuple[Finite, Finite]
 # Where the head's straight-ahead line of sight falls in an image (pixels, x right, y down), bounded so that any
 # consumer can do arithmetic with it; an image point far outside the image is meaningless anyway.
 AheadPx = tuple[Annotated[float, Meta(ge=-1e5, le=1e5)], Annotated[float, Meta(ge=-1e5, le=1e5)]]
+
+# Bounded sizes: every list, map and name of the contract has a largest size, which the decoder enforces before
+# it builds anything (an Objects list of 100,000 entries was accepted and cost the viewer 164 MB). Each bound
+# is far past what the pipeline sends and small enough that one message stays a few MB at most.
+# Objects: perception reports `max_blobs` (default 1) per named colour, the shipped scenes one to three; 64
+# objects in the paper's 301-sample field space (Gaussians of 5 samples) already make its input one flat level.
+MAX_OBJECTS = 64
+# FieldActivation: the paper's model has 4 fields of 301 samples and 3 nodes; 32 fields and 32 nodes is 8 times
+# that, and 8192 samples a field is the camera's largest side: at most 32 x 8192 floats, about 2.4 MB.
+MAX_ELEMENTS = 32
+MAX_SAMPLES = 8192
+# Names (objects, scenarios, cameras, services, field and node names): a word or two, never a payload.
+MAX_NAME = 128
+Name = Annotated[str, Meta(max_length=MAX_NAME)]
 
 
 
@@ -59,7 +73,7 @@ class CameraFrame(Message):
     height: Side
     encoding: Encoding
     data: memoryview
-    camera: str = "left"
+    camera: Name = "left"
     ahead_px: AheadPx | None = None
 
     def check(self) -> None:
@@ -97,14 +111,14 @@ class SceneTruth(Message):
     """Ground truth of the simulated scene, for evaluation only (no model stage may read it)."""
 
     stamp: Stamp
-    scenario: str
+    scenario: Name
     ball_angle_rad: Finite
     ball_px: Point
     pointed_angle_rad: Finite | None
     phase: Phase
     fingertip_px: Point | None = None
     gaze_to_ball_deg: Finite | None = None
-    pointed_object: str | None = None
+    pointed_object: Name | None = None
     gaze_to_pointed_deg: Finite | None = None
 
     def check(self) -> None:
@@ -127,7 +141,7 @@ class DetectedObject(msgspec.Struct, frozen=True):
     fixed-radius semicircle, and the fields can tell a foveated object (whose angle is noise) from one to look at.
     """
 
-    name: str
+    name: Name
     angle_rad: Angle
     px: Point
     area_px: NonNegative
@@ -139,9 +153,10 @@ class Objects(Message):
     """Objects seen in one frame; an empty list is the explicit "nothing seen"."""
 
     stamp: Stamp
-    objects: list[DetectedObject] = msgspec.field(default_factory=list)
+    objects: Annotated[list[DetectedObject], Meta(max_length=MAX_OBJECTS)] = msgspec.field(default_factory=list)
 
     def check(self) -> None:
+        at_most("objects", self.objects, MAX_OBJECTS)
         for i, o in enumerate(self.objects):
             in_range(f"objects[{i}].angle_rad", o.angle_rad, -math.pi, math.pi)
             finite_all(f"objects[{i}].px", o.px)
@@ -209,15 +224,17 @@ class FieldActivation(Message):
     step: Count
     x_min_rad: Finite
     x_max_rad: Finite
-    samples: Annotated[int, Meta(ge=2)]
-    fields: dict[str, list[Finite]]
-    nodes: dict[str, Finite] = msgspec.field(default_factory=dict)
+    samples: Annotated[int, Meta(ge=2, le=MAX_SAMPLES)]
+    fields: Annotated[dict[Name, Annotated[list[Finite], Meta(max_length=MAX_SAMPLES)]], Meta(max_length=MAX_ELEMENTS)]
+    nodes: Annotated[dict[Name, Finite], Meta(max_length=MAX_ELEMENTS)] = msgspec.field(default_factory=dict)
 
     def check(self) -> None:
         finite("x_min_rad", self.x_min_rad)
         finite("x_max_rad", self.x_max_rad)
-        if self.samples < 2:
-            raise ValueError("samples must be >= 2")
+        if not 2 <= self.samples <= MAX_SAMPLES:
+            raise ValueError(f"samples must lie in [2, {MAX_SAMPLES}], got {self.samples}")
+        at_most("fields", self.fields, MAX_ELEMENTS)
+        at_most("nodes", self.nodes, MAX_ELEMENTS)
         for name, values in self.fields.items():
             length(f"fields[{name!r}]", values, self.samples)
             finite_all(f"fields[{name!r}]", values)
@@ -249,5 +266,5 @@ class StepAck(Message):
     """Lock-step: a stage says it has finished with frame `stamp` (the fields service: up to `model_step`)."""
 
     stamp: Stamp
-    service: str
+    service: Name
     model_step: Count = 0

@@ -9,26 +9,32 @@ An empty request (an empty map, or no payload) reads the parameters like a `Para
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 import msgspec
+from msgspec import Meta
 
 from .base import Message
+from .messages import Name
 
-Value = bool | int | float | str
+# Bounded sizes, as every list of the contract (messages.py): the fields model, the service with most
+# parameters, has about 50; a reply's `error` is a sentence or a few.
+MAX_PARAMS = 1024
+MAX_TEXT = 8192
+Value = bool | int | float | Annotated[str, Meta(max_length=MAX_TEXT)]
 
 
 class ParamsRequest(Message, kw_only=True):
     """Read a service's parameters and, with `set`, change some of them at once (all or none)."""
 
-    set: dict[str, Value] = msgspec.field(default_factory=dict)
+    set: Annotated[dict[Name, Value], Meta(max_length=MAX_PARAMS)] = msgspec.field(default_factory=dict)
 
 
 class ParamsReply(Message, kw_only=True):
     """A service's parameters after the request; `error` says why a set was refused (then `changed` is empty)."""
 
-    service: str
-    params: dict[str, Any] = msgspec.field(default_factory=dict)
-    live: list[str] = msgspec.field(default_factory=list)
-    changed: dict[str, Value] = msgspec.field(default_factory=dict)
-    error: str | None = None
+    service: Name
+    params: Annotated[dict[Name, Any], Meta(max_length=MAX_PARAMS)] = msgspec.field(default_factory=dict)
+    live: Annotated[list[Name], Meta(max_length=MAX_PARAMS)] = msgspec.field(default_factory=list)
+    changed: Annotated[dict[Name, Value], Meta(max_length=MAX_PARAMS)] = msgspec.field(default_factory=dict)
+    error: Annotated[str, Meta(max_length=MAX_TEXT)] | None = None

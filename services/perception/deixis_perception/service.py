@@ -15,6 +15,7 @@ import msgspec
 import numpy as np
 
 from deixis_proto import OBJECTS, CameraFrame, Objects
+from deixis_proto.messages import MAX_OBJECTS
 from deixis_runtime import ServiceConfig
 from deixis_runtime.frame_service import FrameService
 
@@ -46,6 +47,9 @@ class PerceptionConfig(ServiceConfig):
         if bad or not self.encodings:
             raise ValueError(f"encodings must be some of rgb8, bgr8 (colour is needed), got {self.encodings}")
         self.params  # noqa: B018  (the detector's own checks, at load time)
+        if len(self.objects) * self.max_blobs > MAX_OBJECTS:  # what it could report must fit the contract
+            raise ValueError(f"objects x max_blobs = {len(self.objects)} x {self.max_blobs} may exceed the "
+                             f"{MAX_OBJECTS} objects an Objects message holds")
 
     @property
     def params(self) -> PerceptionParams:

@@ -112,7 +112,10 @@ def angle_column(angle_rad: float | None, x_min: float, x_max: float, samples: i
     """The sample column of an image angle in a field over [x_min, x_max]; None outside it."""
     if angle_rad is None or not math.isfinite(angle_rad) or x_max <= x_min:
         return None
-    col = round((angle_rad - x_min) / (x_max - x_min) * (samples - 1))
+    pos = (angle_rad - x_min) / (x_max - x_min) * (samples - 1)
+    if not math.isfinite(pos):  # a finite angle far outside the field overflows here (1e308 did)
+        return None
+    col = round(pos)
     return col if 0 <= col < samples else None
 
 

@@ -30,6 +30,7 @@ from deixis_proto import (
     POINTING,
     SACCADE,
     TRUTH,
+    CameraFrame,
     EdgeFeatures,
     EyeState,
     FieldActivation,
@@ -46,6 +47,7 @@ from deixis_runtime import Service
 
 from .axes import jpeg, port_free
 from .camera_panel import CameraPanel
+from .guard import Guard
 from .layout import grpc_url, web_url
 from .panels import Panels
 from .scene import (
@@ -106,13 +108,15 @@ class ViewerService(CameraPanel, Service):
         self.size = (320, 240)
         self.ahead: tuple[float, float] | None = None  # the newest frame's ahead_px: where the fovea is cut
         self.throttle = Throttle()
+        self.guard = Guard()  # times and angles Rerun cannot take: dropped, counted (guard.py)
+        self.errors = 0  # messages whose drawing raised anyway: counted, logged rate-limited, the viewer goes on
         self.logged = 0
         self.activation_trial = -1
         self.marks: dict[tuple[int, int, int], float | None] = {OBJECT_RGB: None, EDGE_RGB: None, FLOW_RGB: None}
         self.scenarios: dict[str, int] = {}
         self.scenario: int | None = None
         self.handlers: dict[type[Message], Callable[[Any], None]] = {
-            EdgeFeatures: self._edges, FlowFeatures: self._flow, Objects: self._objects,
+            CameraFrame: self._camera, EdgeFeatures: self._edges, FlowFeatures: self._flow, Objects: self._objects,
             PointingEstimate: self._pointing, FieldActivation: self._activation, SaccadeCommand: self._saccade,
             EyeState: self._gaze, SceneTruth: self._truth,
         }
@@ -134,7 +138,7 @@ class ViewerService(CameraPanel, Service):
         while not self.stopping.is_set():
             frame = self.frames.get(timeout_s=0.02)
             if frame is not None:
-                self._camera(frame)
+                self._dispatch(frame)
             for _ in range(200):
                 try:
                     msg = self.inbox.get_nowait()
@@ -144,7 +148,7 @@ class ViewerService(CameraPanel, Service):
 
     def info(self) -> dict[str, Any]:
         out = super().info()
-        out.update(url=self.url, web_url=self.web_url, logged=self.logged)
+        out.update(url=self.url, web_url=self.web_url, logged=self.logged, errors=self.errors, **self.guard.info())
         return out
 
     def _time(self, msg: Stamped, step: int | None = None) -> None:
@@ -167,8 +171,19 @@ class ViewerService(CameraPanel, Service):
         stamp = msg.stamp
         return self.throttle.due(what, stamp.trial, stamp.sim_time_s, rate_hz)
 
-    def _dispatch(self, msg: Message) -> None:
-        self.handlers[type(msg)](msg)
+    def _dispatch(self, msg: Message | CameraFrame) -> None:
+        """Draw one message, unless the guard drops it; a drawing that raises is counted and logged
+        rate-limited, never the end of the viewer."""
+        if not self.guard.admit(msg):
+            self.bus.rejections.warning(f"viewer:range:{type(msg).__name__}",
+                                        f"{type(msg).__name__} not shown: out of range ({self.guard.info()})")
+            return
+        try:
+            self.handlers[type(msg)](msg)
+        except Exception as e:
+            self.errors += 1
+            self.bus.rejections.exception(f"viewer:{type(msg).__name__}", f"{type(msg).__name__} not shown: drawing "
+                                          f"it failed ({self.errors} so far)", e)
 
     def _activation(self, m: FieldActivation) -> None:
         self._time(m, m.step)
@@ -181,7 +196,8 @@ class ViewerService(CameraPanel, Service):
         marks = {c: [col] for c, col in cols.items() if col is not None}
         now = self._due("now", m, self.config.now_rate_hz)
         redraw = self._due("spacetime", m, self.config.spacetime_rate_hz)
-        for name, values in m.fields.items():
+        for name, raw in m.fields.items():
+            values = self.guard.activations(raw)
             hist = self.histories.setdefault(name, History(self.config.history_rows))
             hist.add(values, trial_start=new_trial, marks=marks)
             if now:
