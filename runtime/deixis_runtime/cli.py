@@ -34,7 +34,8 @@ def _cmd_router(args: argparse.Namespace) -> int:
 
 
 def _cmd_up(args: argparse.Namespace) -> int:
-    from .launch_options import resolve
+    from .config_check import check_in_child
+    from .launch_options import check_endpoint, resolve
     from .supervisor import port_taken, up
 
     setup_logging(args.log_level, "up")
@@ -48,6 +49,17 @@ def _cmd_up(args: argparse.Namespace) -> int:
     if unknown:
         sys.stderr.write(f"deixis up: unknown service(s) {', '.join(unknown)}; known: {', '.join(known)}\n")
         return 2
+    try:
+        check_endpoint(args.listen, "--listen")
+    except ConfigError as e:
+        sys.stderr.write(f"deixis up: {e}\n")
+        return 2
+    if args.config:  # every service's table against its settings, before a router or a service starts
+        problem = check_in_child(args.config, services,
+                                 ["--bus.connect", args.listen, *(["--bus.secure", "true"] if args.secure else [])])
+        if problem:
+            sys.stderr.write(f"deixis up: {problem}\n")
+            return 2
     try:
         opts = resolve(args.listen, args.secure, args.certs, args.config, services, known, not args.no_router)
     except ConfigError as e:

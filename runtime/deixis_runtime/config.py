@@ -4,7 +4,8 @@ Precedence, lowest first: the dataclass defaults, `--config FILE` (top-level key
 service, plus a `[bus]` table, so one deixis.toml can serve every service), environment variables
 (`DEIXIS_<SERVICE>_<FIELD>`; bus fields also `DEIXIS_BUS_<FIELD>`, shared by all), then CLI flags
 (`--rate-hz 30`, `--bus.connect tcp/host:7447`). A bad value fails with one line naming where it came from, the
-key and the problem.
+key and the problem; so does a key the service does not have, or a table of the file that names no service (a
+typo must stop the start, not run the defaults unseen).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import typing
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from .config_file import ConfigError, read_settings
+from .config_file import ConfigError, did_you_mean, read_file, read_settings
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -248,13 +249,18 @@ def load_config(cls: type[C], argv: list[str] | None, service: str, env: dict[st
     known = {name: tp for name, tp, _ in flat_fields(cls)}
     config_file = args.pop("config", None) or env.get(f"DEIXIS_{service.upper()}_CONFIG")
     if config_file:
+        from . import registry  # entry points only: cheap, and every service's table name is known
+
         tables = frozenset(f.name for f in dataclasses.fields(cls) if _is_dataclass_type(_hints(cls)[f.name]))
-        for k, v in flatten(read_settings(config_file, service, tables)).items():
+        settings = read_settings(config_file, service, tables, registry.service_names(include_optional=True))
+        raw = read_file(config_file)
+        for k, v in flatten(settings).items():
             if k not in known:
                 raise ConfigError(
-                    f"config file {config_file}: unknown key {k!r} (known: {', '.join(sorted(known))})"
+                    f"config file {config_file}: unknown key {k!r}{_where(raw, service, k)}"
+                    f"{did_you_mean(k, known)} (known to {service}: {', '.join(sorted(known))})"
                 )
-            values[k] = coerce(v, known[k], f"config file {config_file}: {k}")
+            values[k] = coerce(v, known[k], f"config file {config_file}: {k}{_where(raw, service, k)}")
             sources[k] = f"config file {config_file}"
     for name, tp in known.items():
         envs = [f"DEIXIS_{service.upper()}_{name.replace('.', '_').upper()}"]
@@ -268,6 +274,17 @@ def load_config(cls: type[C], argv: list[str] | None, service: str, env: dict[st
         values[name] = coerce(raw, known[name], f"--{name.replace('_', '-')}")
         sources[name] = f"--{name.replace('_', '-')}"
     return build(cls, values, sources)
+
+
+def _where(data: dict[str, Any], service: str, key: str) -> str:
+    """' in [table]' for a dotted key of `service`'s settings: which table of the file `data` it was written in."""
+    head, _, rest = key.partition(".")
+    own = data.get(service)
+    if isinstance(own, dict) and (key in own or (rest and isinstance(own.get(head), dict) and rest in own[head])):
+        return f" in [{service}.{head}]" if rest else f" in [{service}]"
+    if rest and isinstance(data.get(head), dict):
+        return f" in [{head}]"
+    return " at the top level"
 
 
 def replace(cfg: C, **overrides: Any) -> C:

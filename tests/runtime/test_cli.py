@@ -9,6 +9,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from deixis_runtime import Bus, BusConfig
 from deixis_runtime.status import live_services
 from deixis_runtime.testing import free_port, wait_for
@@ -99,12 +101,12 @@ def test_malformed_endpoints_are_one_line_errors():
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "tcp/127.0.0.1:7447" in r.stderr
 
 
-def test_up_stops_a_service_that_fails_on_its_config_instead_of_restarting_it(tmp_path):
-    """The shared file's [bus] reaches every service; a bad key in perception's own table stops perception only."""
-    f = tmp_path / "deixis.toml"
-    f.write_text('[bus]\nlease_ms = 2000\n[viewer]\ngrpc_port = 9876\n[perception]\nno_such_key = 1\n')
+def test_up_stops_a_service_that_fails_on_its_config_instead_of_restarting_it():
+    """A bad setting only the service itself sees (its environment; a file is checked before anything starts)
+    stops that service, and it is not restarted: it would fail the same way."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    up = subprocess.Popen([*DEIXIS, "up", "--services", "perception", "--listen", endpoint, "--config", str(f)],
+    env = {**os.environ, "DEIXIS_PERCEPTION_MIN_AREA_PX": "banana"}
+    up = subprocess.Popen([*DEIXIS, "up", "--services", "perception", "--listen", endpoint], env=env,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         assert up.wait(60) == 2
@@ -112,7 +114,39 @@ def test_up_stops_a_service_that_fails_on_its_config_instead_of_restarting_it(tm
         if up.poll() is None:
             os.killpg(up.pid, signal.SIGKILL)
     out = up.stdout.read()
-    assert "unknown key 'no_such_key'" in out and "not restarting it" in out and "restart 1" not in out
+    assert "DEIXIS_PERCEPTION_MIN_AREA_PX" in out and "not restarting it" in out and "restart 1" not in out
+
+
+@pytest.mark.parametrize(("text", "line"), [
+    ('[bus]\nlease_ms = 2000\n[robot_sm]\nscenario = "two_objects"\n',
+     "unknown table [robot_sm]; did you mean [robot_sim]? (known: [bus], [camera], [features]"),
+    ('[viewer]\ngrpc_port = 9876\n[perception]\nno_such_key = 1\n',
+     "unknown key 'no_such_key' in [perception] (known to perception: bus.certs_dir"),
+    ('[bus]\nleese_ms = 1\n', "unknown key 'bus.leese_ms' in [bus]; did you mean 'bus.lease_ms'?"),
+    ('[fields.bus]\nlease_ms = "x"\n', "bus.lease_ms in [fields.bus]: not an integer: 'x'"),
+    ('[camera]\nno_such_key = 1\n', "unknown key 'no_such_key' in [camera]"),  # a table of a service not started
+])
+def test_up_refuses_an_unknown_table_or_key_in_its_config_before_anything_starts(tmp_path, text, line):
+    """Every service's table is checked against its settings up front: one line, exit 2, and no router, no
+    service, not even the certificates of --secure were made (they are the first thing a start writes)."""
+    f = tmp_path / "deixis.toml"
+    f.write_text(text)
+    certs = tmp_path / "certs"
+    r = run("up", "--services", "perception,features", "--listen", f"tcp/127.0.0.1:{free_port()}",
+            "--config", str(f), "--secure", "--certs", str(certs), timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.splitlines() == [r.stderr.strip()] and r.stderr.startswith(f"deixis up: config file {f}: ")
+    assert line in r.stderr and "Traceback" not in r.stderr
+    assert r.stdout == "" and not certs.exists()
+
+
+def test_a_service_refuses_an_unknown_table_of_its_config_file(tmp_path):
+    f = tmp_path / "deixis.toml"
+    f.write_text('[perceptoin]\nobjects = "red"\n')
+    r = run("service", "perception", "--config", str(f))
+    assert r.returncode == 2 and r.stderr.strip() == (
+        f"deixis perception: bad config: config file {f}: unknown table [perceptoin]; did you mean [perception]? "
+        "(known: [bus], [camera], [features], [fields], [gesture_nets], [perception], [robot_sim], [viewer])")
 
 
 def test_up_secure_makes_certs_and_runs_every_service_over_tls(tmp_path):

@@ -33,7 +33,7 @@ def test_defaults():
 
 def test_precedence_file_env_cli(tmp_path):
     f = tmp_path / "deixis.toml"
-    f.write_text('[bus]\nprefix = "lab"\n[demo]\nrate_hz = 10\nnames = ["ball", "cup"]\n[other]\nrate_hz = 99\n')
+    f.write_text('[bus]\nprefix = "lab"\n[demo]\nrate_hz = 10\nnames = ["ball", "cup"]\n[robot_sim]\nrate_hz = 99\n')
     cfg = load(["--config", str(f)])
     assert (cfg.rate_hz, cfg.names, cfg.bus.prefix) == (10.0, ("ball", "cup"), "lab")
     cfg = load(["--config", str(f)], env={"DEIXIS_DEMO_RATE_HZ": "20", "DEIXIS_BUS_MODE": "peer"})
@@ -99,4 +99,16 @@ def test_a_shared_file_gives_each_service_its_own_table_and_the_bus(tmp_path):
     assert (cfg.rate_hz, cfg.bus.prefix) == (30.0, "lab")
     f.write_text('[demo]\nrate_hzz = 7\n')  # its own table is still checked key by key
     with pytest.raises(ConfigError, match="unknown key 'rate_hzz'"):
+        load(["--config", str(f)])
+
+
+def test_a_table_that_names_no_service_is_an_error_not_ignored(tmp_path):
+    """A misspelled table once ran the defaults without a word; now it is one line naming it and the known ones."""
+    f = tmp_path / "deixis.toml"
+    f.write_text('[dmeo]\nrate_hz = 7\n')
+    with pytest.raises(ConfigError, match=r"deixis.toml: unknown table \[dmeo\]; did you mean \[demo\]\? "
+                                          r"\(known: \[bus\], \[camera\], .*\[demo\], "):
+        load(["--config", str(f)])
+    f.write_text('[demo]\nrate_hz = 7\n[demo.bus]\nleese_ms = 1\n')
+    with pytest.raises(ConfigError, match=r"unknown key 'bus.leese_ms' in \[demo.bus\]; did you mean 'bus.lease_ms'"):
         load(["--config", str(f)])
