@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .certs import CertsError, Identity, make_certs
+from .certs import CertsError, Identity, ca_key, make_certs
 from .config import BusConfig, ConfigError
 from .config_file import read_settings
 
@@ -57,7 +57,8 @@ def resolve(
     if missing:
         # Make them only where this machine holds the CA's key (or there is no CA yet): a machine that joins
         # another's router must use that CA's certificates, never a CA of its own.
-        if with_router and (not (Path(certs_dir) / "ca.pem").is_file() or (Path(certs_dir) / "ca.key").is_file()):
+        if with_router and (not (Path(certs_dir) / "ca.pem").is_file() or ca_key(certs_dir).is_file()
+                             or (Path(certs_dir) / "ca.key").is_file()):
             try:
                 make_certs(certs_dir, identities)
             except CertsError as e:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import zenoh
 
-from .certs import ROUTER, Identity
+from .certs import ROUTER, Identity, tls_problem
 from .config import BusConfig
 
 log = logging.getLogger("deixis.session")
@@ -71,14 +71,30 @@ def open_session(cfg: BusConfig, identity: str = "deixis") -> zenoh.Session:
             return zenoh.open(zcfg)
         except zenoh.ZError as e:
             if time.monotonic() + delay > deadline:
+                where = ', '.join(cfg.endpoints(cfg.connect)) or '(no endpoint)'
+                tls = _tls_reason(cfg, identity) if cfg.secure else None
+                if tls:
+                    raise BusUnreachable(f"cannot join the Zenoh bus at {where} as {cfg.mode}"
+                                         f"{secure_note(cfg, identity)}: {tls}") from None
                 raise BusUnreachable(
-                    f"cannot reach the Zenoh bus at {', '.join(cfg.endpoints(cfg.connect)) or '(no endpoint)'} "
+                    f"cannot reach the Zenoh bus at {where} "
                     f"as {cfg.mode}{secure_note(cfg, identity)} after {cfg.connect_timeout_s:g} s: "
                     f"{_plain(e)}. Is the router running (`deixis router`)?"
                 ) from None
             log.info("bus not reachable yet (%s); retrying in %.1f s", e, delay)
             time.sleep(delay)
             delay = min(delay * 2, 1.0)
+
+
+def _tls_reason(cfg: BusConfig, identity: str) -> str | None:
+    """The first TLS endpoint's certificate problem, if that is why no router was joined (certs.tls_problem)."""
+    for ep in cfg.endpoints(cfg.connect):
+        proto, _, addr = ep.partition("/")
+        host, _, port = addr.split("#", 1)[0].rpartition(":")
+        if proto == "tls" and host and port.isdigit():
+            ident = Identity(Path(cfg.certs_dir), cfg.identity or identity)
+            return tls_problem(host.strip("[]"), int(port), ident)
+    return None
 
 
 def secure_note(cfg: BusConfig, identity: str) -> str:
