@@ -143,11 +143,12 @@ def _cmd_certs(args: argparse.Namespace) -> int:
         print("\n".join(describe(names)))
         return 0
     try:
-        written = make_certs(args.out, names, [h for h in args.router_hosts.split(",") if h], args.force)
-    except CertsError as e:
+        written = make_certs(args.out, names, [h for h in args.router_hosts.split(",") if h], args.force,
+                             owner=args.owner, operator_owner=args.operator_owner)
+    except (CertsError, OSError) as e:
         sys.stderr.write(f"deixis certs: {e}\n")
         return 2
-    kept = "" if written else " (all already there; --force makes new ones)"
+    kept = "" if written else " (all already there, the router's for the same names; --force makes new ones)"
     print(f"{args.out}: CA and certificates for router, operator, {', '.join(names)}{kept}")
     return 0
 
@@ -264,6 +265,11 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     c.add_argument("--identities", default="",
                    help="extra identities beside every registered service and the operator, comma-separated")
     c.add_argument("--force", action="store_true", help="a new CA and new certificates for all")
+    c.add_argument("--owner", metavar="UID:GID", default=None,
+                   help="owner of every identity's key but the operator's (compose: the containers' user)")
+    c.add_argument("--operator-owner", metavar="UID:GID", default=None,
+                   help="owner of the operator's key, so the host's user runs `deixis status --secure` "
+                        "without sudo (default: --owner, else unchanged)")
     c.add_argument("--policy", action="store_true", help="print the access policy the router enforces")
     c.set_defaults(func=_cmd_certs)
 
