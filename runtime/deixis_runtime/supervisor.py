@@ -2,8 +2,9 @@
 
 Each child's output is prefixed with its name; a child that exits on its own is restarted with exponential
 backoff (reset once it has stayed up for a while), from its warm spare when it has one (standby.py), except
-one that exits with CONFIG_ERROR (a bad setting fails the same way every time: it stays stopped, and
-`deixis up` ends with 2 once nothing else is left);
+one that exits with CONFIG_ERROR: a bad setting fails the same way every time, and a fleet without one of its
+services is not the system asked for, so `deixis up` stops everything and ends with 2, the service's own error
+line printed last (where a user looks first);
 SIGINT / SIGTERM stop everything within `stop_timeout_s` (SIGTERM, then SIGKILL for what is left); a
 `deixis up` that dies without a stop (SIGKILL, a crash) takes its children with it (lifeline.py): every child
 is started from the main thread, which the kernel's parent-death signal is tied to.
@@ -20,6 +21,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 from .lifeline import child_env
@@ -51,14 +53,17 @@ class Child:
     given_up: bool = False
     pumps: list[threading.Thread] = field(default_factory=list)
     spare: Spare | None = None  # a warm spare to promote on a crash (services only)
+    tail: deque[str] = field(default_factory=lambda: deque(maxlen=20))  # its last output lines (pump-filled)
 
 
-def _pump(stream, name: str, out) -> None:
+def _pump(stream, name: str, out, tail: deque[str] | None = None) -> None:
     width = 13
     for raw in iter(stream.readline, b""):
         line = raw.decode(errors="replace").rstrip("\n")
         out.write(f"{name:<{width}}| {line}\n")
         out.flush()
+        if tail is not None and line.strip():
+            tail.append(line)
     stream.close()
 
 
@@ -94,18 +99,25 @@ class Supervisor:
         )
         self.stopping = threading.Event()
         self.out = out or sys.stdout
+        self.config_failed: Child | None = None  # the first service that stopped on a configuration error
+        self._spare_pumps: dict[int, threading.Thread] = {}  # by pid
 
-    def _popen(self, name: str, argv: list[str], spare: bool = False) -> subprocess.Popen:
+    def _popen(self, name: str, argv: list[str], spare: bool = False,
+               tail: deque[str] | None = None) -> subprocess.Popen:
         proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, process_group=0,
                                 stdin=subprocess.PIPE if spare else subprocess.DEVNULL, env=child_env())
-        threading.Thread(target=_pump, args=(proc.stdout, name, self.out), daemon=True).start()
+        pump = threading.Thread(target=_pump, args=(proc.stdout, name, self.out, tail), daemon=True)
+        pump.start()
+        self._spare_pumps = {pid: t for pid, t in self._spare_pumps.items() if t.is_alive()}
+        self._spare_pumps[proc.pid] = pump  # the promoted spare's Child takes it over (joined at the stop)
         return proc
 
     def _promote(self, c: Child) -> bool:
         proc = c.spare.promote() if c.spare is not None else None
         if proc is None:
             return False
-        c.proc, c.started_at, c.pumps = proc, time.monotonic(), []
+        pump = self._spare_pumps.pop(proc.pid, None)
+        c.proc, c.started_at, c.pumps = proc, time.monotonic(), [] if pump is None else [pump]
         log.info("promoted the spare of %s (pid %d)", c.name, proc.pid)
         return True
 
@@ -118,7 +130,7 @@ class Supervisor:
             env=child_env(),
         )
         c.started_at = time.monotonic()
-        c.pumps = [threading.Thread(target=_pump, args=(c.proc.stdout, c.name, self.out), daemon=True)]
+        c.pumps = [threading.Thread(target=_pump, args=(c.proc.stdout, c.name, self.out, c.tail), daemon=True)]
         for t in c.pumps:
             t.start()
         log.info("started %s (pid %d)", c.name, c.proc.pid)
@@ -138,7 +150,7 @@ class Supervisor:
             rc = c.proc.poll()
             if rc is None:
                 if c.spare is not None and now - c.started_at > SPARE_DELAY_S and c.spare.ready() is None:
-                    c.spare.maybe_make(lambda argv, n=c.name: self._popen(n, argv, spare=True))
+                    c.spare.maybe_make(lambda argv, ch=c: self._popen(ch.name, argv, spare=True, tail=ch.tail))
                 if now - c.started_at > self.healthy_after_s:
                     c.backoff_s = FIRST_BACKOFF_S
                 continue
@@ -146,6 +158,8 @@ class Supervisor:
             if rc == CONFIG_ERROR:
                 c.given_up = True
                 log.error("%s stopped on a configuration error (exit %d); not restarting it", c.name, rc)
+                if self.config_failed is None and c.name != "router":
+                    self.config_failed = c
                 continue
             c.restarts += 1
             c.next_start = now + c.backoff_s
@@ -161,13 +175,24 @@ class Supervisor:
                     self._spawn(c)
             while not self.stopping.wait(POLL_S):
                 self.poll_once()
-                services = [c for c in self.children if c.name != "router"]
-                if services and all(c.given_up for c in services):
-                    log.error("every service stopped on a configuration error; stopping")
+                if self.config_failed is not None:
+                    log.error("%s stopped on a configuration error; stopping everything", self.config_failed.name)
                     return CONFIG_ERROR
             return 0
         finally:
             self.stop_all()
+            self._say_why()
+
+    def _say_why(self) -> None:
+        """After the stop: the failed service's own error line, last, so it is the line a user sees."""
+        c = self.config_failed
+        if c is None:
+            return
+        for t in c.pumps:  # its output, up to its exit
+            t.join(1.0)
+        line = c.tail[-1] if c.tail else f"exit {CONFIG_ERROR} (its output had no line)"
+        sys.stderr.write(f"deixis up: {c.name} stopped on a configuration error: {line}\n")
+        sys.stderr.flush()
 
     def stop_all(self) -> None:
         """SIGTERM the services, then the router once they are gone (so none of them logs a lost router and

@@ -101,20 +101,24 @@ def test_malformed_endpoints_are_one_line_errors():
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "tcp/127.0.0.1:7447" in r.stderr
 
 
-def test_up_stops_a_service_that_fails_on_its_config_instead_of_restarting_it():
+def test_up_stops_when_a_service_fails_on_its_config_with_that_error_last():
     """A bad setting only the service itself sees (its environment; a file is checked before anything starts)
-    stops that service, and it is not restarted: it would fail the same way."""
+    stops that service, and it is not restarted: it would fail the same way. `deixis up` stops too (the other
+    service, fine, included), exits 2, and the service's own error line is the last thing it prints."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = {**os.environ, "DEIXIS_PERCEPTION_MIN_AREA_PX": "banana"}
-    up = subprocess.Popen([*DEIXIS, "up", "--services", "perception", "--listen", endpoint], env=env,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    up = subprocess.Popen([*DEIXIS, "up", "--services", "perception,features", "--listen", endpoint], env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         assert up.wait(60) == 2
     finally:
         if up.poll() is None:
             os.killpg(up.pid, signal.SIGKILL)
-    out = up.stdout.read()
-    assert "DEIXIS_PERCEPTION_MIN_AREA_PX" in out and "not restarting it" in out and "restart 1" not in out
+    out, err = up.stdout.read(), up.stderr.read()
+    assert "DEIXIS_PERCEPTION_MIN_AREA_PX" in out and "not restarting it" in err and "restart 1" not in out + err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("deixis up: perception stopped on a configuration error: deixis perception: bad config:")
+    assert "DEIXIS_PERCEPTION_MIN_AREA_PX" in last
 
 
 @pytest.mark.parametrize(("text", "line"), [
