@@ -207,7 +207,7 @@ def _owner(spec: str | None) -> tuple[int, int] | None:
 
 
 def make_certs(
-    out: Path | str, identities: Iterable[str], router_hosts: Iterable[str] = DEFAULT_ROUTER_HOSTS,
+    out: Path | str, identities: Iterable[str], router_hosts: Iterable[str] | None = None,
     force: bool = False, owner: str | None = None, operator_owner: str | None = None,
 ) -> list[Path]:
     """A CA (kept if already there) and a certificate per identity plus the router, the operator and replay.
@@ -215,6 +215,7 @@ def make_certs(
     `router_hosts` are the names and IP addresses clients dial to reach the router (its subjectAltName): a
     router certificate that does not carry exactly these is made anew (a second host's address added to an
     existing folder, say), since a client refuses a router whose certificate does not name what it dialled.
+    None keeps the router's certificate as it is (DEFAULT_ROUTER_HOSTS for a new one).
     Other leaves are kept unless `force`. `owner` ('UID:GID') gets every identity's key but the operator's, which
     `operator_owner` gets (the containers' user and the host's operator, for compose); returns the certificates
     written.
@@ -228,21 +229,21 @@ def make_certs(
         force = True  # a new CA invalidates every leaf
     written = []
     names = dict.fromkeys([ROUTER, OPERATOR, REPLAY, *identities])
-    hosts = tuple(router_hosts)
+    hosts = tuple(router_hosts) if router_hosts is not None else None
     owners = {None: _owner(owner), OPERATOR: _owner(operator_owner) or _owner(owner)}
     for name in names:
         if not name or "/" in name or name in (CA_NAME, CA_KEY_DIR):
             raise CertsError(f"bad identity name {name!r}")
         ident = Identity(folder, name)
         renew = force or not ident.cert.is_file() or not ident.key.is_file()
-        if not renew and name == ROUTER:
+        if not renew and name == ROUTER and hosts is not None:
             have = router_names(ident.cert)
             if have != _normal(hosts):
                 log.warning("router certificate names %s, not %s: making it anew",
                             ", ".join(sorted(have or ())) or "(unreadable)", ", ".join(sorted(_normal(hosts))))
                 renew = True
         if renew:
-            _make_leaf(folder, name, hosts if name == ROUTER else (name,))
+            _make_leaf(folder, name, (hosts or DEFAULT_ROUTER_HOSTS) if name == ROUTER else (name,))
             written.append(ident.cert)
         ident.cert.chmod(0o644)
         ident.key.chmod(0o600)

@@ -143,7 +143,8 @@ def _cmd_certs(args: argparse.Namespace) -> int:
         print("\n".join(describe(names)))
         return 0
     try:
-        written = make_certs(args.out, names, [h for h in args.router_hosts.split(",") if h], args.force,
+        hosts = None if args.router_hosts is None else [h for h in args.router_hosts.split(",") if h]
+        written = make_certs(args.out, names, hosts, args.force,
                              owner=args.owner, operator_owner=args.operator_owner)
     except (CertsError, OSError) as e:
         sys.stderr.write(f"deixis certs: {e}\n")
@@ -260,8 +261,10 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
 
     c = sub.add_parser("certs", help="make a CA and a certificate per service identity and the operator")
     c.add_argument("--out", default="certs", help="folder to write (kept out of git)")
-    c.add_argument("--router-hosts", default="localhost,127.0.0.1",
-                   help="names and addresses clients dial to reach the router, comma-separated")
+    c.add_argument("--router-hosts", default=None,
+                   help="names and addresses clients dial to reach the router, comma-separated; the router's "
+                        "certificate is made anew when they differ from those it carries (default: keep it; "
+                        "localhost,127.0.0.1 for a new one)")
     c.add_argument("--identities", default="",
                    help="extra identities beside every registered service and the operator, comma-separated")
     c.add_argument("--force", action="store_true", help="a new CA and new certificates for all")
