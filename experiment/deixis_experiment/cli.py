@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import signal
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -18,14 +20,13 @@ from deixis_runtime.logsetup import setup_logging
 from .launcher import ServiceFailed, processes, wait_live
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, SCENARIOS, TWO_OBJECTS
 from .report import order_ok, table, to_jsonable
-from .runner import ExperimentConfig, Run
+from .runner import STAGES, ExperimentConfig, Run, viewer_settings
 
 log = logging.getLogger("deixis.experiment")
 VIEWER_URL = "http://127.0.0.1:9090/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy"
 
 
 def _wait_for_interrupt() -> None:
-    import signal
     import threading
 
     stop = threading.Event()
@@ -111,29 +112,45 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if out:
         out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    results, noise_method = [], None
+    results: list[dict[str, Any]] = []
+    noise_method, current = None, None
+    progress = progress_line(args.no_progress, t0)
     try:
         with processes(out / "logs" if out else None) as (launcher, bus):
             run = Run(cfg, launcher, bus)
+            run.progress = progress
+            progress(f"starting {', '.join(STAGES)}" + (", viewer" if viewer_settings(cfg) else "")
+                     + f"; then {len(scenarios)} scenario(s) of {cfg.trials} trial(s)")
             run.start_stages()
             if cfg.viewer == "serve":
                 wait_live(bus, ["viewer"], 60, launcher)
                 url = _viewer_url(bus)
                 sys.stderr.write(f"live viewer: {url}\n")
-            for name in scenarios:
-                log.info("scenario %s: %d trial(s), seed %d", name, cfg.trials, cfg.seed)
+            for i, name in enumerate(scenarios):
+                current = name
+                progress(f"scenario {name} ({i + 1} of {len(scenarios)}): {cfg.trials} trial(s), seed {cfg.seed}")
                 results.append(run.scenario(name))
-                noise_method = run.noise_method
+                noise_method, current = run.noise_method, None
+                progress(f"{name}: done, median onset {_median(results[-1])}")
             if cfg.viewer == "serve":
                 sys.stderr.write(f"done; the viewer stays up at {url} until Ctrl-C\n")
                 _wait_for_interrupt()
     except ServiceFailed as e:
         sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
         return 1
-    summary = {"scenarios": results, "order_congruent_object_incongruent": order_ok(results),
-               "wall_s": time.monotonic() - t0, "seed": cfg.seed, "noise_method": noise_method, "trials": cfg.trials,
-               "ball_angle_rad": ball, "point_angle_rad": point}
-    summary = to_jsonable(summary)
+    except KeyboardInterrupt:  # Ctrl-C: keep what finished, say where it is, no traceback
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut the writing short
+        summary = _summary(results, cfg, noise_method, t0, ball, point)
+        summary.update(partial=True, interrupted_in=current)
+        where = "no --out: nothing written"
+        if out:
+            (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+            where = f"{out / 'summary.json'} (partial)"
+        during = f" during {current}" if current else ""
+        sys.stderr.write(f"deixis experiment: interrupted{during}; {len(results)} of {len(scenarios)} scenario(s) "
+                         f"finished: {', '.join(r['scenario'] for r in results) or 'none'}; {where}\n")
+        return 130
+    summary = _summary(results, cfg, noise_method, t0, ball, point)
     if out:
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if args.json:
@@ -143,6 +160,28 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(f"\norder congruent < object < incongruent: {summary['order_congruent_object_incongruent']}; "
               f"wall time {summary['wall_s']:.1f} s" + (f"; results in {out}/" if out else ""))
     return 0
+
+
+def _summary(results: list[dict[str, Any]], cfg: ExperimentConfig, noise_method: str | None, t0: float,
+             ball: float, point: float) -> dict[str, Any]:
+    summary = {"scenarios": results, "order_congruent_object_incongruent": order_ok(results),
+               "wall_s": time.monotonic() - t0, "seed": cfg.seed, "noise_method": noise_method, "trials": cfg.trials,
+               "ball_angle_rad": ball, "point_angle_rad": point, "partial": False}
+    return dict(to_jsonable(summary))
+
+
+def _median(result: dict[str, Any]) -> str:
+    median = result["onset"].get("median")
+    return "none (no saccade)" if median is None else f"{median:.0f} steps"
+
+
+def progress_line(quiet: bool, t0: float) -> Callable[[str], None]:
+    """A line on stderr per step of the run, stamped with the seconds since the start (nothing with --no-progress)."""
+    def write(line: str) -> None:
+        if not quiet:
+            sys.stderr.write(f"[{time.monotonic() - t0:5.0f} s] {line}\n")
+            sys.stderr.flush()
+    return write
 
 
 def register(subparsers: Any) -> None:
@@ -170,5 +209,7 @@ def register(subparsers: Any) -> None:
                         "live web viewer (also recorded with --out; ports: --set viewer.web_port=N --set "
                         "viewer.grpc_port=N --set viewer.bind_ip=ADDR); off: none")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--log-level", default="WARNING")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress lines on stderr (by default one per scenario and per finished trial)")
+    p.add_argument("--log-level", default="WARNING", help="DEBUG, INFO, WARNING or ERROR (default WARNING)")
     p.set_defaults(func=cmd_experiment)

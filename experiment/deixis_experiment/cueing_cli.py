@@ -18,7 +18,7 @@ from typing import Any
 
 from deixis_fields.cueing import format_table, to_json
 
-from .cli import parse_settings
+from .cli import parse_settings, progress_line
 from .cueing import PERCEPTION, field_model, readout_table, run_task, tabulate
 from .launcher import ServiceFailed, processes
 from .report import to_jsonable
@@ -58,12 +58,17 @@ def cmd_cueing(args: argparse.Namespace) -> int:
     try:
         with processes(cfg.out / "logs" if cfg.out else None) as (launcher, bus):
             run = Run(cfg, launcher, bus)
+            run.progress = progress_line(args.no_progress, t0)
             run.start_stages()
             scored, details = run_task(run, cfg.trials, cfg.seed, progress=progress)
             noise_method = run.noise_method
     except ServiceFailed as e:
         sys.stderr.write(f"deixis experiment: a service failed: {e}\n")
         return 1
+    except KeyboardInterrupt:  # the task's table needs every cell: nothing to keep, but one line, no traceback
+        sys.stderr.write("deixis experiment: interrupted; the cueing task's table needs every condition, nothing "
+                         "written\n")
+        return 130
     wall = time.monotonic() - t0
     cells, effects = tabulate(scored)
     ref_cells, ref_effects = field_model(cfg.trials, cfg.seed, args.age)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -91,6 +92,9 @@ class Run:
     def __init__(self, cfg: ExperimentConfig, launcher: Launcher, bus: Bus) -> None:
         self.cfg, self.launcher, self.bus = cfg, launcher, bus
         self.observer = Observer()
+        # what a user watching the command sees, one line at a time (the CLI writes them to stderr): a scenario's
+        # trials take minutes, and silence for minutes reads as a hang
+        self.progress: Callable[[str], None] = lambda _line: None
         self.noise_method: str | None = None  # the fields service's, from its info (the summary names it)
         topics: tuple[Topic[Any], ...] = (TRUTH, GAZE, ACTIVATION, SACCADE, ACK)
         for topic in topics:
@@ -116,17 +120,24 @@ class Run:
             record_dir.mkdir(parents=True, exist_ok=True)
         self.observer = Observer()
         self.launcher.start("fields", {**fields_settings(cfg, record_dir), **(fields or {})})
+        self.progress(f"{name}: waiting for {', '.join([*STAGES, 'fields'])} to be live")
         wait_live(self.bus, [*STAGES, "fields"], 90, self.launcher)
         self.noise_method = self._fields_noise_method()
         t0 = time.monotonic()
         self.launcher.start("robot_sim", robot_sim if robot_sim is not None else scenario_settings(cfg, name))
+        self.progress(f"{name}: running {cfg.trials} trial(s) in lock-step")
         budget = 60.0 + cfg.trials * cfg.duration_s * 30
-        if not self.launcher.wait("robot_sim", budget):
-            log.error("%s: robot_sim did not finish its %d trials within %.0f s", name, cfg.trials, budget)
+        reported: set[int] = set()
+        while not self.launcher.wait("robot_sim", 0.5):
+            self._report_trials(name, reported, ended=False)
+            if time.monotonic() - t0 > budget:
+                log.error("%s: robot_sim did not finish its %d trials within %.0f s", name, cfg.trials, budget)
+                break
         wall_s = time.monotonic() - t0
         self._drain_in_flight()
         self.launcher.stop("robot_sim")
         self.launcher.stop("fields")
+        self._report_trials(name, reported, ended=True)
         trials = [t for t in self.observer.snapshot() if t.frames]
         crossings = threshold_steps(record_dir, trials) if record_dir else None
         result = summarise(name, trials, wall_s, crossings)
@@ -138,6 +149,18 @@ class Run:
             result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name))
             result["figure_trial"] = shown.index
         return result
+
+    def _report_trials(self, name: str, reported: set[int], ended: bool) -> None:
+        """One progress line per finished trial (a later trial's frames have begun, or robot_sim has ended)."""
+        trials = [t for t in self.observer.snapshot() if t.frames]
+        newest = max((t.index for t in trials), default=-1)
+        for t in trials:
+            if t.index in reported or (t.index == newest and not ended):
+                continue
+            reported.add(t.index)
+            first = t.first_saccade()
+            what = f"first saccade at step {first.onset_step}" if first is not None else "no saccade"
+            self.progress(f"{name}: trial {t.index + 1}/{self.cfg.trials}: {what} ({t.frames} frames)")
 
     def _fields_noise_method(self) -> str | None:
         """The noise method the fields service integrates with (its info; None if it does not answer): the

@@ -27,6 +27,21 @@ def test_simulate_text_and_plot(tmp_path, capsys):
     assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.parametrize("command", [
+    ["simulate", "--protocol", "congruent", "--trials", "4"],
+    ["sweep", "--objects=-2*pi/3", "--pointing=none", "--trials", "2"],
+])
+def test_a_plot_that_cannot_be_written_is_one_line_after_the_statistics(tmp_path, capsys, command):
+    """The run's figures are printed first; the failed write is one line naming --plot, exit 1, no traceback."""
+    target = tmp_path / "f.png"
+    target.mkdir()  # a folder where the file should go: no file can be written there, even by root
+    assert main(["fields", *command, "--plot", str(target), "--no-progress"]) == 1
+    out, err = capsys.readouterr()
+    assert "onset" in out
+    assert err.splitlines() == [f"deixis fields {command[0]}: --plot {target}: cannot write the figure: "
+                                f"Is a directory (the figures above stand)"]
+
+
 @pytest.mark.parametrize("argv,msg", [
     (["--model", "iowa", "--protocol", "sideways"], "unknown protocol"),
     (["--model", "iowa"], "--protocol is required"),

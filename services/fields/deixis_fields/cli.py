@@ -20,6 +20,7 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from .protocol import ProtocolSpec
@@ -79,13 +80,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         result = run_condition(setup, args.protocol, args.trials, bar.update)
     summary = summarize(result, cond.scoring)
     if args.plot:
+        summary["plot"] = str(args.plot)
+    print(json.dumps(_clean(summary)) if args.json else format_text(summary), flush=True)
+    if args.plot:
         from .figure import plot_history, record_trial
 
-        hist = record_trial(model, protocols, args.protocol, args.seed, 0)
-        plot_history(hist, args.plot, f"{model.name} / {args.protocol}, seed {args.seed}, trial 0: "
-                                      f"onset {hist.onset}")
-        summary["plot"] = str(args.plot)
-    print(json.dumps(_clean(summary)) if args.json else format_text(summary))
+        def draw() -> object:
+            hist = record_trial(model, protocols, args.protocol, args.seed, 0)
+            return plot_history(hist, args.plot, f"{model.name} / {args.protocol}, seed {args.seed}, trial 0: "
+                                                 f"onset {hist.onset} steps (ms)")
+
+        return _write_plot("simulate", args.plot, draw)
+    return 0
+
+
+def _write_plot(command: str, path: str, draw: Callable[[], object]) -> int:
+    """Draw a figure after the figures it shows were printed: a file that cannot be written is then one line
+    (and exit 1), not a traceback that hides the statistics the run computed."""
+    try:
+        draw()
+    except (OSError, ValueError) as exc:  # ValueError: matplotlib's unknown file format
+        why = getattr(exc, "strerror", None) or str(exc).splitlines()[0]
+        sys.stderr.write(f"deixis fields {command}: --plot {path}: cannot write the figure: {why} "
+                         f"(the figures above stand)\n")
+        return 1
     return 0
 
 
@@ -115,14 +133,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                            "seed": args.seed, "noise_method": setup.noise_method, "objects": objects,
                            "pointing": pointings, "cells": to_json(cells)}
     if args.plot:
-        plot_grid(cells, objects, pointings, args.plot,
-                  f"{model.name}, template {args.template}: {args.trials} trials a cell, seed {args.seed}")
         out["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(out), flush=True)
     else:
         print(f"{model.name} sweep from {args.template!r}: {args.trials} trials a cell, seed {args.seed}\n"
-              + format_grid(cells, objects, pointings))
+              + format_grid(cells, objects, pointings), flush=True)
+    if args.plot:
+        return _write_plot("sweep", args.plot, lambda: plot_grid(
+            cells, objects, pointings, args.plot,
+            f"{model.name}, template {args.template}: {args.trials} trials a cell, seed {args.seed}"))
     return 0
 
 
@@ -150,8 +170,10 @@ def cmd_cueing(args: argparse.Namespace) -> int:
            "noise_method": default_noise_method(model), **to_json(cells, effects)}
     title = (f"{model.name}, {age} months, the hand {args.hand}: {args.trials} trials a cell, seed {args.seed}")
     if args.plot:
-        out["plot"] = plot_cueing(cells, effects, args.plot, title)
-    print(json.dumps(out) if args.json else f"{title}\n{format_table(cells, effects)}")
+        out["plot"] = str(args.plot)
+    print(json.dumps(out) if args.json else f"{title}\n{format_table(cells, effects)}", flush=True)
+    if args.plot:
+        return _write_plot("cueing", args.plot, lambda: plot_cueing(cells, effects, args.plot, title))
     return 0
 
 
