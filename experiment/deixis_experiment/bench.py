@@ -46,8 +46,8 @@ class Clock:
 def bench(argv: list[str]) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="deixis bench pipeline")
     ap.add_argument("--seconds", type=float, default=20.0, help="measured wall time")
-    ap.add_argument("--warmup-s", type=float, default=3.0)
-    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--warmup-s", type=float, default=3.0, help="wall time run before the measurement starts")
+    ap.add_argument("--fps", type=float, default=30.0, help="robot_sim's frame rate (real time)")
     a = ap.parse_args(argv)
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     router = Router((endpoint,))

@@ -137,9 +137,9 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="deixis bench features", description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=60, help="frames per kind")
     ap.add_argument("--repeat", type=int, default=3, help="passes over the frames")
-    ap.add_argument("--width", type=int, default=320)
-    ap.add_argument("--height", type=int, default=240)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--width", type=int, default=320, help="frame width in pixels")
+    ap.add_argument("--height", type=int, default=240, help="frame height in pixels")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the synthetic frames and of robot_sim's scene")
     ap.add_argument("--no-robot-sim", action="store_true", help="synthetic frames only")
     args = ap.parse_args(argv)
     if args.frames < 2 or args.repeat < 1:

@@ -46,7 +46,7 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap = argparse.ArgumentParser(prog="deixis bench live", description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="wall time robot_sim runs in each phase")
     ap.add_argument("--scenario", default="congruent", help="robot_sim's scenario to loop")
-    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--fps", type=float, default=30.0, help="robot_sim's frame rate (real time)")
     ap.add_argument("--ball-angle-rad", type=float, default=-1.2, help="ball_elsewhere: the ball's image angle")
     ap.add_argument("--ball-distance-px", type=float, default=120.0,
                     help="ball_elsewhere: the ball's distance from the image centre")

@@ -153,9 +153,12 @@ def _throughput(bus: Bus, conn, path: str, kind: str, n: int) -> dict[str, float
 
 def bench(argv: list[str]) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="deixis bench bus")
-    ap.add_argument("--round-trips", type=int, default=500)
-    ap.add_argument("--burst-small", type=int, default=20000)
-    ap.add_argument("--burst-frames", type=int, default=1000)
+    ap.add_argument("--round-trips", type=int, default=500,
+                    help="ping-pong round trips per latency figure (latency: half of one)")
+    ap.add_argument("--burst-small", type=int, default=20000,
+                    help="small messages the echo publishes per throughput figure")
+    ap.add_argument("--burst-frames", type=int, default=1000,
+                    help="320x240 rgb8 frames the echo publishes per throughput figure")
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repetitions; medians are reported")
     ap.add_argument("--secure", action="store_true", help="also the runtime over TLS + access control")
     a = ap.parse_args(argv)

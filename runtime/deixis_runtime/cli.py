@@ -177,11 +177,23 @@ def _cmd_service(args: argparse.Namespace, rest: list[str]) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
+    if args.name is None:
+        if args.bench_help:
+            print(args.bench_parser.format_help(), end="")
+            return 0
+        sys.stderr.write(f"deixis bench: which bench? one of {', '.join(registry.names(registry.BENCHES))}\n")
+        return 2
     try:
         fn = registry.load(registry.BENCHES, args.name)
     except KeyError as e:
         sys.stderr.write(f"deixis bench: {e.args[0]}\n")
         return 2
+    if args.bench_help:  # the bench's own parser prints its options and exits
+        try:
+            fn(["--help"])
+        except SystemExit as e:
+            return int(e.code or 0)
+        return 0
     logging.basicConfig(level=logging.WARNING)
     try:
         result: dict[str, Any] = fn(rest)
@@ -213,7 +225,7 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     r.add_argument("--secure", action="store_true", help="TLS only, mutual auth, the access policy")
     r.add_argument("--certs", default="certs", help="folder of `deixis certs` (with --secure)")
     r.add_argument("--prefix", default="deixis", help="key prefix the access policy guards")
-    r.add_argument("--log-level", default="INFO")
+    r.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING or ERROR (default INFO)")
     r.set_defaults(func=_cmd_router)
 
     u = sub.add_parser("up", help="start the router and every registered service, each in its own process")
@@ -232,14 +244,16 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
                         "also [viewer] in --config; the viewer logs the URL it serves")
     u.add_argument("--no-standby", action="store_true",
                    help="no warm spare per service (a crashed service then restarts from scratch)")
-    u.add_argument("--log-level", default="INFO")
+    u.add_argument("--log-level", default="INFO", help="DEBUG, INFO, WARNING or ERROR (default INFO)")
     u.set_defaults(func=_cmd_up)
 
     s = sub.add_parser("status", help="list the live services (from liveliness)")
-    s.add_argument("--connect", default=DEFAULT_ENDPOINT)
-    s.add_argument("--prefix", default="deixis")
-    s.add_argument("--timeout-s", type=float, default=2.0)
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--connect", default=DEFAULT_ENDPOINT,
+                   help=f"router endpoint(s), comma-separated (default {DEFAULT_ENDPOINT})")
+    s.add_argument("--prefix", default="deixis", help="key prefix of the running system (default deixis)")
+    s.add_argument("--timeout-s", type=float, default=2.0,
+                   help="how long to wait for the router and the answers (default 2)")
+    s.add_argument("--json", action="store_true", help="print one JSON list, a row per live service")
     s.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
     s.add_argument("--certs", default="certs", help="folder of `deixis certs`")
     s.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
@@ -249,11 +263,13 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_status)
 
     pa = sub.add_parser("params", help="read a running service's parameters, or set its live ones")
-    pa.add_argument("service")
+    pa.add_argument("service", help="the running service to ask, e.g. fields")
     pa.add_argument("set", nargs="*", metavar="NAME=VALUE", help="live parameters to set, all at once")
-    pa.add_argument("--connect", default=DEFAULT_ENDPOINT)
-    pa.add_argument("--prefix", default="deixis")
-    pa.add_argument("--timeout-s", type=float, default=2.0)
+    pa.add_argument("--connect", default=DEFAULT_ENDPOINT,
+                    help=f"router endpoint(s), comma-separated (default {DEFAULT_ENDPOINT})")
+    pa.add_argument("--prefix", default="deixis", help="key prefix of the running system (default deixis)")
+    pa.add_argument("--timeout-s", type=float, default=2.0,
+                    help="how long to wait for the router and the answer (default 2)")
     pa.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
     pa.add_argument("--certs", default="certs", help="folder of `deixis certs`")
     pa.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
@@ -282,10 +298,15 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     sv.add_argument("name", nargs="?", help=f"one of: {', '.join(registry.service_names(include_optional=True))}")
     sv.set_defaults(func=_cmd_service, passthrough=True)
 
-    b = sub.add_parser("bench", help=f"benchmarks: {', '.join(registry.names(registry.BENCHES))}")
-    b.add_argument("name")
+    benches = ", ".join(registry.names(registry.BENCHES))
+    b = sub.add_parser("bench", help=f"benchmarks: {benches}", add_help=False,  # NAME --help: the bench's own
+                       description="Run one benchmark and print its figures.")
+    b.add_argument("name", nargs="?", metavar="NAME",
+                   help=f"the bench: one of {benches} (`deixis bench NAME --help` lists its options)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
-    b.set_defaults(func=_cmd_bench, passthrough=True)
+    b.add_argument("-h", "--help", action="store_true", dest="bench_help",
+                   help="this help; with NAME, that bench's options")
+    b.set_defaults(func=_cmd_bench, passthrough=True, bench_parser=b)
 
     for name in registry.names(registry.COMMANDS) if with_plugins else ():
         try:

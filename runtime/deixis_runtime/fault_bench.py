@@ -56,8 +56,9 @@ def bench(argv: list[str]) -> dict[str, Any]:
     p = argparse.ArgumentParser(prog="deixis bench faults")
     p.add_argument("--hogs", default="0,8", help="CPU hogs beside the system, one run per entry (default 0,8)")
     p.add_argument("--soak-s", type=float, default=60.0, help="soak length per run (the goal is read over 600)")
-    p.add_argument("--services", default=",".join(SERVICES))
-    p.add_argument("--no-fuzz", action="store_true")
+    p.add_argument("--services", default=",".join(SERVICES),
+                   help="the services the drills start and kill, comma-separated (default: all of the live loop)")
+    p.add_argument("--no-fuzz", action="store_true", help="skip the malformed-payload drill (fuzz)")
     args = p.parse_args(argv)
     runs = []
     for n in (int(h) for h in args.hogs.split(",") if h):

@@ -9,6 +9,8 @@ SERVICES = "deixis.services"
 OPTIONAL_SERVICES = "deixis.optional_services"
 BENCHES = "deixis.benches"
 COMMANDS = "deixis.commands"
+# what one entry of a group is called in a message (a group's name less its last letter gave "benche")
+KINDS = {SERVICES: "service", OPTIONAL_SERVICES: "service", BENCHES: "bench", COMMANDS: "command"}
 
 
 def names(group: str) -> list[str]:
@@ -20,9 +22,7 @@ def load(group: str, name: str) -> Any:
     for ep in entry_points(group=group):
         if ep.name == name:
             return ep.load()
-    raise KeyError(
-        f"no {group.split('.')[-1][:-1]} named {name!r}; known: {', '.join(names(group)) or '(none)'}"
-    )
+    raise KeyError(f"no {KINDS.get(group, group)} named {name!r}; known: {', '.join(names(group)) or '(none)'}")
 
 
 def service_names(include_optional: bool = False) -> list[str]:

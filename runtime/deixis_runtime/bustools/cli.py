@@ -29,7 +29,7 @@ def register_echo(subparsers: Any) -> None:
 
 def register_hz(subparsers: Any) -> None:
     p = subparsers.add_parser("hz", help="rate and jitter of a key")
-    p.add_argument("key")
+    p.add_argument("key", help="e.g. robot_sim/camera or deixis/fields/activation (one key, not a pattern)")
     add_bus_args(p)
     p.add_argument("--window", type=int, default=100, help="messages the figures are computed over")
     p.add_argument("--every-s", type=float, default=1.0, help="print every this many seconds")

@@ -77,9 +77,9 @@ def _warm_up(model: ModelSpec, seconds: float = WARM_UP_S) -> None:
 
 def bench(argv: list[str]) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="deixis bench fields", description=__doc__.splitlines()[0])
-    ap.add_argument("--model", default="paper")
+    ap.add_argument("--model", default="paper", help="a shipped model (iowa, paper) or a model file")
     ap.add_argument("--steps", type=int, default=2000, help="steps of the single-trial run")
-    ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--batch", type=int, default=1000, help="trials integrated together in the batched run")
     ap.add_argument("--batch-steps", type=int, default=48, help="steps of the batched run")
     ap.add_argument("--repeats", type=int, default=5, help="single-trial runs (best and median); batches half")
     ap.add_argument("--device", action="append", default=[],

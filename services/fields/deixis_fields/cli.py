@@ -246,7 +246,9 @@ def register(subparsers: Any) -> None:
                                              "live parameters")
     sub = p.add_subparsers(dest="fields_command", required=True)
     s = sub.add_parser("simulate", help="run a protocol over many noisy trials and print the distributions")
-    s.add_argument("--protocol", default=None, help="condition name in the protocol file")
+    s.add_argument("--protocol", default=None, metavar="NAME",
+                   help=f"condition in the protocol file (required unless --inputs); the shipped models' own: "
+                        f"{_shipped_protocols()}")
     _trial_args(s, trials=300)
     s.add_argument("--inputs", default=None, help="replay a recorded-inputs JSON file (the service's record)")
     s.add_argument("--plot", default=None, help="draw Figure 2 for trial 0 into this PNG")
@@ -257,8 +259,9 @@ def register(subparsers: Any) -> None:
                         "write --objects=-2*pi/3,... (with '=': a value that starts with '-')")
     w.add_argument("--pointing", default="none,-5*pi/6,-2*pi/3,-pi/2,-pi/3,-pi/6",
                    help="pointed places, comma-separated (none: nobody points); --pointing=none,-pi/6,...")
-    w.add_argument("--template", default="congruent",
-                   help="protocol whose object and edge/flow stimuli are moved (their timing is kept)")
+    w.add_argument("--template", default="congruent", metavar="NAME",
+                   help="protocol whose object and edge/flow stimuli are moved (their timing is kept; default "
+                        "congruent, of the paper model's: " + _shipped_protocols("paper") + ")")
     _trial_args(w, trials=100)
     w.add_argument("--plot", default=None, help="draw the two grids (onset median, share to the object) as PNG")
     w.set_defaults(func=_sweep_entry)
@@ -274,21 +277,23 @@ def register(subparsers: Any) -> None:
     psub = pp.add_subparsers(dest="params_command", required=True)
     pg = psub.add_parser("get", help="print every parameter and whether it may change live")
     ps = psub.add_parser("set", help="change one parameter live")
-    ps.add_argument("name")
-    ps.add_argument("value")
+    ps.add_argument("name", help="the parameter, e.g. c_pa (`params get` lists them and which may change live)")
+    ps.add_argument("value", help="its new value, a number")
     for q in (pg, ps):
-        q.add_argument("--connect", default="tcp/127.0.0.1:7447")
-        q.add_argument("--prefix", default="deixis")
-        q.add_argument("--timeout-s", type=float, default=3.0)
+        q.add_argument("--connect", default="tcp/127.0.0.1:7447", help="router endpoint (default tcp/127.0.0.1:7447)")
+        q.add_argument("--prefix", default="deixis", help="key prefix of the running system (default deixis)")
+        q.add_argument("--timeout-s", type=float, default=3.0,
+                       help="how long to wait for the router and the service's answer (default 3)")
     pp.set_defaults(func=cmd_params)
 
 
 def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
-    p.add_argument("--model", default="paper", help="a shipped model (iowa, paper) or a model file")
+    p.add_argument("--model", default="paper",
+                   help=f"a shipped model ({', '.join(_shipped_models())}; default paper) or a model file")
     p.add_argument("--protocol-file", default=None, help="protocol file (default: the model's own)")
     p.add_argument("--age", default=None, help="model variant: the age in months (5, 7, 10; iowa's default 7, "
                                                   "paper's 10: its IOWA elements at that age)")
-    p.add_argument("--trials", type=int, default=trials)
+    p.add_argument("--trials", type=int, default=trials, help=f"noisy trials (default {trials})")
     p.add_argument("--seed", type=int, default=None, help="trial k uses noise default_rng([seed, k]); default 0")
     p.add_argument("--batch", type=int, default=500, help="trials integrated together")
     p.add_argument("--device", default="numpy",
@@ -304,7 +309,27 @@ def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
                         "a flow input there held T ms past their overlap, not cut when the hand goes "
                         "(cue_inputs.coincidence_trace; default off)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr (it shows on a terminal)")
+
+
+def _shipped_models() -> list[str]:
+    from .spec import MODELS_DIR
+
+    return sorted(f.stem for f in MODELS_DIR.glob("*.toml") if not f.name.endswith(".protocol.toml"))
+
+
+def _shipped_protocols(only: str | None = None) -> str:
+    """The conditions of each shipped model's own protocol file, read from the files (so help cannot go stale)."""
+    from .spec import MODELS_DIR, read_table
+
+    parts = []
+    for name in [only] if only else _shipped_models():
+        try:
+            names = ", ".join(read_table(MODELS_DIR / f"{name}.protocol.toml").get("protocols", {}))
+        except SpecError:  # help must come up even then; the run itself names the problem
+            names = "?"
+        parts.append(names if only else f"{name}: {names}")
+    return "; ".join(parts)
 
 
 def _sweep_entry(args: argparse.Namespace) -> int:

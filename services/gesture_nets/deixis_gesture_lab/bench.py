@@ -51,7 +51,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap.add_argument("--rows", type=int, default=16384, help="rows per measurement (steps = rows / batch)")
     ap.add_argument("--repeats", type=int, default=3, help="measurements per figure (the best is kept)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (the trainer's setting: 1)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the random rows and weights")
     args = ap.parse_args(argv)
     if args.rows < 128 or args.repeats < 1 or args.threads < 1:
         ap.error("--rows must be >= 128, --repeats and --threads >= 1")

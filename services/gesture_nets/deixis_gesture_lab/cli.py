@@ -35,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.add_argument("--fps", type=float, default=30.0, help="camera frame rate of the clips")
     d.add_argument("--transport-frames", type=int, default=5, help="transport frames kept per clip")
     d.add_argument("--workers", type=int, default=1, help="rendering processes")
-    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--seed", type=int, default=0, help="seed of the actors, gestures and scenes drawn")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=_clean(_make_dataset))
 
@@ -47,7 +47,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
     e.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
-    e.add_argument("--folds", type=int, default=3)
+    e.add_argument("--folds", type=int, default=3, help="actor folds: each fold's actors are held out once")
     e.add_argument("--no-controls", action="store_true", help="skip the shuffled-label control")
     e.add_argument("--weights", default=None,
                    help="score these weights on the whole dataset (no training; 'shipped' for the shipped ones)")
@@ -88,7 +88,8 @@ def _train_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--epochs", type=int, default=None,
                    help=f"max epochs (default {defaults.epochs}; paper {paper.epochs})")
     p.add_argument("--lr", type=float, default=None, help=f"learning rate (default {defaults.lr}; paper {paper.lr})")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the weights' initialisation, the validation split and the shuffling")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     for name, _, f in flat_fields(TrainConfig):
         if name not in TRAIN_FLAGS:
