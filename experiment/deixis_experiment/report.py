@@ -4,7 +4,9 @@ Why apart from the runner: the runner drives services; this only formats results
 runner.summarise), so the CLI and the README's table read the same columns. The onset column is the reset
 node's onset of each trial's first saccade; `s > 0` is the step the saccade motor field first crossed
 threshold (median); `sacc/trial` counts every saccade; `on ball` is the median share of a trial's frames on the
-ball from its first fixation on it (scoring.RULES gives the tolerances).
+ball from its first fixation on it (scoring.RULES gives the tolerances). The printed table ends with a line per
+scenario saying whether the paper's onset lies in the CI, and a legend of its columns: a reader of the output
+alone must not have to guess what `s > 0` or `won: ball/pointed/else` mean.
 """
 
 from __future__ import annotations
@@ -15,10 +17,24 @@ from typing import Any
 import numpy as np
 
 from .paper import ON_POINTED_GOAL
+from .scoring import ON_BALL_DEG, WINNER_TOL_RAD
 
 COLUMNS = ("scenario", "paper", "onset (median)", "95% CI", "n", "s > 0", "sacc/trial", "landing err",
            "on ball", "won: ball/pointed/else")
 WIDTHS = (12, 6, 15, 12, 7, 7, 10, 12, 8, 22)
+LEGEND = (
+    "the paper's scenario (two_objects: the person points at one ball, then at another)",
+    "the paper's saccade onset for it (Serhan et al. 2018)",
+    "median over trials of the first saccade's onset: the step the reset node fired",
+    "95% interval of that median (order statistics: distribution-free); '-' below two saccades",
+    "trials with a saccade / trials",
+    "median step at which the saccade motor field s first crossed threshold (activation > 0)",
+    "mean saccades per trial, every saccade counted, not only the first",
+    "median angle between gaze and ball once the eyes settled after the first saccade",
+    f"median share of a trial's frames with gaze within {ON_BALL_DEG:g} deg of the ball, from its first fixation on it",
+    f"first saccades commanded within {math.degrees(WINNER_TOL_RAD):g} deg of the ball / of the pointed place "
+    "/ neither",
+)
 
 
 def _num(d: dict[str, Any], key: str, fmt: str, none: str = "-") -> str:
@@ -55,7 +71,26 @@ def table(results: list[dict[str, Any]]) -> str:
                      f"(goal {ON_POINTED_GOAL:.0%}); followed the second gesture in "
                      f"{r['followed_second_gesture']}/{r['trials']} trials, "
                      + _num(r["second_hold_to_saccade_s"], "median", "{:.2f} s") + " after its hold began")
+    lines += ["", "does the paper's onset lie in the 95% CI of the median onset measured here?"]
+    lines += [f"  {paper_in_ci(r)}" for r in results]
+    lines += ["", "columns (onsets and steps in model steps, 1 step = 1 ms):"]
+    width = max(len(c) for c in COLUMNS)
+    lines += [f"  {name:<{width}}  {text}" for name, text in zip(COLUMNS, LEGEND, strict=True)]
     return "\n".join(lines)
+
+
+def paper_in_ci(r: dict[str, Any]) -> str:
+    """One line: whether the paper's onset for this scenario lies in the CI of the median onset measured here."""
+    paper, ci, name = r.get("paper_onset_step"), (r.get("onset") or {}).get("ci95"), r["scenario"]
+    if paper is None:
+        return f"{name}: the paper has no value for it"
+    if not ci:
+        return f"{name}: paper {paper}; no CI (fewer than 2 saccades; more --trials give one)"
+    lo, hi = ci
+    if lo <= paper <= hi:
+        return f"{name}: the paper's {paper} lies in the CI [{lo:.0f}, {hi:.0f}]"
+    side = "below" if paper < lo else "above"
+    return f"{name}: the paper's {paper} lies outside the CI [{lo:.0f}, {hi:.0f}] ({side} it)"
 
 
 def _row(cells: tuple[str, ...], widths: tuple[int, ...]) -> str:

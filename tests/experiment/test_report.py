@@ -60,3 +60,18 @@ def test_the_table_keeps_its_columns_and_adds_what_came_after():
     text = table([rows])
     assert "onset (median)" in text and "s > 0" in text and "sacc/trial" in text and "2/2" in text
     assert not math.isnan(rows["saccades_per_trial"]["mean"])
+
+
+def test_the_table_defines_every_column_once_and_says_whether_the_paper_lies_in_the_ci():
+    inside = summarise("congruent", [_trial(0, 280), _trial(1, 290), _trial(2, 300)], 1.0)  # paper: 284
+    outside = summarise("object", [_trial(0, 300), _trial(1, 310), _trial(2, 320)], 1.0)  # paper: 551
+    single = summarise("incongruent", [_trial(0, 800)], 1.0)
+    text = table([inside, outside, single]).splitlines()
+    lo, hi = inside["onset"]["ci95"]
+    assert f"  congruent: the paper's 284 lies in the CI [{lo:.0f}, {hi:.0f}]" in text
+    lo, hi = outside["onset"]["ci95"]
+    assert f"  object: the paper's 551 lies outside the CI [{lo:.0f}, {hi:.0f}] (above it)" in text
+    assert any(line.startswith("  incongruent: paper 807; no CI") for line in text)
+    legend = text[text.index("columns (onsets and steps in model steps, 1 step = 1 ms):") + 1:]
+    for column in ("s > 0", "won: ball/pointed/else", "on ball", "95% CI", "n"):
+        assert sum(line.split("  ")[1] == column for line in legend) == 1, column
