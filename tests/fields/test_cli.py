@@ -109,3 +109,20 @@ def test_a_replay_under_another_noise_method_is_refused(tmp_path, monkeypatch, c
     assert main(["fields", "simulate", "--model", "paper", "--inputs", str(path)]) == 2
     err = capsys.readouterr().err
     assert "recorded with noise method 'convolved'" in err and "DEIXIS_FIELDS_NOISE=convolved" in err
+
+
+def test_simulate_text_says_its_units_and_how_rt_is_computed(capsys):
+    """`[95% CI -2--2]` and `rt = onset - 0 + 0` once read as riddles: the interval is [lo, hi], every figure has
+    its unit, and RT is said in words with the protocol's numbers."""
+    assert main(["fields", "simulate", "--model", "paper", "--protocol", "congruent", "--trials", "6",
+                 "--no-progress"]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line.strip()}
+    assert " steps  95% CI [" in rows["onset"] and "(rt = the saccade's onset step; " in rows["rt"]
+    lo, hi = rows["landing"].split("95% CI [")[1].split("]")[0].split(", ")
+    assert float(lo) <= float(hi) < 0  # paper: landing in rad, ]-pi, 0[
+    assert rows["onset,"] == "onset, offset and rt in model steps (1 step = 1 ms); landing in rad"
+    assert main(["fields", "simulate", "--model", "iowa", "--protocol", "valid", "--trials", "4",
+                 "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert ("rt = the saccade's offset step - 600 (the protocol's origin step) + 75 (latency steps)" in text
+            and "landing in 0.1 deg" in text)

@@ -81,7 +81,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     summary = summarize(result, cond.scoring)
     if args.plot:
         summary["plot"] = str(args.plot)
-    print(json.dumps(_clean(summary)) if args.json else format_text(summary), flush=True)
+    unit = str(model.data.get("space", {}).get("unit", ""))
+    print(json.dumps(_clean(summary)) if args.json else format_text(summary, unit), flush=True)
     if args.plot:
         from .figure import plot_history, record_trial
 

@@ -74,6 +74,7 @@ def summarize(result: BatchResult, scoring: Scoring) -> dict[str, Any]:
         "saccades": int(sacc.sum()), "no_saccade_before_t_max": int(n - sacc.sum()),
         "onset": describe(onsets), "offset": describe(offsets), "rt": describe(rt[valid]),
         "rt_definition": f"{scoring.rt_from} - {scoring.rt_origin_step} + {scoring.latency_steps}",
+        "rt_from": scoring.rt_from, "rt_origin_step": scoring.rt_origin_step, "latency_steps": scoring.latency_steps,
         "valid_trials": int(valid.sum()), "accuracy": float(correct.sum() / n) if n else math.nan,
         "landing": describe(result.landing[sacc]),
         "amplitude": describe(result.amplitude[both]),
@@ -101,19 +102,34 @@ def summarize(result: BatchResult, scoring: Scoring) -> dict[str, Any]:
     return out
 
 
-def format_text(s: dict[str, Any]) -> str:
-    """A short human-readable report of `summarize`'s dict."""
-    def line(name: str, d: dict[str, Any]) -> str:
+def rt_text(rt_from: str, origin: int, latency: int) -> str:
+    """How RT was computed, in words a reader of the output follows ("rt = onset - 0 + 0" said nothing)."""
+    text = f"rt = the saccade's {rt_from} step"
+    if origin:
+        text += f" - {origin} (the protocol's origin step)"
+    if latency:
+        text += f" + {latency} (latency steps)"
+    return text
+
+
+def format_text(s: dict[str, Any], unit: str = "") -> str:
+    """A short human-readable report of `summarize`'s dict; `unit`: the model space's unit, for the landing."""
+    def line(name: str, d: dict[str, Any], what: str, digits: int, ci_digits: int) -> str:
         if not d["n"]:
             return f"{name:<9} (none)"
         lo, hi = d["median_ci95"]
-        return (f"{name:<9} median {d['median']:8.1f}  [95% CI {lo:.0f}-{hi:.0f}]  mean {d['mean']:8.1f}  "
-                f"sd {d['sd']:7.1f}  q25 {d['q25']:8.1f}  q75 {d['q75']:8.1f}  (n={d['n']})")
+        f = f"8.{digits}f"
+        ci = f"[{lo:.{ci_digits}f}, {hi:.{ci_digits}f}]"  # order statistics: values of the sample
+        return (f"{name:<9} median {d['median']:{f}} {what:<5}  95% CI {ci:<18}  mean {d['mean']:{f}}  "
+                f"sd {d['sd']:{f}}  q25 {d['q25']:{f}}  q75 {d['q75']:{f}}  (n={d['n']})")
+    origin, latency = s.get("rt_origin_step"), s.get("latency_steps")
+    how = (rt_text(s.get("rt_from", "onset"), origin, latency) if origin is not None and latency is not None
+           else f"rt = {s['rt_definition']}")
     rows = [f"{s['model']} / {s['protocol']}: {s['trials']} trials, seed {s['seed']} ({s['noise_method']} noise), "
             f"{s['saccades']} saccades ({s['no_saccade_before_t_max']} without one before t_max)",
-            line("onset", s["onset"]), line("offset", s["offset"]),
-            line("rt", s["rt"]) + f"   rt = {s['rt_definition']}, {s['valid_trials']} valid",
-            line("landing", s["landing"]), f"accuracy  {s['accuracy']:.3f}"]
+            line("onset", s["onset"], "steps", 1, 0), line("offset", s["offset"], "steps", 1, 0),
+            line("rt", s["rt"], "steps", 1, 0) + f"   ({how}; {s['valid_trials']} valid)",
+            line("landing", s["landing"], "", 3, 3), f"accuracy  {s['accuracy']:.3f}"]
     if "share_rightward" in s:
         rows.append(f"rightward {s['share_rightward']:.3f} of the saccades")
     if "share_near_target" in s:
@@ -121,4 +137,5 @@ def format_text(s: dict[str, Any]) -> str:
     if "share_won_by_target" in s:
         rows.append(f"won by the target {s['share_won_by_target']:.3f}, by the competitor at "
                     f"{s['competitor']:.3f}: {s['share_won_by_competitor']:.3f}")
+    rows.append("onset, offset and rt in model steps (1 step = 1 ms)" + (f"; landing in {unit}" if unit else ""))
     return "\n".join(rows)
