@@ -18,12 +18,15 @@ from typing import Any
 
 from deixis_runtime.frames import pixel_size
 
+from .scenario import BUILTIN  # pure data, no MuJoCo: LP_NUM_THREADS is still set before the first GL context
+
 
 def _parse(argv: list[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="deixis bench sim", description=__doc__.splitlines()[0])
     p.add_argument("--frames", type=int, default=120, help="frames per size (default 120)")
     p.add_argument("--sizes", default="320x240,640x480", help="WxH list (default 320x240,640x480)")
-    p.add_argument("--scenario", default="congruent", help="scenario name or TOML file")
+    p.add_argument("--scenario", default="congruent",
+                   help=f"a built-in scenario ({', '.join(BUILTIN)}) or a TOML file (default congruent)")
     p.add_argument("--threads", type=int, default=1, help="llvmpipe render threads (default 1: one core)")
     p.add_argument("--msaa", type=int, default=0, help="offscreen multisamples (default 0, as Simulation)")
     p.add_argument("--fps", type=float, default=30.0, help="sim frame rate (default 30)")

@@ -25,7 +25,18 @@ TARGETS = ("ball", "table", "direction")
 HANDS = ("right", "left")
 SLEEVES = ("long", "short")
 BACKGROUNDS = ("plain", "checker", "gradient", "noise")
-BUILTIN = ("object", "congruent", "incongruent", "two_objects", "cueing")
+PAPER = ("object", "congruent", "incongruent")
+
+
+def _shipped() -> tuple[str, ...]:
+    """The built-in scenarios: every TOML file shipped in assets/, the paper's three first. Found, not listed,
+    so that `--help` and the error lines name a new scene file the moment it is shipped."""
+    names = {f.name[: -len(".toml")] for f in resources.files("deixis_robot_sim").joinpath("assets").iterdir()
+             if f.name.endswith(".toml")}
+    return (*(n for n in PAPER if n in names), *sorted(names - set(PAPER)))
+
+
+BUILTIN = _shipped()
 DISTRACTORS = ("none", "sway", "idle_hand")
 HAND_SHAPES = ("index", "whole", "bent")
 REACH_FROM = ("line", "table")

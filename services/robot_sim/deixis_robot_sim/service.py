@@ -48,14 +48,15 @@ from deixis_runtime import Service, ServiceConfig
 
 from .driver import CLOCKS, Frame, Pace, TrialDriver
 from .motor import MotorConfig, SaccadeResult
-from .scenario import Scenario, load_scenario
+from .scenario import BUILTIN, Scenario, load_scenario
 from .sightings import Sightings
 from .simulation import Simulation
 
 
 @dataclass(frozen=True)
 class RobotSimConfig(ServiceConfig):
-    scenario: str = field(default="congruent", metadata={"help": "object, congruent, incongruent or a TOML file"})
+    scenario: str = field(default="congruent", metadata={
+        "help": f"a built-in scenario ({', '.join(BUILTIN)}) or a scenario TOML file of your own"})
     seed: int | None = field(default=None, metadata={"help": "seed of trial 0 (None: the scenario's)"})
     ball_angle_rad: float | None = field(default=None, metadata={"help": "override: ball's image angle"})
     pointed_angle_rad: float | None = field(
