@@ -56,18 +56,27 @@ RUN set -eu; \
     python3 -c "import torch, cv2, mujoco, zenoh, rerun, deixis_runtime"; \
     deixis --help >/dev/null; \
     # one float64 trial, so numba's cache of the engine's compiled step (~8 s to compile) ships in the image
-    # instead of being compiled by every new fields container (numba recompiles where the CPU differs)
-    deixis fields simulate --model paper --protocol object --trials 1 --no-progress --json >/dev/null
+    # instead of being compiled by every new fields container (numba recompiles where the CPU differs); in
+    # NUMBA_CACHE_DIR, which the runtime stage gives the services' user (numba loads only from a writable cache)
+    NUMBA_CACHE_DIR=/var/cache/deixis/numba \
+      deixis fields simulate --model paper --protocol object --trials 1 --no-progress --json >/dev/null
 
 FROM ${BASE_IMAGE}
-ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MUJOCO_GL=egl PATH=/opt/venv/bin:$PATH
+# The services run as the unprivileged user deixis (uid 10001) on a root file system compose mounts read-only:
+# what they write goes to /tmp (a tmpfs there: XDG_CACHE_HOME for Mesa's shader cache, MPLCONFIGDIR for
+# matplotlib) or to numba's cache (a volume of fields' own, filled from this image's copy on first use).
+ENV PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 MUJOCO_GL=egl PATH=/opt/venv/bin:$PATH \
+    HOME=/home/deixis XDG_CACHE_HOME=/tmp/cache MPLCONFIGDIR=/tmp/matplotlib NUMBA_CACHE_DIR=/var/cache/deixis/numba
 # Mesa's EGL (llvmpipe) for MuJoCo's offscreen rendering on the CPU; openssl for `deixis certs`
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends libegl1 libgl1 libgles2 libglib2.0-0 openssl \
- && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/archives/*.deb \
+ && useradd --uid 10001 --user-group --create-home --home-dir /home/deixis --shell /usr/sbin/nologin deixis
 COPY --from=build /opt/venv /opt/venv
-COPY --from=build /root/.config/rerun /root/.config/rerun
+COPY --from=build --chown=10001:10001 /var/cache/deixis /var/cache/deixis
+COPY --from=build --chown=10001:10001 /root/.config/rerun /home/deixis/.config/rerun
 WORKDIR /app
+USER 10001:10001
 
 # the router listens on 7447; the viewer serves its web page on 9090 and Rerun's gRPC on 9876
 EXPOSE 7447 9090 9876
