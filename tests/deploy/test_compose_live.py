@@ -174,6 +174,33 @@ def test_every_service_runs_in_its_own_container(stack):
     assert all(c["Config"]["Image"] == IMAGE for c in running)
 
 
+def _wait_healthy(ids: list[str], timeout_s: float) -> dict[str, str]:
+    """Each container's health status once all are healthy, or as they stand at the deadline."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        states = {c["Name"]: (c["State"].get("Health") or {}).get("Status", "none")
+                  for c in json.loads(_run(["docker", "inspect", *ids], 30).stdout)}
+        if all(v == "healthy" for v in states.values()) or time.monotonic() > deadline:
+            return states
+        time.sleep(2)
+
+
+def test_every_container_is_hardened_and_healthy(stack):
+    """Non-root, no capabilities, no new privileges, a read-only root, rotated logs, a healthcheck that passes
+    (each service's token and info, asked as itself), and robot_sim weighted above the rest."""
+    running = {c["Config"]["Labels"]["com.docker.compose.service"]: c for c in _containers(stack.project)}
+    for name, c in running.items():
+        host = c["HostConfig"]
+        assert c["Config"]["User"] == "10001:10001", (name, c["Config"]["User"])
+        assert host["ReadonlyRootfs"] and host["CapDrop"] == ["ALL"], name
+        assert "no-new-privileges:true" in host["SecurityOpt"], name
+        assert host["LogConfig"]["Type"] == "json-file" and host["LogConfig"]["Config"]["max-size"] == "10m", name
+        assert c["Config"].get("Healthcheck", {}).get("Test"), name
+    assert running["robot_sim"]["HostConfig"]["CpuShares"] == 2048
+    states = _wait_healthy([c["Id"] for c in running.values()], 400)
+    assert set(states.values()) == {"healthy"}, states
+
+
 def test_frames_pointing_and_saccades_reach_a_plain_client(stack):
     p = stack.up_probe
     assert p["imported_project"] == [], "the probe must judge from the wire alone"
@@ -268,3 +295,61 @@ def test_experiment_profile_writes_the_table_and_summary(stack):
     assert summary["order_congruent_object_incongruent"] is True
     assert [s["scenario"] for s in summary["scenarios"]] == ["object", "congruent", "incongruent"]
     assert summary["noise_method"] == "convolved"  # from the fields container's info
+
+
+# ---------------------------------------------------------------- the same system as a Docker Swarm stack
+
+@pytest.fixture(scope="module")
+def swarm(image, tmp_path_factory):
+    """scripts/stack.sh deploy on a single-node swarm (initialised here when the engine is in none, and left
+    after), the node labelled as the robot's; removed with its secrets afterwards."""
+    state = _run(["docker", "info", "--format", "{{.Swarm.LocalNodeState}}"], 30).stdout.strip()
+    made = state != "active"
+    if made:
+        r = _run(["docker", "swarm", "init", "--advertise-addr", "127.0.0.1"], 120, check=False)
+        if r.returncode != 0:
+            pytest.skip(f"no swarm can be initialised here: {r.stderr.strip()}")
+    node = _run(["docker", "info", "--format", "{{.Swarm.NodeID}}"], 30).stdout.strip()
+    _run(["docker", "node", "update", "--label-add", "deixis.robot=true", node], 60)
+    folder = tmp_path_factory.mktemp("stack")
+    port = free_port()
+    env = dict(os.environ, DEIXIS_IMAGE=image, DEIXIS_STACK=f"deixis-test-{os.getpid()}",
+               DEIXIS_ROUTER_PORT=str(port), DEIXIS_CERTS=str(folder / "certs"))
+    try:
+        t0 = time.monotonic()
+        _run([str(ROOT / "scripts/stack.sh"), "deploy"], 600, env=env)
+        yield {"env": env, "endpoint": f"tls/127.0.0.1:{port}", "certs": folder / "certs", "t0": t0}
+    finally:
+        _run([str(ROOT / "scripts/stack.sh"), "rm"], 300, env=env, check=False)
+        _run(["docker", "node", "update", "--label-rm", "deixis.robot", node], 60, check=False)
+        if made:
+            _run(["docker", "swarm", "leave", "--force"], 120, check=False)
+
+
+def test_the_swarm_stack_runs_the_pipeline(swarm):
+    args = ["--connect", swarm["endpoint"], "--certs", str(swarm["certs"]), "--identity", "operator"]
+    r = subprocess.run([sys.executable, str(PROBE), *args, "--timeout-s", "400", "--want",
+                        "frames,pointing,saccades"], capture_output=True, text=True, timeout=430)
+    p = json.loads(r.stdout.strip().splitlines()[-1])
+    assert p["complete"] and p["imported_project"] == [], json.dumps(p, indent=1)[:3000]
+    _record(stack_deploy_to_first_saccade_s=time.monotonic() - swarm["t0"])
+
+
+def test_the_stack_s_services_use_secrets_placement_and_the_hardening(swarm):
+    stack = swarm["env"]["DEIXIS_STACK"]
+    ids = _run(["docker", "stack", "services", "-q", stack], 30).stdout.split()
+    specs = {s["Spec"]["Name"].removeprefix(f"{stack}_"): s["Spec"]
+             for s in json.loads(_run(["docker", "service", "inspect", *ids], 30).stdout)}
+    assert set(specs) == LIVE - {"viewer"}, sorted(specs)
+    for name, spec in specs.items():
+        c = spec["TaskTemplate"]["ContainerSpec"]
+        assert c["User"] == "10001:10001" and c["ReadOnly"] and c["CapabilityDrop"] == ["ALL"], name
+        assert {s["File"]["Name"] for s in c["Secrets"]} == {"ca.pem", f"{name}.pem", f"{name}.key"}, name
+        assert c["Healthcheck"]["Test"], name
+        placed = spec["TaskTemplate"].get("Placement", {}).get("Constraints", [])
+        assert placed == (["node.labels.deixis.robot == true"] if name in ("router", "robot_sim") else []), name
+    assert specs["robot_sim"]["TaskTemplate"]["Resources"]["Reservations"]["NanoCPUs"] == 10**9
+    tasks = [t for t in _run(["docker", "ps", "-q", "--filter", f"label=com.docker.stack.namespace={stack}"],
+                             30).stdout.split()]
+    states = _wait_healthy(tasks, 400)
+    assert set(states.values()) == {"healthy"}, states
