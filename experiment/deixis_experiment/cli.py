@@ -200,7 +200,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--ball-angle", default="-2pi/3", help=f"ball's image angle (default {BALL_ANGLE_RAD:.4f})")
     p.add_argument("--point-angle", default="-pi/6",
                    help=f"pointed angle in incongruent (default {INCONGRUENT_POINT_RAD:.4f})")
-    p.add_argument("--duration-s", type=float, default=2.0, help="sim time per trial")
+    p.add_argument("--duration-s", type=float, default=None,
+                   help="sim time per trial, and the window at which a trial without a saccade is censored, for "
+                        "the pipeline and the field model it is paired with alike (default: the fields "
+                        "protocol's t_max, 3 s for the paper's scenarios)")
     p.add_argument("--out", default=None, help="folder for summary.json, Figure-2 PNGs, records and logs")
     p.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE",
                    help="a service setting, e.g. --set fields.model=paper (repeatable)")

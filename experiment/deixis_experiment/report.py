@@ -7,6 +7,11 @@ threshold (median); `sacc/trial` counts every saccade; `on ball` is the median s
 ball from its first fixation on it (scoring.RULES gives the tolerances). The printed table ends with a line per
 scenario saying whether the paper's onset lies in the CI, and a legend of its columns: a reader of the output
 alone must not have to guess what `s > 0` or `won: ball/pointed/else` mean.
+
+A second table sets the pipeline against the field model on the same trials (paired.py): n, both medians with
+their CIs and no-saccade counts (censored at the window), the median paired difference with its sign-test CI,
+its three parts (perception's angle, the gesture networks' angles, the front end's timing) and the paper's
+single run as a percentile of either distribution.
 """
 
 from __future__ import annotations
@@ -25,15 +30,35 @@ WIDTHS = (12, 6, 15, 12, 7, 7, 10, 12, 8, 22)
 LEGEND = (
     "the paper's scenario (two_objects: the person points at one ball, then at another)",
     "the paper's saccade onset for it (Serhan et al. 2018)",
-    "median over trials of the first saccade's onset: the step the reset node fired",
-    "95% interval of that median (order statistics: distribution-free); '-' below two saccades",
-    "trials with a saccade / trials",
+    "median over every trial of the first saccade's onset (the step the reset node fired), a trial without one "
+    "counted at the window ('+': the median is at least the window)",
+    "95% interval of that median (order statistics: distribution-free); '-' below six trials (none exists)",
+    "trials with a saccade / trials (the others are counted at the window in the median)",
     "median step at which the saccade motor field s first crossed threshold (activation > 0)",
     "mean saccades per trial, every saccade counted, not only the first",
     "median angle between gaze and ball once the eyes settled after the first saccade",
     f"median share of a trial's frames with gaze within {ON_BALL_DEG:g} deg of the ball, from its first fixation on it",
     f"first saccades commanded within {math.degrees(WINNER_TOL_RAD):g} deg of the ball / of the pointed place "
     "/ neither",
+)
+PAIRED_COLUMNS = ("scenario", "n", "pipeline", "no sacc", "model", "no sacc", "P - M", "P - O", "O - T", "T - M",
+                  "paper pctl P / M")
+PAIRED_WIDTHS = (12, 4, 16, 7, 16, 7, 16, 14, 14, 14, 16)
+PAIRED_LEGEND = (
+    "the paper's scenario",
+    "trials paired: pipeline trial k and field-model trial k integrate the same noise, default_rng([seed, k])",
+    "the pipeline's median onset [95% CI], over every trial with those without a saccade counted at the window "
+    "('+': at least the window)",
+    "trials without a saccade by the window (censored)",
+    "the field model's (`deixis fields simulate`, the scenario's protocol) on the same trials, the same way",
+    "trials without a saccade by the window (censored)",
+    "median of the paired differences pipeline - model [95% CI: sign test, the differences' order statistics]",
+    "of which perception's object angle: the pipeline against its recorded inputs replayed with the ball's "
+    "true angle",
+    "the gesture networks' pointing angles: object angle true against every angle true",
+    "the front end's timing and strengths (when estimates arrive, how long, their silences): every angle true "
+    "against the model's protocol",
+    "the paper's single run as a percentile of the pipeline's / the model's onsets",
 )
 
 
@@ -50,8 +75,9 @@ def table(results: list[dict[str, Any]]) -> str:
         cells = (
             r["scenario"],
             str(r["paper_onset_step"] or "-"),
-            _num(o, "median", "{:.0f}", "none"),
-            f"[{o['ci95'][0]:.0f}, {o['ci95'][1]:.0f}]" if o.get("ci95") else "-",
+            _num(o, "median", "{:.0f}", "none") + ("+" if o.get("median_censored") else ""),
+            f"[{o['ci95'][0]:.0f}, {o['ci95'][1]:.0f}" + ("+]" if o.get("ci_upper_censored") else "]")
+            if o.get("ci95") else "-",
             f"{r['saccades']}/{r['trials']}",
             _num(r.get("s_threshold_step", {}), "median", "{:.0f}"),
             _num(r.get("saccades_per_trial", {}), "mean", "{:.2f}"),
@@ -71,6 +97,7 @@ def table(results: list[dict[str, Any]]) -> str:
                      f"(goal {ON_POINTED_GOAL:.0%}); followed the second gesture in "
                      f"{r['followed_second_gesture']}/{r['trials']} trials, "
                      + _num(r["second_hold_to_saccade_s"], "median", "{:.2f} s") + " after its hold began")
+    lines += paired_table(results)
     lines += ["", "does the paper's onset lie in the 95% CI of the median onset measured here?"]
     lines += [f"  {paper_in_ci(r)}" for r in results]
     lines += ["", "columns (onsets and steps in model steps, 1 step = 1 ms):"]
@@ -79,13 +106,67 @@ def table(results: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _median_ci(d: dict[str, Any] | None) -> str:
+    """'median [lo, hi]' of an onset or difference summary, '+' where it lies on censored trials."""
+    if not d or not d.get("n"):
+        return "-"
+    med, ci = d.get("median"), d.get("median_ci95") or d.get("ci95")
+    if med is None or (isinstance(med, float) and math.isnan(med)):
+        return "-"
+    text = f"{med:.0f}" + ("+" if d.get("median_censored") else "")
+    if ci and ci[0] is not None and not (isinstance(ci[0], float) and math.isnan(ci[0])):
+        text += f" [{ci[0]:.0f}, {ci[1]:.0f}" + ("+]" if d.get("ci_upper_censored") else "]")
+    return text
+
+
+def paired_table(results: list[dict[str, Any]]) -> list[str]:
+    """The pipeline against the field model on the same trials, with the stage that explains the difference:
+    lines for `table` (none where no scenario was paired)."""
+    paired = [r for r in results if (r.get("paired") or {}).get("paired")]
+    if not paired:
+        return []
+    window = sorted({p["paired"]["window"] for p in paired})
+    lines = ["", "the pipeline against the field model on the same trials (onset steps; no saccade by the window, "
+                 f"{'/'.join(map(str, window))} steps, counted there):", _row(PAIRED_COLUMNS, PAIRED_WIDTHS)]
+    lines.append("-" * len(lines[-1]))
+    for r in paired:
+        p = r["paired"]
+        on, diff, pct = p.get("onset", {}), p.get("difference", {}), p.get("paper_percentile", {})
+        pipe, model = on.get("pipeline") or {}, on.get("model") or {}
+        cells = (r["scenario"], str(pipe.get("n", "-")), _median_ci(pipe), str(pipe.get("censored", "-")),
+                 _median_ci(model), str(model.get("censored", "-")),
+                 _median_ci(diff.get("pipeline_minus_model")), _median_ci(diff.get("perception_angle")),
+                 _median_ci(diff.get("gesture_angles")), _median_ci(diff.get("front_end_timing")),
+                 " / ".join(f"{pct[k]['percentile']:.0f}" if k in pct else "-" for k in ("pipeline", "model")))
+        lines.append(_row(cells, PAIRED_WIDTHS))
+    for r in paired:
+        p = r["paired"]
+        why = p.get("explained_by")
+        left = {k: v for k, v in p.get("replays", {}).get("all_true", {}).items() if k == "not_replayable"}
+        extra = (f"; {left['not_replayable']} trial(s) not replayable past the pipeline's saccade (the hand still "
+                 "moved), left out of the parts") if left else ""
+        if not p.get("protocol_matches_scene", True):
+            extra += "; the protocol's places differ from the scene's: T - M carries that too"
+        if why:
+            lines.append(f"  {r['scenario']}: the difference is mostly {why['what']} ({why['median']:+.0f} steps)"
+                         + extra)
+    lines += ["", "paired columns:"]
+    width = max(len(c) for c in PAIRED_COLUMNS)
+    seen: set[str] = set()
+    for name, text in zip(PAIRED_COLUMNS, PAIRED_LEGEND, strict=True):
+        if name not in seen:
+            lines.append(f"  {name:<{width}}  {text}")
+            seen.add(name)
+    return lines
+
+
 def paper_in_ci(r: dict[str, Any]) -> str:
     """One line: whether the paper's onset for this scenario lies in the CI of the median onset measured here."""
     paper, ci, name = r.get("paper_onset_step"), (r.get("onset") or {}).get("ci95"), r["scenario"]
     if paper is None:
         return f"{name}: the paper has no value for it"
     if not ci:
-        return f"{name}: paper {paper}; no CI (fewer than 2 saccades; more --trials give one)"
+        return f"{name}: paper {paper}; no CI (fewer than 6 trials; more --trials give one)"
     lo, hi = ci
     if lo <= paper <= hi:
         return f"{name}: the paper's {paper} lies in the CI [{lo:.0f}, {hi:.0f}]"

@@ -7,13 +7,20 @@ the ball and then leaves it has not done its job.
 Per scenario, the fields service and robot_sim start fresh (so their trial counters and seeds line up: trial k
 uses seed + k in both), the perception, features and gesture_nets services stay up throughout. robot_sim
 runs `trials` trials of the scenario in lock-step and then exits; the fields service records the inputs it
-integrated, which are replayed through the field engine alone to check that the bus adds nothing.
+integrated (to a temporary folder without --out), which are replayed through the field engine alone to check
+that the bus adds nothing, and to pair each trial with the field model's (paired.py).
+
+One window for every onset: a trial lasts the scenario's protocol t_max (paper.protocol.toml: 3000 steps,
+3 s of sim time) unless --duration-s says otherwise, and the pipeline, its replays and the field model's
+trials are all censored there (window_steps). The pipeline once ran 2 s against the protocols' 3 s, so a slow
+trial counted as a saccade in the model and as none in the pipeline.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,10 +35,11 @@ from deixis_runtime.polling import wait_for
 
 from .launcher import Launcher, wait_live
 from .observer import Observer, TrialRecord
+from .paired import paired_statistics
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, PAPER_ONSET_STEP, TWO_OBJECTS, TWO_OBJECTS_PERCEPTION
 from .report import order_ok, table, to_jsonable  # noqa: F401  (the runner's names before report.py)
 from .scoring import RULES, two_object_figures
-from .stats import describe
+from .stats import describe, onset_stats
 
 log = logging.getLogger("deixis.experiment")
 STAGES = ("perception", "features", "gesture_nets")
@@ -50,7 +58,7 @@ class ExperimentConfig:
     seed: int = 0
     ball_angle_rad: float = BALL_ANGLE_RAD
     point_angle_rad: float = INCONGRUENT_POINT_RAD
-    duration_s: float = 2.0
+    duration_s: float | None = None  # None: the protocol's t_max for the scenario (window_steps)
     settle_s: float = 0.4
     out: Path | None = None
     model: str = "paper"
@@ -58,9 +66,28 @@ class ExperimentConfig:
     settings: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
+def window_steps(cfg: ExperimentConfig, scenario: str) -> int:
+    """The one censoring window of a scenario, in model steps (1 step = 1 ms of sim time): --duration-s where
+    given, else the fields model's protocol t_max for the scenario, else (two_objects, which has no protocol)
+    its scene file's length. robot_sim's trial lasts this long and the field model's trials are cut there."""
+    from deixis_fields.engine import STEP_MS
+    from deixis_fields.protocol import ProtocolSpec
+    from deixis_fields.spec import SpecError
+
+    if cfg.duration_s is not None:
+        return round(cfg.duration_s * 1000 / STEP_MS)
+    model = str(cfg.settings.get("fields", {}).get("model", cfg.model))
+    try:
+        return ProtocolSpec.load(model).condition(scenario).t_max
+    except (KeyError, SpecError, OSError):
+        from deixis_robot_sim.scenario import load_scenario
+
+        return round(load_scenario(scenario).duration_s * 1000 / STEP_MS)
+
+
 def scenario_settings(cfg: ExperimentConfig, scenario: str) -> dict[str, Any]:
     s: dict[str, Any] = {"scenario": scenario, "clock": "lockstep", "trials": cfg.trials, "seed": cfg.seed,
-                         "ball_angle_rad": cfg.ball_angle_rad, "duration_s": cfg.duration_s,
+                         "ball_angle_rad": cfg.ball_angle_rad, "duration_s": window_steps(cfg, scenario) / 1000,
                          "end_after_saccade_s": cfg.settle_s}
     if scenario == TWO_OBJECTS:  # the scene as its file sets it, run to its end: its point is the second saccade
         s = {k: v for k, v in s.items() if k not in ("ball_angle_rad", "duration_s", "end_after_saccade_s")}
@@ -115,9 +142,14 @@ class Run:
         """Run one scenario's trials and summarise them. `robot_sim`: that service's settings in place of the
         paper scenario's (the cueing task's conditions, cueing.py); `fields`: settings over the fields'."""
         cfg = self.cfg
-        record_dir = cfg.out / "records" / name if cfg.out else None
-        if record_dir:
-            record_dir.mkdir(parents=True, exist_ok=True)
+        if cfg.out:
+            record_dir = cfg.out / "records" / name
+        else:  # recorded all the same: the replay check and the pairing need each trial's inputs
+            self._records = getattr(self, "_records", None) or tempfile.TemporaryDirectory(prefix="deixis-records-")
+            record_dir = Path(self._records.name) / name
+        record_dir.mkdir(parents=True, exist_ok=True)
+        given = (robot_sim or {}).get("duration_s")
+        window = round(float(given) * 1000) if given is not None else window_steps(cfg, name)
         self.observer = Observer()
         self.launcher.start("fields", {**fields_settings(cfg, record_dir), **(fields or {})})
         self.progress(f"{name}: waiting for {', '.join([*STAGES, 'fields'])} to be live")
@@ -126,7 +158,7 @@ class Run:
         t0 = time.monotonic()
         self.launcher.start("robot_sim", robot_sim if robot_sim is not None else scenario_settings(cfg, name))
         self.progress(f"{name}: running {cfg.trials} trial(s) in lock-step")
-        budget = 60.0 + cfg.trials * cfg.duration_s * 30
+        budget = 60.0 + cfg.trials * window / 1000 * 30
         reported: set[int] = set()
         while not self.launcher.wait("robot_sim", 0.5):
             self._report_trials(name, reported, ended=False)
@@ -139,11 +171,14 @@ class Run:
         self.launcher.stop("fields")
         self._report_trials(name, reported, ended=True)
         trials = [t for t in self.observer.snapshot() if t.frames]
-        crossings = threshold_steps(record_dir, trials) if record_dir else None
-        result = summarise(name, trials, wall_s, crossings)
+        crossings = threshold_steps(record_dir, trials)
+        result = summarise(name, trials, wall_s, crossings, window)
         result["noise_method"] = self.noise_method
-        if record_dir:
-            result["replay"] = replay_check(record_dir, trials)
+        result["replay"] = replay_check(record_dir, trials)
+        if robot_sim is None and name in PAPER_ONSET_STEP:  # a scene the field model has a protocol of
+            self.progress(f"{name}: pairing {len(trials)} trial(s) with the field model's, replaying their inputs")
+            result["paired"] = paired_statistics(name, trials, result["per_trial"], record_dir, window,
+                                                 self.noise_method)
         if cfg.out and trials:
             shown = median_trial(trials)
             result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name))
@@ -183,16 +218,19 @@ class Run:
 
 
 def summarise(name: str, trials: list[TrialRecord], wall_s: float,
-              crossings: dict[int, int | None] | None = None) -> dict[str, Any]:
-    """Per scenario: the first saccade's onset (the reset node's, as the table prints), the step s first crosses
+              crossings: dict[int, int | None] | None = None, window: int | None = None) -> dict[str, Any]:
+    """Per scenario: the first saccade's onset (the reset node's, as the table prints; no-saccade trials
+    censored at `window`, default the paper protocol's for the scenario), the step s first crosses
     threshold, every saccade with its landing, the on-ball share after the first fixation, and the winners."""
+    if window is None:
+        window = window_steps(ExperimentConfig(), name)
     rows = [t.summary() for t in trials]
     for t, r in zip(trials, rows, strict=True):
         if crossings is not None and t.index in crossings:
             r["s_threshold_step"], r["s_threshold_from"] = crossings[t.index], "replay, step by step"
         else:
             r["s_threshold_step"], r["s_threshold_from"] = t.s_threshold_step(), "activation snapshots"
-    onsets = [r["onset_step"] for r in rows if r["onset_step"] is not None]
+    first = [r["onset_step"] for r in rows]
     errors = [r["landing_error_deg"] for r in rows if r["landing_error_deg"] is not None]
     every = [s for r in rows for s in r["saccade_list"]]
     winners = [r["winner"] for r in rows if r["winner"]]
@@ -201,10 +239,11 @@ def summarise(name: str, trials: list[TrialRecord], wall_s: float,
         "paper_onset_step": PAPER_ONSET_STEP.get(name),
         "onset_is": "the reset node's onset of the first saccade (SaccadeCommand.onset_step), as in the table",
         "trials": len(rows),
-        "saccades": len(onsets),
+        "saccades": sum(v is not None for v in first),
+        "window_steps": window,
         "saccades_total": len(every),
         "saccades_per_trial": describe([r["saccades"] for r in rows]),
-        "onset": describe(onsets),
+        "onset": onset_stats(first, window),
         "s_threshold_step": describe([r["s_threshold_step"] for r in rows]),
         "landing_error_deg": describe(errors),
         "landing_error_every_saccade_deg": describe([s["landing_error_deg"] for s in every]),

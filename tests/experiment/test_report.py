@@ -63,8 +63,9 @@ def test_the_table_keeps_its_columns_and_adds_what_came_after():
 
 
 def test_the_table_defines_every_column_once_and_says_whether_the_paper_lies_in_the_ci():
-    inside = summarise("congruent", [_trial(0, 280), _trial(1, 290), _trial(2, 300)], 1.0)  # paper: 284
-    outside = summarise("object", [_trial(0, 300), _trial(1, 310), _trial(2, 320)], 1.0)  # paper: 551
+    # six trials: the fewest with a 95% order-statistic interval of the median
+    inside = summarise("congruent", [_trial(k, 270 + 5 * k) for k in range(6)], 1.0)  # paper: 284
+    outside = summarise("object", [_trial(k, 300 + 10 * k) for k in range(6)], 1.0)  # paper: 551
     single = summarise("incongruent", [_trial(0, 800)], 1.0)
     text = table([inside, outside, single]).splitlines()
     lo, hi = inside["onset"]["ci95"]

@@ -92,7 +92,7 @@ class BatchResult:
 
 
 def run_condition(setup: TrialSetup, name: str, trials: int,
-                  progress: Callable[[int], Any] | None = None) -> BatchResult:
+                  progress: Callable[[int], Any] | None = None, t_max: int | None = None) -> BatchResult:
     """Trials 0..trials-1 of condition `name`, `setup.batch` at a time; trial k uses noise
     `default_rng([setup.seed, k])`.
 
@@ -100,9 +100,13 @@ def run_condition(setup: TrialSetup, name: str, trials: int,
     same trials, the same noise, the same saccades up to the devices' rounding.
 
     Finished trials (first saccade over, when the stop rule says so) are dropped from the batch as it goes.
-    `progress(n)` is called with the number of trials finished in each batch.
+    `progress(n)` is called with the number of trials finished in each batch. `t_max`: the window in place of
+    the condition's (the experiment's trials and the model's must share one, else a slow pairing side is
+    censored where the other is not).
     """
     cond, batch = setup.protocols.condition(name), setup.batch
+    if t_max is not None:
+        cond = dataclasses.replace(cond, t_max=int(t_max))
     out: dict[str, list[np.ndarray]] = {k: [] for k in ("onset", "offset", "amplitude", "landing")}
     for lo in range(0, trials, batch):
         ids = list(range(lo, min(trials, lo + batch)))
