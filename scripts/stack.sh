@@ -35,8 +35,12 @@ deploy() {
     docker secret inspect "$name" >/dev/null 2>&1 \
       || docker secret create --label "deixis.stack=$stack" "$name" "$file" >/dev/null
   done
+  set +e
   DEIXIS_IMAGE=$image docker stack deploy --resolve-image never -c build/stack.yaml "$stack" 2>&1 \
-    | grep -v -e 'detach' -e 'future release' || true
+    | grep -v -e 'detach' -e 'future release'
+  status=${PIPESTATUS[0]}
+  set -e
+  [ "$status" = 0 ] || { echo "stack: docker stack deploy failed ($status)" >&2; exit "$status"; }
   echo "stack: $stack deployed ($(docker stack services -q "$stack" | wc -l) services); docker stack ps $stack"
 }
 

@@ -313,7 +313,7 @@ def swarm(image, tmp_path_factory):
     _run(["docker", "node", "update", "--label-add", "deixis.robot=true", node], 60)
     folder = tmp_path_factory.mktemp("stack")
     port = free_port()
-    env = dict(os.environ, DEIXIS_IMAGE=image, DEIXIS_STACK=f"deixis-test-{os.getpid()}",
+    env = dict(os.environ, DEIXIS_IMAGE=image, DEIXIS_STACK=f"deixis-stack-{os.getpid()}",  # not compose's name
                DEIXIS_ROUTER_PORT=str(port), DEIXIS_CERTS=str(folder / "certs"))
     try:
         t0 = time.monotonic()
