@@ -20,8 +20,7 @@ from deixis_fields.summary import onset_summary
 
 def describe(values: Sequence[float | None]) -> dict[str, Any]:
     """n, median with its 95 % order-statistic CI (`ci95`; None below six values, where none exists), mean, sd,
-    quartiles, range;
-    None where there is no value (Nones in `values` are left out)."""
+    quartiles, range; None where there is no value (Nones in `values` are left out)."""
     x = np.asarray([v for v in values if v is not None], float)
     if x.size == 0:
         return {"n": 0, "median": None, "mean": None, "sd": None, "q25": None, "q75": None, "ci95": None}

@@ -9,8 +9,9 @@ window. Dropping such trials makes a condition that often fails to saccade look 
 one onset statistic of the field model's runs and of the pipeline's, counts them at the window: the median is
 taken over every trial with the censored ones at +window. Every trial here runs to the same fixed window (type I
 censoring), so below the window the Kaplan-Meier survival curve is the empirical one and its median is this
-median; where half the trials or more are censored the median is not known, only that it is at least the
-window, and the summary says so (`median_censored`). The same holds for the interval's upper end.
+median (for an even n this one averages the two middle values where KM takes the lower); where half the trials
+or more are censored the median is not known, only that it is at least the window, and the summary says so
+(`median_censored`). The same holds for the interval's upper end (`ci_upper_censored`).
 """
 
 from __future__ import annotations
