@@ -343,13 +343,14 @@ def test_the_stack_s_services_use_secrets_placement_and_the_hardening(swarm):
     assert set(specs) == LIVE - {"viewer"}, sorted(specs)
     for name, spec in specs.items():
         c = spec["TaskTemplate"]["ContainerSpec"]
-        assert c["User"] == "10001:10001" and c["ReadOnly"] and c["CapabilityDrop"] == ["ALL"], name
+        assert c["ReadOnly"] and c["CapabilityDrop"] == ["ALL"], name
         assert {s["File"]["Name"] for s in c["Secrets"]} == {"ca.pem", f"{name}.pem", f"{name}.key"}, name
         assert c["Healthcheck"]["Test"], name
         placed = spec["TaskTemplate"].get("Placement", {}).get("Constraints", [])
         assert placed == (["node.labels.deixis.robot == true"] if name in ("router", "robot_sim") else []), name
     assert specs["robot_sim"]["TaskTemplate"]["Resources"]["Reservations"]["NanoCPUs"] == 10**9
-    tasks = [t for t in _run(["docker", "ps", "-q", "--filter", f"label=com.docker.stack.namespace={stack}"],
-                             30).stdout.split()]
+    tasks = _run(["docker", "ps", "-q", "--filter", f"label=com.docker.stack.namespace={stack}"], 30).stdout.split()
+    users = {c["Name"]: c["Config"]["User"] for c in json.loads(_run(["docker", "inspect", *tasks], 30).stdout)}
+    assert set(users.values()) == {"10001:10001"}, users  # the image's user: the stack sets none of its own
     states = _wait_healthy(tasks, 400)
     assert set(states.values()) == {"healthy"}, states
