@@ -64,27 +64,67 @@ def new_run_id() -> int:
     return int.from_bytes(os.urandom(7), "big") | 1
 
 
-class SourceRuns:
-    """What a stage makes of `Stamp.run`, the one rule for every stage: the run it follows, and the runs over.
+MAX_TRIAL_JUMP = 1000  # a run's trial id may run this far ahead of its highest so far; beyond, it is a forgery
 
-    `see(run)` says "same" (the run followed, or a source that gives no run id: 0), "new" (the source started
-    anew: the stage starts afresh, whatever the trial number) or "stale" (a straggler of a run that is over).
+
+class SourceRuns:
+    """What a stage makes of `Stamp.run` and `Stamp.trial`, the one rule for every stage: the run it follows, the
+    runs over, and how far a trial id may jump.
+
+    `see(run, trial)` says "same" (the run followed, or a source that gives no run id: 0), "new" (the source
+    started anew: the stage starts afresh, whatever the trial number), "stale" (a straggler of a run that is over)
+    or "jump" (a trial id more than MAX_TRIAL_JUMP beyond the run's highest: refused and counted in `jumps`).
+
+    Why the jump rule: trial ids count up by one per trial, so one stamp with trial 2**62 is no trial: taken, it
+    would make every real frame after it "an old trial" for good. A new run may start at any trial (a stage that
+    starts in the middle of a run sees its trial as the first), which is why who may start a new run is decided
+    before this, by the publisher a stage follows (deixis_runtime.sources). Why a run may come back: a run
+    retired by a new one that then falls silent while the old one goes on (`revive_after` messages of it in a
+    row) was retired by mistake (a bogus run that got through), so it is followed again ("new").
+    A source that gave no run id (0) and then gives one starts a new run, so a stage that began on run-0 stamps
+    (an anonymous publisher) starts afresh when the real source's first stamp comes.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, max_trial_jump: int = MAX_TRIAL_JUMP, revive_after: int = 30) -> None:
         self.current: int | None = None
         self.retired: set[int] = set()
         self.restarts = 0
+        self.jumps = 0
+        self.max_trial_jump, self.revive_after = max_trial_jump, revive_after
+        self._top: int | None = None  # the highest trial id of what is followed
+        self._anonymous = False  # run-0 stamps were followed before any run id
+        self._streak: tuple[int, int] = (0, 0)  # (a retired run, how many of its messages in a row)
 
-    def see(self, run: int) -> str:
+    def see(self, run: int, trial: int | None = None) -> str:
+        if run != 0 and run != self.current and run in self.retired:
+            streak = self._streak[1] + 1 if self._streak[0] == run else 1
+            self._streak = (run, streak)
+            if streak < self.revive_after:
+                return "stale"
+            self.retired.discard(run)
+            return self._start(run, trial)
         if run == 0 or run == self.current:
+            if run == self.current:
+                self._streak = (0, 0)
+            if self.current is None:
+                self._anonymous = True
+            if trial is not None and self._top is not None and trial > self._top + self.max_trial_jump:
+                self.jumps += 1
+                return "jump"
+            if trial is not None:
+                self._top = trial if self._top is None else max(self._top, trial)
             return "same"
-        if run in self.retired:
-            return "stale"
+        if self.current is None and not self._anonymous:
+            self.current, self._top = run, trial
+            return "same"
+        return self._start(run, trial)
+
+    def _start(self, run: int, trial: int | None) -> str:
         old, self.current = self.current, run
-        if old is None:
-            return "same"
-        self.retired.add(old)
+        if old is not None:
+            self.retired.add(old)
+        self._anonymous = False
+        self._top, self._streak = trial, (0, 0)
         self.restarts += 1
         return "new"
 

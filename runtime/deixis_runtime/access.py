@@ -7,6 +7,8 @@ each identity gets only what its service does:
   and the camera service may publish camera frames;
 - declare the subscribers it needs (listed here, beside the service code: a service that reads a new topic
   needs a line in SUBSCRIBES), its own info and params queryables, and its own liveliness token;
+- hold its source token `source/<identity>/*` (who published a sample: sources.py; only X may say it is X) and
+  watch every identity's source tokens (each stage follows one publisher per key);
 - query nothing but its own info and liveliness token (its container's healthcheck, `deixis status --check`
   as itself). Only the operator queries the rest: `deixis status` (info, liveliness) and parameters. Zenoh's
   ACL sees a query's key, not its payload, so it cannot tell a parameter read from a set: queries on
@@ -24,6 +26,7 @@ from typing import Any
 from deixis_proto import TOPICS, alive_key, info_key, params_key
 
 from .certs import OPERATOR, REPLAY
+from .sources import SOURCE
 
 # Who publishes what beyond each Topic's own publisher (a service that stands in for another): the camera
 # service for robot_sim's camera, `deixis replay` for the robot as a whole (what a recording feeds the stages).
@@ -72,10 +75,11 @@ def _ingress(identity: str, prefix: str) -> dict[str, list[str]]:
         "declare_subscriber": [f"{prefix}/{s}" for s in SUBSCRIBES.get(identity, ())],
         "declare_queryable": own_queryables,
         "reply": own_queryables,
-        "liveliness_token": [alive_key(identity, prefix)],
+        "liveliness_token": [alive_key(identity, prefix), f"{prefix}/{SOURCE}/{identity}/*"],
+        "declare_liveliness_subscriber": [f"{prefix}/{SOURCE}/**"],
         # its own healthcheck (`deixis status --check NAME` as NAME): its token and its info, nothing else
         "query": [info_key(identity, prefix)],
-        "liveliness_query": [alive_key(identity, prefix)],
+        "liveliness_query": [alive_key(identity, prefix), f"{prefix}/{SOURCE}/**"],
     }
 
 

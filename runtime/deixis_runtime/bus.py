@@ -21,6 +21,7 @@ from deixis_proto import DEFAULT_PREFIX, DecodeError, Message, Topic, decode, en
 from .config import BusConfig
 from .ratelog import RateLimitedLog
 from .session import open_session
+from .sources import SourceGate, source_key
 
 M = TypeVar("M", bound=Message)
 log = logging.getLogger("deixis.bus")
@@ -33,9 +34,10 @@ def matching(pub: zenoh.Publisher) -> bool:
 
 
 class Counters:
-    """Messages in, out, rejected and skipped (newest-only), and callback errors, per key; thread-safe."""
+    """Messages in, out, rejected and skipped (newest-only), callback errors, and samples from a publisher the
+    service does not follow (`foreign`, sources.py), per key; thread-safe."""
 
-    KINDS = ("in", "out", "rejected", "skipped", "errors")
+    KINDS = ("in", "out", "rejected", "skipped", "errors", "foreign")
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
@@ -73,11 +75,16 @@ class Publisher(Generic[M]):
         self._pub = bus.session.declare_publisher(
             self.key, encoding=zenoh.Encoding(encoding_of(topic.type)), congestion_control=cc
         )
+        bus.declare_source()
+        self._id = self._pub.id
+        self._sn = 0
 
     def put(self, msg: M) -> None:
+        """Encode and send `msg` with this publisher's source info (who sent it: sources.py)."""
         if not isinstance(msg, self.topic.type):
             raise TypeError(f"{self.key} carries {self.topic.type.__name__}, not {type(msg).__name__}")
-        self._pub.put(encode(msg))
+        self._sn += 1
+        self._pub.put(encode(msg), source_info=zenoh.SourceInfo(self._id, self._sn))
         self._bus.counters.add(self.key, "out")
 
     @property
@@ -99,8 +106,14 @@ class Mailbox(Generic[M]):
         self._sub = bus.session.declare_subscriber(self.key, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
-        payload = sample.payload.to_bytes()
         self._bus.counters.add(self.key, "in")
+        if not self._bus.gate.admit(self.key, self.topic.publisher, sample):
+            # another publisher's frame displaces nothing; it is counted as what it is, malformed (rejected)
+            # whoever sent it, or well-formed and foreign (a decode of a frame costs microseconds: no copy)
+            if self._bus._decode(self.key, self.topic.type, sample.payload.to_bytes()) is not None:
+                self._bus.counters.add(self.key, "foreign")
+            return
+        payload = sample.payload.to_bytes()
         with self._cond:
             if self._payload is not None:
                 self._bus.counters.add(self.key, "skipped")
@@ -139,10 +152,21 @@ def covering_expr(keys: Sequence[str]) -> str:
 
 
 class Bus:
-    """One Zenoh session, a key prefix, counters, and the typed verbs every service uses."""
+    """One Zenoh session, a key prefix, counters, and the typed verbs every service uses.
 
-    def __init__(self, session: zenoh.Session, prefix: str = DEFAULT_PREFIX, name: str = "deixis") -> None:
+    Every subscription follows one publisher per key (sources.py: a stamp's run and trial are its publisher's),
+    and every publisher says who it is (source info, and a token `<prefix>/source/<identity>/<zid>`).
+    `identity` is the name the session's certificate carries on the secured profile (else `name`).
+    """
+
+    def __init__(self, session: zenoh.Session, prefix: str = DEFAULT_PREFIX, name: str = "deixis",
+                 identity: str = "") -> None:
         self.session, self.prefix, self.name = session, prefix, name
+        self.identity = identity or name
+        self.gate = SourceGate(prefix)
+        self._gate_started = False
+        self._source_token: Any = None
+        self._source_lock = threading.Lock()
         self.counters = Counters()
         # every per-message failure path of a service logs through this: one line per kind per period
         self.rejections = RateLimitedLog(logging.getLogger(f"deixis.{name}"))
@@ -151,7 +175,28 @@ class Bus:
 
     @classmethod
     def open(cls, cfg: BusConfig, name: str = "deixis") -> Bus:
-        return cls(open_session(cfg, name), cfg.prefix, name)
+        return cls(open_session(cfg, name), cfg.prefix, name, cfg.identity or name)
+
+    def declare_source(self) -> None:
+        """Hold this session's source token (once): what says its samples are `identity`'s (sources.py)."""
+        with self._source_lock:
+            if self._source_token is None and not self._closed:
+                key = source_key(self.identity, str(self.session.zid()), self.prefix)
+                self._source_token = self.session.liveliness().declare_token(key)
+                self._declared.append(self._source_token)
+
+    def _watch_sources(self) -> None:
+        with self._source_lock:
+            if not self._gate_started:
+                self._gate_started = True
+                self.gate.start(self.session)
+
+    def admit(self, key: str, topic: Topic[Any], sample: zenoh.Sample) -> bool:
+        """Whether `sample` of `key` comes from the publisher this bus follows there; else counted `foreign`."""
+        if self.gate.admit(key, topic.publisher, sample):
+            return True
+        self.counters.add(key, "foreign")
+        return False
 
     def key(self, topic: Topic) -> str:
         return topic.key(self.prefix)
@@ -173,7 +218,9 @@ class Bus:
         raises is counted and logged, and the service goes on."""
         self.counters.add(key, "in")
         msg = self._decode(key, topic.type, sample.payload.to_bytes())
-        if msg is None:
+        # decoded first: a malformed payload is counted as rejected whoever sent it (the decoders stay what a
+        # fuzz from outside reaches); a well-formed one from a publisher not followed is counted as foreign
+        if msg is None or not self.admit(key, topic, sample):
             return
         try:
             callback(msg)
@@ -188,6 +235,7 @@ class Bus:
         Returns the subscriber (`.undeclare()` ends it early; the bus undeclares the rest when it closes).
         """
         key = topic.key(self.prefix)
+        self._watch_sources()
         sub = self.session.declare_subscriber(key, lambda sample: self._deliver(key, topic, sample, callback))
         self._declared.append(sub)
         return sub
@@ -211,11 +259,13 @@ class Bus:
             if topic is not None:
                 self._deliver(key, topic, sample, callback)
 
+        self._watch_sources()
         sub = self.session.declare_subscriber(covering_expr(list(by_key)), on_sample)
         self._declared.append(sub)
         return sub
 
     def mailbox(self, topic: Topic[M]) -> Mailbox[M]:
+        self._watch_sources()
         box = Mailbox(self, topic)
         self._declared.append(box._sub)
         return box
@@ -258,6 +308,7 @@ class Bus:
             return
         self._closed = True
         self.rejections.flush()
+        self.gate.close()
         for d in reversed(self._declared):
             try:
                 d.undeclare()

@@ -84,6 +84,7 @@ class Service:
             "pid": os.getpid(),
             "since": self.started_at,
             "counters": self.bus.counters.snapshot(),
+            "sources": self.bus.gate.info(),  # per key, the publisher followed and what others sent (sources.py)
         }
 
     # --- lifecycle ----------------------------------------------------------------------------------------

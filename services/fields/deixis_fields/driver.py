@@ -22,7 +22,9 @@ Rules:
   a frame whose step does not advance integrates nothing. A message of another run of its source
   (`stamp.run`: robot_sim restarted, its trials counting from 0 again) starts afresh: what is pending of the old
   run is dropped and the new run's trial begins, even one with the same number; stragglers of a run that is
-  over are dropped and counted like an old trial's.
+  over are dropped and counted like an old trial's. A trial id more than proto's MAX_TRIAL_JUMP beyond the highest
+  of its run is refused and counted (`trial_jumps`): one forged stamp with trial 2**62 would otherwise make every
+  real frame after it "an old trial" (which publisher's run is followed at all is the bus's: sources.py).
 * The eyes (eyes.py): inputs are off from a saccade's onset until the eyes have landed, the perception and
   pointing fields are released at the saccade and on landing, a foveated object drives the fixation node
   unless the hand is seen moving to another place, and a held point at that object lowers the gaze-change
@@ -108,6 +110,7 @@ class FrameDriver:
         self.lock = threading.RLock()
         self.dropped = 0
         self.stale_trial = 0
+        self.trial_jumps = 0
         self.foveated_frames = 0
         self.fixated_angle: float | None = None  # the head-centred angle of the object the eyes are on, if any
         self.disengaged = False  # the newest pointing saw the hand moving away from it (eyes.py rule 5)
@@ -132,9 +135,12 @@ class FrameDriver:
         one pending (the module docstring's rules)."""
         with self.lock:
             key = msg.stamp.key
-            verdict = self.source_runs.see(msg.stamp.run)
+            verdict = self.source_runs.see(msg.stamp.run, msg.stamp.trial)
             if verdict == "stale":
                 self.stale_trial += 1  # a straggler of a run that is over
+                return
+            if verdict == "jump":
+                self.trial_jumps += 1  # a trial id no source counts to: a forged or broken stamp
                 return
             if verdict == "new":
                 self._new_run()

@@ -71,6 +71,7 @@ class Pairer:
         self.edges_only = 0
         self.duplicates = 0
         self.stale_trial = 0
+        self.trial_jumps = 0
         self.trials = 0
         self.restarts = 0
         self._stale_run: list[tuple[bool, Key, Any, float]] = []  # halves in a row of one older trial
@@ -113,11 +114,14 @@ class Pairer:
         """A source that says its run (Stamp.run) restarts exactly: a new run starts its trial afresh (even one of
         the same number), a straggler of a retired run is stale. Without a run id the 8-halves rule follows it."""
         stamp = getattr(msg, "stamp", None)
-        verdict = self.source_runs.see(int(getattr(stamp, "run", 0) or 0))
+        verdict = self.source_runs.see(int(getattr(stamp, "run", 0) or 0), int(key[0]))
         if verdict == "same":
             return True, []
         if verdict == "stale":
             self.stale_trial += 1
+            return False, []
+        if verdict == "jump":  # a trial id no source counts to (proto's MAX_TRIAL_JUMP): refused, counted
+            self.trial_jumps += 1
             return False, []
         self.restarts += 1
         self._stale_run.clear()

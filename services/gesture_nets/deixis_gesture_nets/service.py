@@ -114,7 +114,8 @@ class GestureNetsService(Service):
         t = self.pointer.thresholds
         p = self.pairer
         return {**super().info(), "answered": self.answered, "errors": self.errors, "edges_only": p.edges_only,
-                "unpaired_flow": p.unpaired_flow, "stale_trial": p.stale_trial, "restarts": p.restarts,
+                "unpaired_flow": p.unpaired_flow, "stale_trial": p.stale_trial, "trial_jumps": p.trial_jumps,
+                "restarts": p.restarts,
                 "duplicates": p.duplicates,
                 "skipped_stale": self.skipped_stale, "trial": p.trial, "trials": p.trials,
                 "edge_min_strength": t.edge_min_strength, "flow_min_strength": t.flow_min_strength}
