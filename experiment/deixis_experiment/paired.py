@@ -184,9 +184,11 @@ def paired_statistics(scenario: str, trials: list[TrialRecord], rows: list[dict[
         diffs[name] = d
     out["difference"] = diffs
     comps = {k: diffs[k]["median"] for k in COMPONENTS if k in diffs and diffs[k]["n"]}
-    if comps:
+    if comps:  # shown: the paired difference's CI excludes 0 (else there is nothing the parts must explain)
         top = max(comps, key=lambda k: abs(comps[k]))
-        out["explained_by"] = {"component": top, "what": COMPONENTS[top][2], "median": comps[top]}
+        ci = diffs.get("pipeline_minus_model", {}).get("median_ci95", [math.nan, math.nan])
+        shown = bool(not any(math.isnan(c) for c in ci) and (ci[0] > 0 or ci[1] < 0))
+        out["explained_by"] = {"component": top, "what": COMPONENTS[top][2], "median": comps[top], "shown": shown}
     paper = PAPER_ONSET_STEP.get(scenario)
     if paper is not None:
         out["paper_percentile"] = {k: percentile_of(paper, [v for v in series[k] if not _unknown(v)], window)

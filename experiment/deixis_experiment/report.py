@@ -148,8 +148,9 @@ def paired_table(results: list[dict[str, Any]]) -> list[str]:
         if not p.get("protocol_matches_scene", True):
             extra += "; the protocol's places differ from the scene's: T - M carries that too"
         if why:
-            lines.append(f"  {r['scenario']}: the difference is mostly {why['what']} ({why['median']:+.0f} steps)"
-                         + extra)
+            lead = ("the difference is mostly" if why.get("shown") else
+                    "no paired difference shown (its CI holds 0, or there is none below 6 trials); the largest part is")
+            lines.append(f"  {r['scenario']}: {lead} {why['what']} ({why['median']:+.0f} steps)" + extra)
     lines += ["", "paired columns:"]
     width = max(len(c) for c in PAIRED_COLUMNS)
     seen: set[str] = set()

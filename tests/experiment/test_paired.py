@@ -127,5 +127,5 @@ def test_the_table_prints_the_paired_block(incongruent):
     header = next(i for i, ln in enumerate(lines) if ln.split()[:3] == ["scenario", "n", "pipeline"])
     row = lines[header + 2].split()
     assert row[0] == "incongruent" and row[1] == "2"  # n: the pairs
-    assert "  incongruent: the difference is mostly " in text
+    assert "  incongruent: no paired difference shown (its CI holds 0, or there is none below 6 trials)" in text
     assert "paper pctl P / M" in text
