@@ -95,3 +95,16 @@ def test_simulate_on_the_torch_cpu_device_prints_the_numpy_figures(capsys):
     for key in ("onset_median", "onset_mean", "rt_mean", "accuracy", "trials"):  # steps: exactly the same
         assert on_torch[key] == on_numpy[key]
     assert on_torch["landing"]["mean"] == pytest.approx(on_numpy["landing"]["mean"], abs=1e-9)  # rounding only
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device (scripts/gpu-bench.sh)")
+def test_the_torch_engine_on_cuda_gives_the_numpy_trials(capsys):
+    """The same onsets as numpy, on the GPU (float64): what scripts/gpu-bench.sh runs on a machine with one."""
+    argv = ["fields", "simulate", "--protocol", "congruent", "--trials", "8", "--seed", "1", "--json",
+            "--no-progress"]
+    assert main(argv) == 0
+    on_numpy = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--device", "cuda"]) == 0
+    on_cuda = json.loads(capsys.readouterr().out)
+    assert on_cuda["trials"] == on_numpy["trials"] and on_cuda["onset_median"] == on_numpy["onset_median"]
