@@ -23,6 +23,16 @@ log = logging.getLogger("deixis.router")
 
 DEFAULT_LISTEN = ("tcp/127.0.0.1:7447",)
 
+# What the router admits while sessions open (Zenoh's transport/unicast keys), set here rather than left to
+# Zenoh's defaults (10 s, 100, 1000, 1) so that they are a decision: a session that has not finished opening
+# within 5 s gives its place back (a fleet's open takes milliseconds, seconds at a load of 40), at most 100 open
+# at once, at most 256 sessions (a fleet with its spares and tools is ~20) and one link each. What they do not
+# reach: Zenoh 1.10's TLS listener gives every TCP connection 10 s to finish its handshake (a constant, not a
+# setting) and pauses its accept loop 100 ms after each one that fails, so N idle connections lock new sessions
+# out for about N x 0.1 s once they time out (docs/results/flood.md: measured, and the host's firewall rule that
+# bounds N per address).
+ACCEPT_LIMITS = {"accept_timeout": 5000, "accept_pending": 100, "max_sessions": 256, "max_links": 1}
+
 
 def router_config(
     listen: tuple[str, ...], lease_ms: int = 2000, certs_dir: str | None = None, prefix: str = "deixis",
@@ -32,6 +42,8 @@ def router_config(
     cfg = BusConfig(mode="router", connect=(), listen=listen, lease_ms=lease_ms, secure=certs_dir is not None,
                     certs_dir=certs_dir or "certs", identity=ROUTER)
     z = zenoh_config(cfg, ROUTER)
+    for key, value in ACCEPT_LIMITS.items():
+        z.insert_json5(f"transport/unicast/{key}", json.dumps(value))
     if certs_dir is not None:
         if identities is None:
             from .registry import service_names

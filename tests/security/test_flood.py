@@ -1,0 +1,75 @@
+"""A flood of plain TCP connections to the secured router (no TLS handshake needed to make one) and a legitimate
+session beside it: it must still open. How long it took is what the flood costs (docs/results/flood.md), not
+a pass mark: Zenoh 1.10's TLS listener gives each connection 10 s for its handshake and pauses 100 ms after
+each that fails, which no router setting reaches (router.ACCEPT_LIMITS says what is set and why)."""
+
+from __future__ import annotations
+
+import logging
+import socket
+import time
+
+import pytest
+
+from deixis_runtime import Bus
+from deixis_runtime.certs import make_certs
+from deixis_runtime.config import replace
+from deixis_runtime.registry import service_names
+from deixis_runtime.router import ACCEPT_LIMITS, router_config
+from deixis_runtime.testing import loopback, wait_for
+
+FLOOD = 400  # the connections the outside test opened
+log = logging.getLogger(__name__)
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("certs")
+    make_certs(folder, service_names(include_optional=True))
+    return str(folder)
+
+
+def test_the_router_states_its_accept_limits():
+    unicast = router_config(("tcp/127.0.0.1:7999",)).get_json("transport/unicast")
+    assert '"accept_timeout":5000' in unicast and '"max_sessions":256' in unicast
+    assert ACCEPT_LIMITS["accept_pending"] == 100
+
+
+def test_a_legitimate_session_opens_during_a_flood_of_plain_tcp_connections(certs, record_property):
+    with loopback(certs_dir=certs) as net:
+        cfg = replace(net.bus_config, connect_timeout_s=3)
+        socks = []
+        try:
+            for _ in range(FLOOD):
+                s = socket.create_connection(("127.0.0.1", net.port), timeout=5)
+                socks.append(s)
+            # the lock-out begins when the router gives up on the idle handshakes: wait for the first it closes
+            wait_for(lambda: any(_closed_by_peer(s) for s in socks), 5, interval_s=0.2,
+                     what="the router closing an idle connection (its TLS handshake timeout)")
+            t0 = time.monotonic()
+
+            def opened() -> bool:
+                try:
+                    Bus.open(cfg, "perception").close()
+                except Exception:
+                    return False
+                return True
+
+            wait_for(opened, 30, interval_s=0.5, what="a legitimate session beside the flood")
+            took = time.monotonic() - t0
+            record_property("legitimate_open_s", round(took, 2))
+            log.info("a legitimate session opened %.1f s after the flood's handshakes began to time out", took)
+        finally:
+            for s in socks:
+                s.close()
+
+
+def _closed_by_peer(s: socket.socket) -> bool:
+    """Whether the other end closed `s` (a read returns end of file at once), without blocking."""
+    s.setblocking(False)
+    try:
+        return s.recv(1) == b""
+    except BlockingIOError:
+        return False
+    except OSError:
+        return True
