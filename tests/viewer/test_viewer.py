@@ -397,3 +397,28 @@ def test_the_flush_period_is_a_setting_and_a_bad_one_is_named():
     assert ViewerConfig().flush_tick_s == 1.0
     with pytest.raises(ValueError, match="flush_tick_s"):
         ViewerConfig(flush_tick_s=0.0)
+
+
+def _listening_on(port: int) -> set[str]:
+    """The IPv4 addresses a socket LISTENs on at `port` (from /proc/net/tcp: no tool needed)."""
+    out = set()
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        addr, hexport = local.split(":")
+        if state == "0A" and int(hexport, 16) == port:
+            out.add(".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0)))
+    return out
+
+
+def test_the_data_port_binds_loopback_by_default():
+    """The data port re-serves everything the viewer sees with no authentication: by default only this machine
+    reaches it (compose asks for 0.0.0.0 inside its container and publishes it on the host's loopback)."""
+    from deixis_viewer.settings import ViewerConfig
+
+    assert ViewerConfig().bind_ip == "127.0.0.1"
+    with loopback() as net:
+        grpc = free_port()
+        with running(ViewerService, net.bus("viewer"), grpc_port=grpc, web_port=free_port()) as viewer:
+            wait_for(lambda: _listening_on(grpc), 10, what="the data port listening")
+            assert _listening_on(grpc) == {"127.0.0.1"}
+            assert viewer.url is not None and "127.0.0.1" in viewer.url
