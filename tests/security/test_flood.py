@@ -35,6 +35,7 @@ def test_the_router_states_its_accept_limits():
     assert ACCEPT_LIMITS["accept_pending"] == 100
 
 
+@pytest.mark.slow  # about a minute: the lock-out it measures lasts ~40 s (docs/results/flood.md)
 def test_a_legitimate_session_opens_during_a_flood_of_plain_tcp_connections(certs, record_property):
     with loopback(certs_dir=certs) as net:
         cfg = replace(net.bus_config, connect_timeout_s=3)
