@@ -46,6 +46,8 @@ def _mostly(p: dict[str, Any]) -> str:
     name = dict(PARTS).get(why.get("component", ""), "–").split(":")[0]
     ci = (p.get("difference", {}).get("pipeline_minus_model") or {}).get("median_ci95") or [None, None]
     shown = None not in ci and (ci[0] > 0 or ci[1] < 0)
+    if not why.get("median"):
+        return "– (every part's median is 0)"
     return name if shown else f"{name} (no paired difference shown: its CI holds 0)"
 
 
@@ -89,8 +91,8 @@ def render(summary: dict[str, Any], git: str, machine: str, command: str) -> str
         "test's (order statistics of the differences).",
         "",
         "| scenario | paper (one run) | n | pipeline | no saccade | field model, same trials | no saccade | "
-        "pipeline − model, paired | paper's run as percentile: pipeline / model |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "pipeline − model, paired | pairs with a censored side | paper's run as percentile: pipeline / model |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         p = r["paired"]
@@ -98,7 +100,8 @@ def render(summary: dict[str, Any], git: str, machine: str, command: str) -> str
         pp = " / ".join(f"{pct[k]['percentile']:.0f}" if k in pct else "–" for k in ("pipeline", "model"))
         out.append(f"| {r['scenario']} | {r['paper_onset_step']} | {p['trials']} | {_mc(on['pipeline'])} | "
                    f"{on['pipeline']['censored']} | {_mc(on.get('model'))} | "
-                   f"{(on.get('model') or {}).get('censored', '–')} | {_mc(d.get('pipeline_minus_model'))} | {pp} |")
+                   f"{(on.get('model') or {}).get('censored', '–')} | {_mc(d.get('pipeline_minus_model'))} | "
+                   f"{(d.get('pipeline_minus_model') or {}).get('censored_pairs', '–')} | {pp} |")
     out += [
         "",
         "Which stage explains the difference: each trial's recorded inputs (what the fields service integrated) "
