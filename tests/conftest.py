@@ -3,8 +3,72 @@
 MuJoCo picks its GL backend when it is first imported: offscreen EGL (Mesa's llvmpipe on a machine without a
 display), unless MUJOCO_GL already names another (glfw, osmesa). scripts/test.sh sets the same default; this
 covers a plain `pytest`. Helpers shared between test folders live in tests/support (on pytest's pythonpath).
+
+Tiers by kind: every test is exactly one of `unit` (no bus, no process of its own: a core on its own),
+`contract` (a service or the runtime on a real loopback Zenoh router, in this process) or `system` (real
+processes: `deixis up`, the CLI as a program, Chromium, network namespaces, containers), so `pytest -m unit`
+runs the quick core tests alone. `slow`, `compose` and `gpu` say when a test runs at all (`-m slow`, `-m
+compose`, a CUDA device). A module or test may name its kind (`pytestmark = pytest.mark.system`); otherwise it is
+read from where the test lives and what its own body uses (kind_of). A unit test that opens a Zenoh session
+fails and says so: its kind was misread, and it should be marked.
 """
 
+from __future__ import annotations
+
+import inspect
 import os
+from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+KINDS = ("unit", "contract", "system")
+SYSTEM_DIRS = {"integration", "faults", "security", "bustools", "deploy"}
+SYSTEM_WORDS = ("subprocess", "Popen", "cpu_hogs", "screenshot(", "ip netns", "fault_probe", "main([\"up\"")
+SYSTEM_FIXTURES = {"system", "stack", "swarm", "image", "engine"}
+CONTRACT_WORDS = ("loopback(", "Net(", "Bus.open", "zenoh.open", "Router(", "open_session(")
+
+
+def kind_of(item: pytest.Item) -> str:
+    """The test's kind: its own marker, else its folder's, else what its body and fixtures use."""
+    for kind in KINDS:
+        if item.get_closest_marker(kind):
+            return kind
+    path = Path(str(item.fspath))
+    if path.parent.name in SYSTEM_DIRS or item.get_closest_marker("browser"):
+        return "system"
+    if path.name.startswith("test_service"):  # a service's shell on the bus, through the module's helpers
+        return "contract"
+    fn = getattr(item, "function", None)
+    try:
+        source = inspect.getsource(fn) if fn is not None else ""
+    except (OSError, TypeError):
+        source = ""
+    fixtures = set(getattr(item, "fixturenames", ()))
+    if any(w in source for w in SYSTEM_WORDS) or fixtures & SYSTEM_FIXTURES:
+        return "system"
+    if any(w in source for w in CONTRACT_WORDS):
+        return "contract"
+    return "unit"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        kind = kind_of(item)
+        if not item.get_closest_marker(kind):
+            item.add_marker(getattr(pytest.mark, kind))
+
+
+@pytest.fixture(autouse=True)
+def _unit_tests_open_no_bus(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A test read as `unit` that opens a Zenoh session was misread: fail with what to do."""
+    if request.node.get_closest_marker("unit") is None:
+        return
+    import zenoh
+
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise RuntimeError(f"{request.node.nodeid} opens a Zenoh session, so it is not a unit test: mark it "
+                           f"`contract` (a loopback router in this process) or `system` (real processes)")
+
+    monkeypatch.setattr(zenoh, "open", refuse)

@@ -13,6 +13,8 @@ from deixis_proto import EDGES, POINTING, TRUTH
 from deixis_robot_sim.service import RobotSimService
 from deixis_runtime.testing import Recorder, loopback, running, wait_for
 
+pytestmark = pytest.mark.contract  # the services on a loopback router, through this module's helpers
+
 FRAMES = 60
 
 

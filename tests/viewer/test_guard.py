@@ -28,6 +28,8 @@ from deixis_viewer.guard import ACTIVATION_LIMIT, INT64_MAX
 from deixis_viewer.scene import angle_column
 from deixis_viewer.service import ViewerService
 
+pytestmark = pytest.mark.contract  # the services on a loopback router, through this module's helpers
+
 HUGE = 2**64 - 1  # the largest count msgpack carries, and the decoder accepts
 
 
