@@ -108,12 +108,37 @@ def test_a_new_trial_id_resets_and_an_old_trial_is_dropped_and_counted_not_seq_g
     assert not out.new_trial and out.trial == 1
 
 
-def test_pending_frames_run_in_trial_then_seq_order():
+def test_pending_frames_run_in_trial_then_seq_order_and_a_newer_complete_frame_sheds_the_older():
     d = driver()
     for m in (*msgs(0, trial=1), *msgs(7)):
         d.offer(m)
-    first, second = d.ready()
-    assert (first.stamp.key, second.stamp.key) == ((0, 7), (1, 0))
+    (newest,) = d.ready()
+    assert newest.stamp.key == (1, 0) and d.shed == 1  # trial 0's last frame is of a view gone by
+
+
+def test_a_backlog_is_shed_not_waited_out():
+    """Real time under load: frames 0-4 lost their pointing (the gesture stage answers the newest only) and
+    frame 5 is complete: frame 5 is taken at once, not after five input timeouts."""
+    now = [0.0]
+    d = driver(clock=lambda: now[0])
+    for seq in range(5):
+        d.offer(msgs(seq)[0])  # objects only
+    assert d.ready() == []  # nothing complete, none timed out yet
+    for m in msgs(5):
+        d.offer(m)
+    (p,) = d.ready()
+    assert p.stamp.seq == 5 and d.shed == 5 and d.pending == {}
+    out = d.process(p)
+    assert out.model_step == d.trial.engine.steps_in(p.stamp.sim_time_s)  # model time ran through the shed ones
+
+
+def test_timed_out_frames_still_run_in_order_when_none_is_complete():
+    now = [0.0]
+    d = driver(clock=lambda: now[0])
+    for seq in range(3):
+        d.offer(msgs(seq)[0])
+    now[0] = 10.0
+    assert [p.stamp.seq for p in d.ready()] == [0, 1, 2] and d.shed == 0
 
 
 def test_a_jump_in_sim_time_is_bounded():

@@ -15,7 +15,9 @@ Rules:
   skipped does not wait for its timeout. An input that never comes: `input_timeout_s` after the first
   message of frame N arrived, frame N is processed with what arrived, the missing input keeping its held
   value; so the `object` scenario never stalls on a silent gesture stage. Frames are processed in order; a
-  message for a frame already processed is dropped (and counted).
+  message for a frame already processed is dropped (and counted). A complete frame sheds every older pending
+  one (counted as `shed`): in real time the driver works on the newest frame it can, so a backlog never builds
+  and no saccade comes from a view seconds old; lock-step, one frame in flight, loses nothing.
 * Trials: frames are keyed on `(stamp.trial, stamp.seq)` and processed in that order. A frame of a later trial
   than the current one resets the model to step 0 at rest with noise `default_rng([seed, stamp.trial])`; an
   input of an earlier trial is dropped and counted (`stale_trial`), never logged line by line. Within a trial
@@ -109,6 +111,7 @@ class FrameDriver:
         self.pending: dict[tuple[int, int], _Pending] = {}
         self.lock = threading.RLock()
         self.dropped = 0
+        self.shed = 0  # older pending frames dropped because a newer one was complete (ready)
         self.stale_trial = 0
         self.trial_jumps = 0
         self.foveated_frames = 0
@@ -171,18 +174,35 @@ class FrameDriver:
         self._restarted = True
 
     def ready(self) -> list[_Pending]:
-        """Frames to process now, oldest first: complete ones, or the oldest after its timeout."""
+        """Frames to process now: the newest complete one, else the oldest after its timeout (and on in order).
+
+        Load is shed, not queued: a complete frame makes every older pending frame worthless (its inputs are
+        older than the newest view, and in real time the stages answer only the newest frames anyway), so those
+        are dropped and counted (`shed`) instead of each waiting out its timeout ahead of it; model time still
+        runs through them, with the inputs held from the last frame taken. Lock-step has one frame in flight at a
+        time, so it never sheds and stays lossless.
+        """
         out = []
         with self.lock:
             now = self.clock()
-            for key in sorted(self.pending):
-                p = self.pending[key]
-                complete = p.objects is not None and p.pointing is not None and self._eyes_heard(key)
-                if complete or now - p.first_s >= self.rules.input_timeout_s:
+            keys = sorted(self.pending)
+            complete = [k for k in keys if self._complete(self.pending[k])]
+            if complete:
+                newest = complete[-1]
+                for key in keys:
+                    if key < newest:
+                        del self.pending[key]
+                        self.shed += 1
+                return [self.pending.pop(newest)]
+            for key in keys:
+                if now - self.pending[key].first_s >= self.rules.input_timeout_s:
                     out.append(self.pending.pop(key))
                 else:
                     break
         return out
+
+    def _complete(self, p: _Pending) -> bool:
+        return p.objects is not None and p.pointing is not None and self._eyes_heard(p.stamp.key)
 
     def _eyes_heard(self, key: tuple[int, int]) -> bool:
         """Whether frame `key` need not wait for its eye state: none is coming, it came, or a later one did."""
