@@ -200,8 +200,10 @@ class FieldsService(Service):
         base.update(noise_method=self.driver.trial.engine.noise_method,
                     frames=self.frames, saccades=self.saccades, input_timeouts=self.timeouts,
                     trial=self.driver.trial_no, model_step=self.driver.trial.step,
-                    late_inputs_dropped=self.driver.dropped, skipped_steps=self.driver.skipped_steps,
-                    stale_trial=self.driver.stale_trial, trial_jumps=self.driver.trial_jumps, source_runs=self.driver.source_runs.restarts,
+                    late_inputs_dropped=self.driver.dropped, shed_frames=self.driver.shed,
+                    skipped_steps=self.driver.skipped_steps,
+                    stale_trial=self.driver.stale_trial, trial_jumps=self.driver.trial_jumps,
+                    source_runs=self.driver.source_runs.restarts,
                     integration_errors=self.integration_errors,
                     landings=self.driver.flight.landings, flight_timeouts=self.driver.flight.timeouts,
                     foveated_frames=self.driver.foveated_frames)
