@@ -50,7 +50,8 @@ class ServiceFailed(RuntimeError):
 
 
 def wait_live(bus: Bus, names: list[str], timeout_s: float = 60.0, launcher: Launcher | None = None) -> None:
-    """Until every named service has its liveliness token on the bus; fail at once if one of them died."""
+    """Until every named service holds its ready token on the bus (alive is not enough: a fields that has not
+    taken its first step would time out the first trial's frames); fail at once if one of them died."""
     want = set(names)
 
     def ready() -> bool:
@@ -58,7 +59,7 @@ def wait_live(bus: Bus, names: list[str], timeout_s: float = 60.0, launcher: Lau
             dead = {k: v for k, v in launcher.failed().items() if k in want}
             if dead:
                 raise ServiceFailed("; ".join(f"{k} exited: {v}" for k, v in dead.items()))
-        return want <= {r["name"] for r in live_services(bus, timeout_s=0.5)}
+        return want <= {r["name"] for r in live_services(bus, timeout_s=0.5) if r["ready"]}
 
     wait_for(ready, timeout_s, interval_s=0.2, what=f"services {sorted(want)} to come up")
 

@@ -42,6 +42,7 @@ from .topics import (
     alive_key,
     info_key,
     params_key,
+    ready_key,
 )
 
 __all__ = [
@@ -92,4 +93,5 @@ __all__ = [
     "info_key",
     "new_run_id",
     "params_key",
+    "ready_key",
 ]

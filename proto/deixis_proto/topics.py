@@ -62,6 +62,7 @@ TOPICS: dict[str, Topic[Any]] = {
 }
 
 ALIVE = "alive"
+READY = "ready"
 INFO = "info"
 PARAMS = "params"
 
@@ -69,6 +70,13 @@ PARAMS = "params"
 def alive_key(service: str, prefix: str = DEFAULT_PREFIX) -> str:
     """Liveliness token of one running service."""
     return f"{prefix}/{ALIVE}/{service}"
+
+
+def ready_key(service: str, prefix: str = DEFAULT_PREFIX) -> str:
+    """Liveliness token a service holds once it answers, not merely runs: `alive` comes with the session, `ready`
+    after its setup and warm-up (fields' compiled engine and first step, gesture_nets' first forward pass), which
+    after a restart can be seconds later."""
+    return f"{prefix}/{READY}/{service}"
 
 
 def info_key(service: str, prefix: str = DEFAULT_PREFIX) -> str:

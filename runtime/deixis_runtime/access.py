@@ -6,10 +6,11 @@ each identity gets only what its service does:
 - publish (put) its own topics only: only fields may publish `fields/saccade` (move the eyes), only robot_sim
   and the camera service may publish camera frames;
 - declare the subscribers it needs (listed here, beside the service code: a service that reads a new topic
-  needs a line in SUBSCRIBES), its own info and params queryables, and its own liveliness token;
+  needs a line in SUBSCRIBES), its own info and params queryables, and its own liveliness tokens (alive, and
+  ready once it answers);
 - hold its source token `source/<identity>/*` (who published a sample: sources.py; only X may say it is X) and
   watch every identity's source tokens (each stage follows one publisher per key);
-- query nothing but its own info and liveliness token (its container's healthcheck, `deixis status --check`
+- query nothing but its own info and liveliness tokens (its container's healthcheck, `deixis status --check`
   as itself). Only the operator queries the rest: `deixis status` (info, liveliness) and parameters. Zenoh's
   ACL sees a query's key, not its payload, so it cannot tell a parameter read from a set: queries on
   `*/params` (and every other query) are the operator's alone, and the operator publishes nothing.
@@ -23,7 +24,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from deixis_proto import TOPICS, alive_key, info_key, params_key
+from deixis_proto import TOPICS, alive_key, info_key, params_key, ready_key
 
 from .certs import OPERATOR, REPLAY
 from .sources import SOURCE
@@ -75,11 +76,12 @@ def _ingress(identity: str, prefix: str) -> dict[str, list[str]]:
         "declare_subscriber": [f"{prefix}/{s}" for s in SUBSCRIBES.get(identity, ())],
         "declare_queryable": own_queryables,
         "reply": own_queryables,
-        "liveliness_token": [alive_key(identity, prefix), f"{prefix}/{SOURCE}/{identity}/*"],
+        "liveliness_token": [alive_key(identity, prefix), ready_key(identity, prefix),
+                             f"{prefix}/{SOURCE}/{identity}/*"],
         "declare_liveliness_subscriber": [f"{prefix}/{SOURCE}/**"],
-        # its own healthcheck (`deixis status --check NAME` as NAME): its token and its info, nothing else
+        # its own healthcheck (`deixis status --check NAME` as NAME): its tokens and its info, nothing else
         "query": [info_key(identity, prefix)],
-        "liveliness_query": [alive_key(identity, prefix), f"{prefix}/{SOURCE}/**"],
+        "liveliness_query": [alive_key(identity, prefix), ready_key(identity, prefix), f"{prefix}/{SOURCE}/**"],
     }
 
 

@@ -35,7 +35,7 @@ SUBSCRIBED = {
 }
 # Which output shows that a restarted service answers again.
 ANSWERS = {"robot_sim": "robot_sim/camera/left", "perception": "perception/objects",
-           "features": "features/edges", "gesture_nets": "gesture_nets/pointing"}
+           "features": "features/edges", "gesture_nets": "gesture_nets/pointing", "fields": "fields/activation"}
 
 
 def _recovered(probe: Probe, name: str, old_pid: int) -> bool:
@@ -46,21 +46,25 @@ def _recovered(probe: Probe, name: str, old_pid: int) -> bool:
 
 
 def kill_service(system: System, probe: Probe, name: str, timeout_s: float = 30.0) -> dict[str, Any]:
-    """SIGKILL one service; seconds until its liveliness token is back from a new process, and until it answers."""
+    """SIGKILL one service; seconds until its liveliness token is back from a new process, until its ready token
+    is (it says it answers: liveliness is not readiness), and until its output flows again."""
     pid = system.children()[name]
     t0 = time.monotonic()
     os.kill(pid, signal.SIGKILL)
     poll(lambda: name not in probe.alive(), 5.0, 0.02)
     back = poll(lambda: _recovered(probe, name, pid), timeout_s, 0.05)
     alive_s = time.monotonic() - t0 if back else None
+    ready_s = None
+    if back and poll(lambda: name in probe.ready(), timeout_s, 0.05):
+        ready_s = time.monotonic() - t0
     answer_s = None
     if back and name in ANSWERS and poll(lambda: probe.fresh_since(t0, (ANSWERS[name],)), timeout_s, 0.05):
         answer_s = time.monotonic() - t0
-    return {"service": name, "liveliness_s": _r(alive_s), "answers_s": _r(answer_s)}
+    return {"service": name, "liveliness_s": _r(alive_s), "ready_s": _r(ready_s), "answers_s": _r(answer_s)}
 
 
 def kill_router(system: System, probe: Probe, names: set[str], timeout_s: float = 40.0) -> dict[str, Any]:
-    """SIGKILL the router; seconds until every service is alive again and every output flows again."""
+    """SIGKILL the router; seconds until every service is alive again, ready again, and every output flows."""
     pid = system.children()["router"]
     t0 = time.monotonic()
     os.kill(pid, signal.SIGKILL)
@@ -68,9 +72,10 @@ def kill_router(system: System, probe: Probe, names: set[str], timeout_s: float 
     t_lost = time.monotonic()
     back = poll(lambda: names <= probe.alive(), timeout_s, 0.05)
     alive_s = time.monotonic() - t0 if back else None
+    ready_s = time.monotonic() - t0 if back and poll(lambda: names <= probe.ready(), timeout_s, 0.05) else None
     flows = poll(lambda: probe.fresh_since(t_lost, OUTPUTS), timeout_s, 0.05)
     pipeline_s = time.monotonic() - t0 if flows else None
-    return {"liveliness_s": _r(alive_s), "pipeline_s": _r(pipeline_s),
+    return {"liveliness_s": _r(alive_s), "ready_s": _r(ready_s), "pipeline_s": _r(pipeline_s),
             "restarts_logged": system.log_count("exited with")}
 
 

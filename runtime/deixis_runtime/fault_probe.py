@@ -25,6 +25,7 @@ import zenoh
 
 PREFIX = "deixis"
 OUTPUTS = ("robot_sim/camera/left", "perception/objects", "features/edges", "gesture_nets/pointing")
+WATCHED = (*OUTPUTS, "fields/activation")  # whose arrival times the probe keeps (fields answers on activation)
 
 
 def free_port() -> int:
@@ -175,7 +176,7 @@ class Probe:
         self.last: dict[str, float] = {}
         self.samples: dict[str, bytes] = {}
         self._lock = threading.Lock()
-        self._subs = [self.session.declare_subscriber(f"{PREFIX}/{k}", self._on_sample) for k in OUTPUTS]
+        self._subs = [self.session.declare_subscriber(f"{PREFIX}/{k}", self._on_sample) for k in WATCHED]
         self._subs.append(self.session.declare_subscriber(f"{PREFIX}/**", self._keep_one))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -189,9 +190,16 @@ class Probe:
 
     def alive(self) -> set[str]:
         """The names of the liveliness tokens under `deixis/alive/` now."""
+        return self._tokens("alive")
+
+    def ready(self) -> set[str]:
+        """The names of the liveliness tokens under `deixis/ready/` now: the services that say they answer."""
+        return self._tokens("ready")
+
+    def _tokens(self, kind: str) -> set[str]:
         names = set()
         with contextlib.suppress(zenoh.ZError):
-            for r in self.session.liveliness().get(f"{PREFIX}/alive/**", timeout=1.0):
+            for r in self.session.liveliness().get(f"{PREFIX}/{kind}/**", timeout=1.0):
                 if r.ok is not None:
                     names.add(str(r.ok.key_expr).rsplit("/", 1)[1])
         return names
@@ -237,16 +245,18 @@ class Probe:
 @contextlib.contextmanager
 def running(services: tuple[str, ...] = (), ready_s: float = 120.0, extra: tuple[str, ...] = ()
             ) -> Iterator[tuple[System, Probe]]:
-    """A system with every service alive, and a probe on it; stopped on exit. `extra`: more `deixis up` flags."""
+    """A system with every service ready (its ready token out), and a probe on it; stopped on exit. `extra`:
+    more `deixis up` flags."""
     system = System(services, extra)
     probe = None
     try:
         probe = Probe(system.endpoint, ready_s)
         system.probe = probe
         want = set(services) or {"robot_sim", "perception", "features", "gesture_nets", "fields", "viewer"}
-        names = poll(lambda: want <= probe.alive(), ready_s, 0.3)
+        names = poll(lambda: want <= probe.ready(), ready_s, 0.3)
         if not names:
-            raise TimeoutError(f"services not alive within {ready_s:g} s: {sorted(probe.alive())}")
+            raise TimeoutError(f"services not ready within {ready_s:g} s: alive {sorted(probe.alive())}, "
+                               f"ready {sorted(probe.ready())}")
         if "--no-standby" not in extra:  # every warm spare made and done with its imports (idle on its pipe)
             poll(lambda: len(system.spares()) >= len(want) and spares_idle(system.spares()), ready_s, 0.5)
         yield system, probe

@@ -1,15 +1,16 @@
 """The service base: what every deixis service shares, so none repeats bus boilerplate.
 
-A subclass declares `name`, `config_cls`, and implements `setup()` (declare publishers and subscribers) and, if
-it has a loop, `run()` (return once `self.stopping` is set). The base gives it a liveliness token
-`<prefix>/alive/<name>`, an info queryable `<prefix>/info/<name>` (host, pid, since, counters) for
-`deixis status`, a params queryable `<prefix>/<name>/params` (proto's ParamsRequest / ParamsReply: its settings,
-or its live parameters where `live_params` / `set_params` say so), a thread for in-process use (`start` /
-`stop`), and a foreground `main` whose SIGTERM / SIGINT only set the stop event, so the session is always closed
-in `finally`; run as a program it then ends through process_exit.exit_now (the Zenoh exit hang never bites).
-It logs how long its stop took and where (loop, teardown, session close); SIGUSR1 dumps every thread's stack
-(faulthandler, so even a main thread held in C shows), which `deixis up` asks for before it SIGKILLs a service
-that did not stop in time.
+A subclass declares `name`, `config_cls`, and implements `setup()` (declare publishers and subscribers) and, if it
+has a loop, `run()` (return once `self.stopping` is set). The base gives it a liveliness token
+`<prefix>/alive/<name>` (it holds a session), a second one `<prefix>/ready/<name>` (it answers: declared once
+`warm_up()` has returned, just before `run()` starts, and said by `ready` in its info), an info queryable
+`<prefix>/info/<name>` (host, pid, since, counters) for `deixis status`, a params queryable `<prefix>/<name>/params`
+(proto's ParamsRequest / ParamsReply: its settings, or its live parameters where `live_params` / `set_params` say
+so), a thread for in-process use (`start` / `stop`), and a foreground `main` whose SIGTERM / SIGINT only set the
+stop event, so the session is always closed in `finally`; run as a program it then ends through
+process_exit.exit_now (the Zenoh exit hang never bites). It logs how long its stop took and where (loop, teardown,
+session close); SIGUSR1 dumps every thread's stack (faulthandler, so even a main thread held in C shows), which
+`deixis up` asks for before it SIGKILLs a service that did not stop in time.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import threading
 import time
 from typing import Any, ClassVar
 
-from deixis_proto import alive_key, info_key, params_key
+from deixis_proto import alive_key, info_key, params_key, ready_key
 
 from .bus import Bus
 from .certs import CertsError
@@ -49,6 +50,10 @@ class Service:
         self.started_at = time.time()
         self._thread: threading.Thread | None = None
         self._token: Any = None
+        self._ready_token: Any = None
+        self._ready_lock = threading.Lock()  # the ready token is declared on the run thread, undeclared by _end
+        self._ended = False
+        self.ready_after_s: float | None = None  # from the start of this process's service to its ready token
         self._watch: RouterWatch | None = None
         self.failed: BaseException | None = None
         self._stop_asked_s: float | None = None  # monotonic time of the signal, to time the stop's phases
@@ -56,6 +61,12 @@ class Service:
     # --- to override -------------------------------------------------------------------------------------
     def setup(self) -> None:
         """Declare publishers, subscribers and queryables. The bus is open."""
+
+    def warm_up(self) -> None:
+        """What must have run once before the service answers (a JIT compile, a first forward pass): the ready
+        token follows its return. Why apart from setup: it runs after the alive token and the queryables are out,
+        on the run thread, so that a restarted service is seen (and its status readable) at once while it warms
+        up, and messages that arrive meanwhile wait for run(). The default: nothing to warm."""
 
     def run(self) -> None:
         """The main loop; the default waits for stop (services driven by callbacks need no loop)."""
@@ -85,7 +96,13 @@ class Service:
             "since": self.started_at,
             "counters": self.bus.counters.snapshot(),
             "sources": self.bus.gate.info(),  # per key, the publisher followed and what others sent (sources.py)
+            "ready": self.is_ready(),
+            "ready_after_s": self.ready_after_s,
         }
+
+    def is_ready(self) -> bool:
+        """Whether the ready token is declared: warm_up() done and run() started."""
+        return self._ready_token is not None
 
     # --- lifecycle ----------------------------------------------------------------------------------------
     def _begin(self) -> None:
@@ -100,10 +117,26 @@ class Service:
         how = ", over TLS" if self.config.bus.secure else ""
         self.log.info("%s up (pid %d, prefix %s%s)", self.name, os.getpid(), prefix, how)
 
+    def _declare_ready(self) -> None:
+        with self._ready_lock:
+            if self._ended or self.stopping.is_set():
+                return
+            self._ready_token = self.bus.session.liveliness().declare_token(ready_key(self.name, self.bus.prefix))
+            self.ready_after_s = round(time.time() - self.started_at, 3)
+        self.log.info("%s ready, %.2f s after its start", self.name, self.ready_after_s)
+
     def _end(self) -> None:
         if self._watch is not None:
             self._watch.stop()
             self._watch = None
+        with self._ready_lock:  # no longer ready before the teardown: it answers no more
+            self._ended = True
+            token, self._ready_token = self._ready_token, None
+        if token is not None:
+            try:
+                token.undeclare()
+            except Exception:
+                pass
         try:
             self.teardown()
         finally:
@@ -122,11 +155,15 @@ class Service:
         self.stopping.set()
 
     def _run_guarded(self) -> None:
+        phase = "warm_up()"
         try:
+            self.warm_up()
+            self._declare_ready()
+            phase = "run()"
             self.run()
         except BaseException as e:  # a crashed loop is reported, not silently lost
             self.failed = e
-            self.log.exception("%s: run() failed", self.name)
+            self.log.exception("%s: %s failed", self.name, phase)
             self.stopping.set()
 
     def start(self) -> Service:

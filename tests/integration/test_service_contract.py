@@ -1,10 +1,11 @@
 """The contract every registered service keeps, checked over the entry points (a new service is checked too).
 
-Every service under `deixis.services` (and the optional camera) loads its default config; all of them together,
-as `deixis up` starts them but in this process on a loopback router, go live (a liveliness token under
-`<prefix>/alive/`), answer their info query and their params query (without an error: a service attribute
-named `params` once shadowed the queryable's answer), and publish only keys that proto/deixis_proto/topics.py defines:
-each service its own topics (by its bus counters), and nothing else on `deixis/**` (by a tap on the router).
+Every service under `deixis.services` (and the optional camera) loads its default config; all of them together, as
+`deixis up` starts them but in this process on a loopback router, go live (a liveliness token under
+`<prefix>/alive/`) and ready (a second one under `<prefix>/ready/`, once each has warmed up), answer their info
+query and their params query (without an error: a service attribute named `params` once shadowed the queryable's
+answer), and publish only keys that proto/deixis_proto/topics.py defines: each service its own topics (by its bus
+counters), and nothing else on `deixis/**` (by a tap on the router).
 """
 
 from __future__ import annotations
@@ -73,11 +74,11 @@ def up():
                 return all(svcs[n].bus.counters.total("out") > 0 for n in PUBLISHERS)
 
             wait_for(everyone_published, 120, 0.2, what=f"every one of {PUBLISHERS} to publish")
-            def all_live() -> list[dict] | None:
+            def all_ready() -> list[dict] | None:
                 rows = live_services(probe)
-                return rows if len(rows) >= len(SERVICES) else None
+                return rows if len(rows) >= len(SERVICES) and all(r["ready"] for r in rows) else None
 
-            live = wait_for(all_live, 10, what="every liveliness token")
+            live = wait_for(all_ready, 30, what="every liveliness and ready token")
             info = {n: probe.query(info_key(n), timeout_s=5.0) for n in SERVICES}
             params = {n: probe.query(params_key(n), {}, timeout_s=5.0) for n in SERVICES}
             out_keys = {n: {k for k, c in svcs[n].bus.counters.snapshot().items() if c.get("out")} for n in SERVICES}
@@ -89,6 +90,10 @@ def up():
 
 def test_every_service_goes_live(up):
     assert sorted(row["name"] for row in up["live"]) == SERVICES
+
+
+def test_every_service_says_ready_by_token_and_in_its_info(up):
+    assert all(row["ready"] and row["ready_after_s"] is not None for row in up["live"]), up["live"]
 
 
 @pytest.mark.parametrize("name", SERVICES)

@@ -13,6 +13,7 @@ Every parameter of the model file may change live: the engine recompiles its coe
 from __future__ import annotations
 
 import threading
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,7 +34,7 @@ from .driver import FrameDriver, FrameOutput, FrameRules
 from .eyes import EyeRules
 from .protocol import ProtocolSpec
 from .spec import ModelSpec
-from .trial import TrialSetup
+from .trial import LiveTrial, TrialSetup
 
 
 @dataclass(frozen=True)
@@ -132,6 +133,14 @@ class FieldsService(Service):
         self.bus.subscribe(OBJECTS, self._on_input)
         self.bus.subscribe(POINTING, self._on_input)
         self.bus.subscribe(GAZE, self._on_gaze)
+
+    def warm_up(self) -> None:
+        """Build an engine and take one step on a trial of its own before saying ready: the first step loads (or
+        compiles) the jitted step, which after a restart kept the first acknowledgement 9-16 s behind the alive
+        token under load. A trial of its own, so that the driver's trial, its noise and its step are untouched."""
+        t0 = time.monotonic()
+        LiveTrial(self.driver.setup, trial=0).advance(1)
+        self.log.info("engine warmed up (one step) in %.2f s", time.monotonic() - t0)
 
     def _on_input(self, msg: Any) -> None:
         self.driver.offer(msg)

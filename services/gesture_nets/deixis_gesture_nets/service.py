@@ -23,7 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from deixis_proto import EDGES, FLOW, POINTING, EdgeFeatures, FlowFeatures, PointingEstimate
+from deixis_proto import (
+    EDGE_FEATURES,
+    EDGES,
+    FLOW,
+    FLOW_FEATURES,
+    POINTING,
+    EdgeFeatures,
+    FlowFeatures,
+    PointingEstimate,
+)
 from deixis_runtime import Service, ServiceConfig
 from deixis_runtime.ratelog import limited
 
@@ -83,6 +92,13 @@ class GestureNetsService(Service):
         self.bus.subscribe(EDGES, self.on_edges)
         self.bus.subscribe(FLOW, self.on_flow)
         self.log.info("weights %s, thresholds %s", cfg.weights_dir or "shipped", self.pointer.thresholds)
+
+    def warm_up(self) -> None:
+        """One forward pass of both networks on blank features before saying ready: torch's first call (its
+        kernels, its allocator) is slow after a restart, and the first frame should not be what pays for it."""
+        t0 = time.monotonic()
+        self.pointer.estimate(np.zeros(EDGE_FEATURES, np.float32), np.zeros(FLOW_FEATURES, np.float32))
+        self.log.info("networks warmed up (one forward pass) in %.2f s", time.monotonic() - t0)
 
     def on_edges(self, msg: EdgeFeatures) -> None:
         for pair in self.pairer.add_edges(msg.stamp.key, msg, time.monotonic()):
