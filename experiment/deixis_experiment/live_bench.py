@@ -31,7 +31,7 @@ from deixis_runtime.polling import free_port, wait_for
 from . import scoring
 from .launcher import ProcessLauncher, ServiceFailed, processes, wait_live
 from .observer import Observer, TrialRecord
-from .paper import ON_POINTED_GOAL, TWO_OBJECTS, TWO_OBJECTS_PERCEPTION
+from .paper import ON_POINTED_GOAL, TWO_OBJECTS
 from .runner import STAGES
 from .stats import describe
 
@@ -76,8 +76,8 @@ def bench(argv: list[str]) -> dict[str, Any]:
         from deixis_robot_sim.scenario import BUILTIN
 
         if TWO_OBJECTS in BUILTIN:
-            two = {**settings, "perception": {**TWO_OBJECTS_PERCEPTION, **settings.get("perception", {})}}
-            phases[TWO_OBJECTS] = run_phase(TWO_OBJECTS, {**sim, "scenario": TWO_OBJECTS}, a, two, logs)
+            # perception's defaults, as `deixis up` gives them: told no colours, it sees both balls
+            phases[TWO_OBJECTS] = run_phase(TWO_OBJECTS, {**sim, "scenario": TWO_OBJECTS}, a, settings, logs)
         else:
             phases[TWO_OBJECTS] = {"run": False, "why": f"robot_sim has no scenario named {TWO_OBJECTS!r} "
                                                         f"(built-in: {', '.join(BUILTIN)})"}

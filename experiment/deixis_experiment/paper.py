@@ -10,6 +10,4 @@ INCONGRUENT_POINT_RAD = -math.pi / 6
 SCENARIOS = tuple(PAPER_ONSET_STEP)
 # past the paper (issue 12 item 6): two balls, the person points at one, holds, then at the other
 TWO_OBJECTS = "two_objects"
-# perception must look for both of its colours (the scenario file names them: the blue ball, a green one)
-TWO_OBJECTS_PERCEPTION = {"objects": "ball:h100-130:s120-255:v40-255,green:h45-80:s120-255:v40-255"}
 ON_POINTED_GOAL = 0.8

@@ -36,7 +36,7 @@ from deixis_runtime.polling import wait_for
 from .launcher import Launcher, wait_live
 from .observer import Observer, TrialRecord
 from .paired import paired_statistics
-from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, PAPER_ONSET_STEP, TWO_OBJECTS, TWO_OBJECTS_PERCEPTION
+from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, PAPER_ONSET_STEP, TWO_OBJECTS
 from .report import order_ok, table, to_jsonable  # noqa: F401  (the runner's names before report.py)
 from .scoring import RULES, two_object_figures
 from .stats import describe, onset_stats
@@ -128,11 +128,8 @@ class Run:
             bus.subscribe(topic, lambda m: self.observer.add(m))
 
     def start_stages(self) -> None:
-        for name in STAGES:
-            given = self.cfg.settings.get(name, {})
-            if name == "perception" and TWO_OBJECTS in self.cfg.scenarios:
-                given = {**TWO_OBJECTS_PERCEPTION, **given}  # the single-ball scenes have nothing green
-            self.launcher.start(name, given)
+        for name in STAGES:  # perception as a user gets it: told no colours, it sees each scene's balls
+            self.launcher.start(name, self.cfg.settings.get(name, {}))
         viewer = viewer_settings(self.cfg)
         if viewer is not None:
             self.launcher.start("viewer", viewer)

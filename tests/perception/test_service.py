@@ -53,7 +53,7 @@ def test_objects_per_frame(caplog) -> None:
     seen = {m.stamp.seq: m.objects for m in rec.messages}
     assert sorted(seen) == [0, 1, 2, 4] and seen[2] == []
     (ball,) = seen[0]
-    assert ball.name == "ball" and not ball.above_midline
+    assert ball.name == "blue" and not ball.above_midline  # told no colours: named by its hue class
     assert abs(ball.angle_rad - math.atan2(119.5 - 200, 80 - 159.5)) < 0.01
     assert seen[1] == []
     (high,) = seen[4]
@@ -84,6 +84,12 @@ def test_config_is_checked() -> None:
     cfg = load_config(PerceptionConfig, [], "perception",
                       env={"DEIXIS_PERCEPTION_OBJECTS": "ball:h100-130,cup:h170-8:s100-255"})
     assert list(cfg.params.ranges) == ["ball", "cup"]
+    plain = load_config(PerceptionConfig, [], "perception", env={})
+    assert plain.objects == () and plain.params.by_hue and "red" in plain.params.names
+    with pytest.raises(ConfigError, match="may exceed"):  # 8 hue classes x 9 blobs > what Objects holds
+        load_config(PerceptionConfig, ["--max-blobs", "9"], "perception", env={})
+    with pytest.raises(ConfigError, match="max_elongation"):
+        load_config(PerceptionConfig, ["--max-elongation", "0.5"], "perception", env={})
 
 
 def test_params_query_reports_the_settings() -> None:

@@ -1,4 +1,4 @@
-"""The Perception Module: find each named object by colour and turn its place in the image into an angle.
+"""The Perception Module: find the objects in view by colour and turn each one's place in the image into an angle.
 
 Why this geometry (reference/seed-paper.md, Perception Module; proto/messages.py conventions): every field of
 the model lives on angles of a semicircle centred on the image's mid horizontal line, with y UP, so an object on
@@ -7,10 +7,16 @@ around the image centre ((W - 1) / 2, (H - 1) / 2) in pixel-index coordinates. A
 midline keeps its true angle in [0, pi] and is flagged `above_midline=True`: folding it into the lower half
 would place it where it is not; the consumer decides what to do with it.
 
-Pipeline per named object: RGB -> HSV, inRange over its colour ranges, a morphological opening (drops specks of
-sensor noise) and closing (fills highlights on a shaded ball), then connected components; the `max_blobs`
-largest blobs of at least `min_area_px` pixels are reported, largest first, each with its centroid, area and
-distance from the image centre.
+Two ways to say what an object is:
+- by default (`objects` empty) nothing is announced: every compact blob of saturated colour in view is an object,
+  named by its hue class (red, green, blue, ...; hues.py has the colour and the shape rule), as a real camera's
+  scene would need;
+- `objects` given (`name:hLO-HI:sLO-HI:vLO-HI`, for scenes with distractors): only those colour ranges, and any
+  blob of them, whatever its shape, as the paper's Perception Module did.
+Either way per name: RGB -> HSV, the name's pixels, a morphological opening (drops specks of sensor noise) and
+closing (fills highlights on a shaded ball), then connected components; the `max_blobs` largest blobs of at
+least `min_area_px` pixels (and, by hue class, passing the shape rule) are reported, largest first, each with
+its centroid, area and distance from the image centre.
 """
 
 from __future__ import annotations
@@ -24,25 +30,36 @@ import numpy as np
 from deixis_proto import DetectedObject
 
 from .colour import ColourRange, parse_ranges
+from .hues import HUE_CLASSES, ShapeRule, compact_blobs, hue_classes
 
-DEFAULT_OBJECTS = ("ball:h100-130:s120-255:v40-255",)
+DEFAULT_OBJECTS: tuple[str, ...] = ()  # none named: every compact blob of saturated colour, by hue class
+BALL_OBJECTS = ("ball:h100-130:s120-255:v40-255",)  # robot_sim's blue ball alone, as the paper's module looked
 
 
 @dataclass(frozen=True)
 class PerceptionParams:
-    """What to look for and how hard to clean the mask."""
+    """What to look for and how hard to clean the mask; `objects` empty: by hue class, with the shape rule."""
 
     objects: tuple[str, ...] = DEFAULT_OBJECTS
     open_px: int = 3
     close_px: int = 5
     min_area_px: float = 12.0
     max_blobs: int = 1
+    min_saturation: int = ShapeRule.min_saturation
+    min_value: int = ShapeRule.min_value
+    max_area_frac: float = ShapeRule.max_area_frac
+    max_elongation: float = ShapeRule.max_elongation
+    min_solidity: float = ShapeRule.min_solidity
+    surface_gap: float = ShapeRule.surface_gap
+    edge_cut: float = ShapeRule.edge_cut
     ranges: dict[str, list[ColourRange]] = field(init=False, repr=False, compare=False)
+    shape: ShapeRule = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if not self.objects:
-            raise ValueError("objects must name at least one colour range")
         object.__setattr__(self, "ranges", parse_ranges(self.objects))
+        object.__setattr__(self, "shape", ShapeRule(self.min_saturation, self.min_value, self.max_area_frac,
+                                                    self.max_elongation, self.min_solidity, self.surface_gap,
+                                                    self.edge_cut))
         for name in ("open_px", "close_px"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0 (0: no clean-up), got {getattr(self, name)}")
@@ -50,6 +67,16 @@ class PerceptionParams:
             raise ValueError(f"min_area_px must be >= 1, got {self.min_area_px}")
         if self.max_blobs < 1:
             raise ValueError(f"max_blobs must be >= 1, got {self.max_blobs}")
+
+    @property
+    def by_hue(self) -> bool:
+        """No colours named: every compact saturated blob is an object, named by its hue class."""
+        return not self.objects
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names objects can carry: the configured ones, or the hue classes."""
+        return tuple(n for n, _, _ in HUE_CLASSES) if self.by_hue else tuple(self.ranges)
 
 
 def image_angle(x_px: float, y_px: float, width: int, height: int) -> tuple[float, bool]:
@@ -72,7 +99,8 @@ def object_mask(rgb: np.ndarray, ranges: list[ColourRange], p: PerceptionParams)
 
 
 def detect_objects(rgb: np.ndarray, p: PerceptionParams | None = None) -> list[DetectedObject]:
-    """Every configured object found in an (H, W, 3) uint8 RGB frame; an empty list when none is seen."""
+    """Every object found in an (H, W, 3) uint8 RGB frame (by hue class, or the configured colours); an empty
+    list when none is seen. Several blobs of one name (max_blobs > 1) all carry that name."""
     p = p or PerceptionParams()
     if not isinstance(rgb, np.ndarray) or rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         shape = getattr(rgb, "shape", None)
@@ -80,13 +108,22 @@ def detect_objects(rgb: np.ndarray, p: PerceptionParams | None = None) -> list[D
     height, width = rgb.shape[:2]
     hsv = cv2.cvtColor(rgb, cv2.COLOR_RGB2HSV)
     found: list[DetectedObject] = []
-    for name, ranges in p.ranges.items():
-        mask = clean(_union(hsv, ranges), p)
-        n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
-        blobs = [(int(stats[i, cv2.CC_STAT_AREA]), i) for i in range(1, n)
-                 if stats[i, cv2.CC_STAT_AREA] >= p.min_area_px]
-        for area, i in sorted(blobs, reverse=True)[:p.max_blobs]:
-            cx, cy = float(centroids[i, 0]), float(centroids[i, 1])
+    if p.by_hue:
+        classes = hue_classes(hsv, p.shape)
+        masks = ((name, (classes == k).astype(np.uint8) * 255) for k, (name, _, _) in enumerate(HUE_CLASSES, 1))
+    else:
+        masks = ((name, _union(hsv, ranges)) for name, ranges in p.ranges.items())
+    for name, raw in masks:
+        if p.by_hue and not raw.any():
+            continue
+        mask = clean(raw, p)
+        if p.by_hue:
+            blobs = compact_blobs(mask, p.shape, p.min_area_px)
+        else:
+            n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
+            blobs = [(int(stats[i, cv2.CC_STAT_AREA]), float(centroids[i, 0]), float(centroids[i, 1]))
+                     for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= p.min_area_px]
+        for area, cx, cy in sorted(blobs, reverse=True)[:p.max_blobs]:
             angle, above = image_angle(cx, cy, width, height)
             found.append(DetectedObject(name=name, angle_rad=angle, px=(cx, cy), area_px=float(area),
                                         above_midline=above, distance_px=centre_distance(cx, cy, width, height)))

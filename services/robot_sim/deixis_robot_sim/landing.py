@@ -57,18 +57,19 @@ def measure(where: list[tuple[float, float]], offsets: tuple[float, ...] = OFFSE
             tol_rad: float = 0.35, fps: float = 30.0) -> list[Landing]:
     """One saccade per position, in the `object` scene with sensor noise; see the module docstring."""
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from deixis_perception import detect_objects
+    from deixis_perception import BALL_OBJECTS, PerceptionParams, detect_objects
 
     from .motor import MotorConfig
     from .scenario import load_scenario
     from .simulation import Simulation
 
+    ball = PerceptionParams(objects=BALL_OBJECTS)  # motor control is measured here: perception knows the ball
     sim = Simulation("object", motor=MotorConfig(object_snap_tol_rad=tol_rad))
     out: list[Landing] = []
     try:
         for i, (a, d) in enumerate(where):
             sim.load(load_scenario("object", ball_angle_rad=a, ball_distance_px=d, camera_noise_sigma=noise_sigma))
-            seen = detect_objects(sim.render())
+            seen = detect_objects(sim.render(), ball)
             if not seen:
                 raise RuntimeError(f"the ball at {a:.2f} rad, {d:.0f} px is not seen")
             # the fields command angles in ]-pi, 0[ only: an offset past either end stops just inside it
@@ -82,7 +83,7 @@ def measure(where: list[tuple[float, float]], offsets: tuple[float, ...] = OFFSE
                 errs.append(sim.truth()["gaze_to_ball_deg"])
                 if objects:
                     aimed = r.aimed_at
-                    now = detect_objects(sim.render())
+                    now = detect_objects(sim.render(), ball)
                     after = now[0].distance_px if now else None
             out.append(Landing(a, d, cmd, aimed, errs[0], errs[1], after))
     finally:

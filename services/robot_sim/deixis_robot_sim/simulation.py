@@ -324,6 +324,28 @@ class Simulation:
                         "pointed": bool(pointing and aimed is not None and np.allclose(aimed, p))})
         return out
 
+    def in_view(self) -> list[dict[str, Any]]:
+        """Every object of the scene that the camera sees now, with its pixel and its radius in pixels: the balls,
+        the cueing task's fixation mark and the clutter, whichever are placed and project into the frame.
+
+        Why: the truth a detector's output is judged by (docs/results/perception.md counts what perception
+        reports that is none of these); an object hidden behind the hand still counts as in view."""
+        cam = self.camera()
+        out = []
+        for body, geom in (("ball", "ball"), ("ball2", "ball2"), ("fixmark", "fixmark"),
+                           *((f"clutter{i}", f"clutter{i}") for i in range(3))):
+            pos = self.data.xpos[self.model.body(body).id]
+            if pos[2] < -1.0:  # parked out of the scene (poser.HIDDEN)
+                continue
+            px = cam.project(pos)
+            if px is None or not (0 <= px[0] < self.width and 0 <= px[1] < self.height):
+                continue
+            depth = float(np.dot(pos - cam.pos, cam.gaze))
+            size = float(np.max(self.model.geom_size[self.model.geom(geom).id]))
+            out.append({"name": body, "px": (float(px[0]), float(px[1])),
+                        "radius_px": cam.focal_px * size / max(depth, 1e-6)})
+        return out
+
     def pointed(self) -> dict[str, Any]:
         """SceneTruth's two-object fields: the name of the object pointed at now (None: none) and the gaze's
         angle to it, `gaze_to_pointed_deg`."""
