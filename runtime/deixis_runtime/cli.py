@@ -18,6 +18,7 @@ from .logsetup import setup_logging
 from .session import BusUnreachable
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+FRAME_STAGES = ("perception", "features", "gesture_nets", "fields")  # the stages that answer robot_sim's frames
 
 
 def _cmd_router(args: argparse.Namespace) -> int:
@@ -72,8 +73,11 @@ def _cmd_up(args: argparse.Namespace) -> int:
             f"--listen, or join it with --no-router\n"
         )
         return 2
-    return up(services, opts.endpoint, not args.no_router, config=args.config, certs_dir=opts.certs_dir,
-              standby=not args.no_standby)
+    # robot_sim's first trial waits for the stages started here that answer its frames (its wait_for_stages_s)
+    stages = [s for s in FRAME_STAGES if s in services]
+    extra = {"robot_sim": ["--stages", ",".join(stages)]} if "robot_sim" in services and stages else {}
+    return up(services, opts.endpoint, not args.no_router, extra=extra, config=args.config,
+              certs_dir=opts.certs_dir, standby=not args.no_standby)
 
 
 def _cmd_status(args: argparse.Namespace) -> int:
@@ -212,6 +216,18 @@ BUILTIN = ("router", "up", "status", "params", "certs", "service", "bench")
 LONG_RUNNING = ("router", "service")  # processes that end with exit_now once their session is closed
 
 
+def _join_args(p: argparse.ArgumentParser, answers: str) -> None:
+    """How a one-shot command joins a running system: router, prefix, patience, and who it is on a secured bus."""
+    p.add_argument("--connect", default=DEFAULT_ENDPOINT,
+                   help=f"router endpoint(s), comma-separated (default {DEFAULT_ENDPOINT})")
+    p.add_argument("--prefix", default="deixis", help="key prefix of the running system (default deixis)")
+    p.add_argument("--timeout-s", type=float, default=2.0,
+                   help=f"how long to wait for the router and {answers} (default 2)")
+    p.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
+    p.add_argument("--certs", default="certs", help="folder of `deixis certs`")
+    p.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
+
+
 def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     """The whole CLI; `with_plugins=False` leaves out the sub-commands that services register (they import torch
     and rerun: seconds of start-up that `deixis router` and `deixis service` must not pay on every restart)."""
@@ -248,15 +264,8 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     u.set_defaults(func=_cmd_up)
 
     s = sub.add_parser("status", help="list the live services (from liveliness)")
-    s.add_argument("--connect", default=DEFAULT_ENDPOINT,
-                   help=f"router endpoint(s), comma-separated (default {DEFAULT_ENDPOINT})")
-    s.add_argument("--prefix", default="deixis", help="key prefix of the running system (default deixis)")
-    s.add_argument("--timeout-s", type=float, default=2.0,
-                   help="how long to wait for the router and the answers (default 2)")
+    _join_args(s, "the answers")
     s.add_argument("--json", action="store_true", help="print one JSON list, a row per live service")
-    s.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
-    s.add_argument("--certs", default="certs", help="folder of `deixis certs`")
-    s.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
     s.add_argument("--check", metavar="NAME", default=None,
                    help="exit 0 if service NAME is live and answers its info query, else 1 with the reason "
                         "(3: no router); a container's healthcheck, as NAME's own identity")
@@ -265,14 +274,7 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     pa = sub.add_parser("params", help="read a running service's parameters, or set its live ones")
     pa.add_argument("service", help="the running service to ask, e.g. fields")
     pa.add_argument("set", nargs="*", metavar="NAME=VALUE", help="live parameters to set, all at once")
-    pa.add_argument("--connect", default=DEFAULT_ENDPOINT,
-                    help=f"router endpoint(s), comma-separated (default {DEFAULT_ENDPOINT})")
-    pa.add_argument("--prefix", default="deixis", help="key prefix of the running system (default deixis)")
-    pa.add_argument("--timeout-s", type=float, default=2.0,
-                    help="how long to wait for the router and the answer (default 2)")
-    pa.add_argument("--secure", action="store_true", help="over TLS, as the operator identity by default")
-    pa.add_argument("--certs", default="certs", help="folder of `deixis certs`")
-    pa.add_argument("--identity", default=OPERATOR, help="certificate identity to present")
+    _join_args(pa, "the answer")
     pa.set_defaults(func=_cmd_params)
 
     c = sub.add_parser("certs", help="make a CA and a certificate per service identity and the operator")
