@@ -85,13 +85,18 @@ def test_an_unusable_device_is_refused_with_the_reason(capsys):
         assert "--device" in capsys.readouterr().err
 
 
-def test_simulate_on_the_torch_cpu_device_prints_the_numpy_figures(capsys):
-    argv = ["fields", "simulate", "--protocol", "congruent", "--trials", "4", "--seed", "1", "--json",
+def _numpy_and_torch(capsys, trials: int, device: str) -> tuple[dict, dict]:
+    """`fields simulate --json` of the congruent protocol on numpy, then on the torch back end on `device`."""
+    argv = ["fields", "simulate", "--protocol", "congruent", "--trials", str(trials), "--seed", "1", "--json",
             "--no-progress"]
     assert main(argv) == 0
     on_numpy = json.loads(capsys.readouterr().out)
-    assert main([*argv, "--device", "cpu"]) == 0
-    on_torch = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--device", device]) == 0
+    return on_numpy, json.loads(capsys.readouterr().out)
+
+
+def test_simulate_on_the_torch_cpu_device_prints_the_numpy_figures(capsys):
+    on_numpy, on_torch = _numpy_and_torch(capsys, 4, "cpu")
     for key in ("onset_median", "onset_mean", "rt_mean", "accuracy", "trials"):  # steps: exactly the same
         assert on_torch[key] == on_numpy[key]
     assert on_torch["landing"]["mean"] == pytest.approx(on_numpy["landing"]["mean"], abs=1e-9)  # rounding only
@@ -101,10 +106,5 @@ def test_simulate_on_the_torch_cpu_device_prints_the_numpy_figures(capsys):
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device (scripts/gpu-bench.sh)")
 def test_the_torch_engine_on_cuda_gives_the_numpy_trials(capsys):
     """The same onsets as numpy, on the GPU (float64): what scripts/gpu-bench.sh runs on a machine with one."""
-    argv = ["fields", "simulate", "--protocol", "congruent", "--trials", "8", "--seed", "1", "--json",
-            "--no-progress"]
-    assert main(argv) == 0
-    on_numpy = json.loads(capsys.readouterr().out)
-    assert main([*argv, "--device", "cuda"]) == 0
-    on_cuda = json.loads(capsys.readouterr().out)
+    on_numpy, on_cuda = _numpy_and_torch(capsys, 8, "cuda")
     assert on_cuda["trials"] == on_numpy["trials"] and on_cuda["onset_median"] == on_numpy["onset_median"]
