@@ -11,9 +11,11 @@ each identity gets only what its service does:
 - hold its source token `source/<identity>/*` (who published a sample: sources.py; only X may say it is X) and
   watch every identity's source tokens (each stage follows one publisher per key);
 - query nothing but its own info and liveliness tokens (its container's healthcheck, `deixis status --check`
-  as itself). Only the operator queries the rest: `deixis status` (info, liveliness) and parameters. Zenoh's
-  ACL sees a query's key, not its payload, so it cannot tell a parameter read from a set: queries on
-  `*/params` (and every other query) are the operator's alone, and the operator publishes nothing.
+  as itself), except that robot_sim asks every service's alive and ready tokens (its first trial waits for the
+  stages that answer frames: WATCHES_STAGES). Only the operator queries the rest: `deixis status` (info,
+  liveliness) and parameters. Zenoh's ACL sees a query's key, not its payload, so it cannot tell a parameter
+  read from a set: queries on `*/params` (and every other query) are the operator's alone, and the operator
+  publishes nothing.
 Egress (what the router hands a link) is open for every known identity on the prefix: a link receives only what
 it declared, and declaring is what ingress guards. Unknown common names match no subject and get nothing.
 The ACL is read when the router starts.
@@ -49,6 +51,9 @@ SUBSCRIBES: dict[str, tuple[str, ...]] = {
     OPERATOR: ("**",),
 }
 
+# Who asks for other services' alive and ready tokens: robot_sim, whose first trial waits for its `stages`.
+WATCHES_STAGES = ("robot_sim",)
+
 EGRESS_KINDS = (
     "put", "delete", "declare_subscriber", "query", "reply", "declare_queryable", "liveliness_token",
     "declare_liveliness_subscriber", "liveliness_query",
@@ -81,7 +86,8 @@ def _ingress(identity: str, prefix: str) -> dict[str, list[str]]:
         "declare_liveliness_subscriber": [f"{prefix}/{SOURCE}/**"],
         # its own healthcheck (`deixis status --check NAME` as NAME): its tokens and its info, nothing else
         "query": [info_key(identity, prefix)],
-        "liveliness_query": [alive_key(identity, prefix), ready_key(identity, prefix), f"{prefix}/{SOURCE}/**"],
+        "liveliness_query": [alive_key(identity, prefix), ready_key(identity, prefix), f"{prefix}/{SOURCE}/**",
+                             *((alive_key("*", prefix), ready_key("*", prefix)) if identity in WATCHES_STAGES else ())],
     }
 
 

@@ -22,6 +22,14 @@ the few newest (sightings.py); a command uses the Objects stamped like itself, e
 to the frame shown, else none (the semicircle). In lock-step the command waits up to `objects_wait_s` for its
 frame's Objects when perception has been heard in this trial, so a run stays deterministic.
 
+Ready before trials: with `stages` named (`deixis up` names the stages it starts that answer frames: perception,
+features, gesture_nets, fields), the first trial starts only once each holds its liveliness token
+`<prefix>/alive/<name>`, or after `wait_for_stages_s` with a warning that names the stages it runs without: a
+frame sent while gesture_nets still loads its weights is a frame nobody reads, and the saccades that come late
+for it are dropped as stale. (Liveliness says a stage holds a session, after its setup, which is where
+gesture_nets loads its networks; the `ready` token, declared once a stage has warmed up and answers, is the
+finer signal and would replace it in `stages_live`.)
+
 Trials end after `max_frames` (0: the scenario's `duration_s`, or `duration_s` here); `trials` of them run
 (0: forever), each reset with seed + trial index. Rendering happens in run()'s thread, never in a callback.
 These rules are the pure TrialDriver's (driver.py, tested without a bus); this module wires it to the bus.
@@ -30,6 +38,7 @@ These rules are the pure TrialDriver's (driver.py, tested without a bus); this m
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -42,6 +51,7 @@ from deixis_proto import (
     TRUTH,
     SaccadeCommand,
     StepAck,
+    alive_key,
     new_run_id,
 )
 from deixis_runtime import Service, ServiceConfig
@@ -87,6 +97,12 @@ class RobotSimConfig(ServiceConfig):
         default=0.35, metadata={"help": "aim at the seen object within this angle of a command (0: semicircle only)"})
     objects_wait_s: float = field(
         default=0.2, metadata={"help": "lock-step: wait this long for the command frame's objects"})
+    stages: tuple[str, ...] = field(default=(), metadata={
+        "help": "stages that answer frames whose liveliness the first trial waits for (deixis up names the ones "
+                "it starts: perception, features, gesture_nets, fields); empty: none"})
+    wait_for_stages_s: float = field(default=180.0, metadata={
+        "help": "wait this long at most for `stages` before the first trial, then run without the missing ones "
+                "(0: do not wait)"})
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -94,6 +110,11 @@ class RobotSimConfig(ServiceConfig):
             raise ValueError(f"clock must be one of {CLOCKS}, got {self.clock!r}")
         if not (math.isfinite(self.objects_wait_s) and self.objects_wait_s >= 0):
             raise ValueError(f"objects_wait_s must be >= 0, got {self.objects_wait_s!r}")
+        if not (math.isfinite(self.wait_for_stages_s) and self.wait_for_stages_s >= 0):
+            raise ValueError(f"wait_for_stages_s must be >= 0 (0: do not wait), got {self.wait_for_stages_s!r}")
+        bad = [s for s in self.stages if not s or "/" in s or "*" in s]
+        if bad:
+            raise ValueError(f"stages must be plain service names, got {bad!r}")
         for name in ("fps", "lockstep_timeout_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
@@ -153,6 +174,8 @@ class RobotSimService(Service):
         self.gaze_out = self.bus.publisher(GAZE, lossless)
         self.truth_out = self.bus.publisher(TRUTH)
         self.sightings = Sightings()
+        self.waiting_for: list[str] = []  # the stages the first trial still waits for (info: waiting_for_stages)
+        self.without: list[str] = []  # the stages it gave up waiting for
         self.driver = TrialDriver(cfg.pace(), self, self.run_id, self.stopping, self.sightings, log=self.log)
         # One ordered subscription for both of the fields service's keys, so a saccade and the ack that follows
         # it arrive on one thread in the order they were published (two callbacks would race).
@@ -185,14 +208,53 @@ class RobotSimService(Service):
         out = super().info()
         sim = self._sim
         out.update(trial=self.trial, seq=self.seq, resends=self.resends, stale_saccades=self.stale,
-                   scenario=self.scenario.name, clock=self.config.clock, saccades=dict(sim.motor.counts) if sim else {})
+                   scenario=self.scenario.name, clock=self.config.clock, saccades=dict(sim.motor.counts) if sim else {},
+                   waiting_for_stages=list(self.waiting_for), ran_without_stages=list(self.without))
         return out
+
+    def stages_live(self) -> set[str]:
+        """The names of the stages holding their liveliness token now (a ready token would be asked here)."""
+        prefix = alive_key("", self.bus.prefix)
+        names = set()
+        for reply in self.bus.session.liveliness().get(alive_key("*", self.bus.prefix), timeout=1.0):
+            if reply.ok is not None:
+                names.add(str(reply.ok.key_expr)[len(prefix):])
+        return names
+
+    def wait_for_stages(self) -> None:
+        """Hold the first trial until every configured stage is live, or `wait_for_stages_s` has passed."""
+        cfg = self.config
+        if not cfg.stages or cfg.wait_for_stages_s <= 0:
+            return
+        deadline = time.monotonic() + cfg.wait_for_stages_s
+        self.waiting_for = list(cfg.stages)
+        self.log.info("robot_sim: the first trial waits up to %g s for %s", cfg.wait_for_stages_s,
+                      ", ".join(cfg.stages))
+        t0 = time.monotonic()
+        while not self.stopping.is_set():
+            live = self.stages_live()
+            self.waiting_for = [s for s in cfg.stages if s not in live]
+            if not self.waiting_for:
+                self.log.info("robot_sim: %s live after %.1f s; the first trial starts", ", ".join(cfg.stages),
+                              time.monotonic() - t0)
+                return
+            if time.monotonic() >= deadline:
+                break
+            self.stopping.wait(0.25)
+        if self.stopping.is_set():
+            return
+        self.without, self.waiting_for = self.waiting_for, []
+        self.log.warning("robot_sim runs without %s: not live after %g s (wait_for_stages_s); its frames go "
+                         "unanswered by them", ", ".join(self.without), cfg.wait_for_stages_s)
 
     def run(self) -> None:
         cfg = self.config
         sim = self._sim = Simulation(self.scenario, cfg.width, cfg.height, cfg.seed, cfg.motor_config(),
                                      cfg.msaa_samples)
         try:
+            self.wait_for_stages()
+            if self.stopping.is_set():
+                return
             self.driver.run(sim, sim.seed, self.scenario.duration_s, self.scenario.name)
         finally:
             sim.close()
