@@ -222,7 +222,8 @@ def write(path: Path, rows: list[tuple[str, Tally]], args: argparse.Namespace, t
         "",
         "Perception's default (no `objects` named): every compact blob of saturated colour is an object, named by "
         f"its hue class; saturation >= {p.min_saturation}, value >= {p.min_value}, area {p.min_area_px:g} px to "
-        f"{p.max_area_frac:g} of the frame, not touching the frame's edge, elongation <= {p.max_elongation:g}, "
+        f"{p.max_area_frac:g} of the frame, cut by the frame's edge along at most {p.edge_cut:g} of its width, "
+        f"elongation <= {p.max_elongation:g}, "
         f"solidity >= {p.min_solidity:g}, at least {p.surface_gap:g} of the frame's width from a same-hue "
         "surface (services/perception/deixis_perception/hues.py). Every frame of whole trials at 30 fps, 320x240, "
         "the eyes making a saccade to the ball half-way through; seed 0 without sensor noise, the others with "
