@@ -10,7 +10,8 @@ in its stop (after `grace_s` it ends itself).
 
 Linux sends the parent-death signal when the *thread* that forked the child ends, not the process; the
 supervisor starts every child from its main thread, so the two are the same there. A process started without
-the mark (compose, a user's shell) is not tied to anything.
+the mark (compose, a user's shell) is not tied to anything. A child that is not Python (the viewer's Rerun
+server) gets the same death signal from `die_with_parent_preexec`, set between fork and exec.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import logging
 import os
 import signal
 import threading
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 log = logging.getLogger("deixis.lifeline")
 
@@ -78,3 +79,27 @@ def _watch(parent: int, grace_s: float, poll_s: float) -> None:
     log.error("still running %.1f s after the parent died; ending now", grace_s)
     logging.shutdown()
     os._exit(1)
+
+
+def die_with_parent_preexec(sig: int = signal.SIGTERM) -> Callable[[], None] | None:
+    """For `Popen(preexec_fn=...)` of a child that cannot call `tie_to_parent` (a binary, such as Rerun's server):
+    in the child, between fork and exec, ask for `sig` when this process dies, and end at once if it is gone
+    already. None where prctl is not there.
+
+    Why resolved here, before the fork: beside other threads (a Zenoh session's) the forked child may only make
+    the foreign call, no import or lookup that could wait on a lock another thread held. The signal comes when
+    the *thread* that forked the child ends, so a caller starts such a child from a thread that lives as long as
+    the child does (one that waits on it).
+    """
+    try:
+        prctl = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    parent, number = os.getpid(), int(sig)
+
+    def preexec() -> None:
+        prctl(PR_SET_PDEATHSIG, number, 0, 0, 0)
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return preexec

@@ -410,15 +410,82 @@ def _listening_on(port: int) -> set[str]:
     return out
 
 
-def test_the_data_port_binds_loopback_by_default():
-    """The data port re-serves everything the viewer sees with no authentication: by default only this machine
-    reaches it (compose asks for 0.0.0.0 inside its container and publishes it on the host's loopback)."""
+def test_the_data_port_and_the_page_bind_loopback_by_default():
+    """The data port re-serves everything the viewer sees with no authentication, and the page is the way to it:
+    by default only this machine reaches either (compose asks for 0.0.0.0 inside its container and publishes both
+    on the host's loopback). Both come from the viewer's Rerun server child, which is gone once the viewer stops."""
     from deixis_viewer.settings import ViewerConfig
 
     assert ViewerConfig().bind_ip == "127.0.0.1"
     with loopback() as net:
-        grpc = free_port()
-        with running(ViewerService, net.bus("viewer"), grpc_port=grpc, web_port=free_port()) as viewer:
-            wait_for(lambda: _listening_on(grpc), 10, what="the data port listening")
+        grpc, web = free_port(), free_port()
+        with running(ViewerService, net.bus("viewer"), grpc_port=grpc, web_port=web) as viewer:
+            wait_for(lambda: _listening_on(grpc) and _listening_on(web), 10, what="the data port and page listening")
             assert _listening_on(grpc) == {"127.0.0.1"}
+            assert _listening_on(web) == {"127.0.0.1"}
             assert viewer.url is not None and "127.0.0.1" in viewer.url
+            assert viewer.web_url is not None and viewer.web_url.startswith(f"http://127.0.0.1:{web}/")
+            child = viewer.server.pid
+            assert child is not None and viewer.info()["server_pid"] == child
+        assert not _listening_on(grpc) and not _listening_on(web)
+        assert _state(child) == "gone"
+
+
+def test_the_bind_address_moves_the_page_too():
+    """`--bind-ip` is one address for both ports (compose gives 0.0.0.0 inside the container)."""
+    with loopback() as net:
+        grpc, web = free_port(), free_port()
+        with running(ViewerService, net.bus("viewer"), grpc_port=grpc, web_port=web, bind_ip="0.0.0.0") as viewer:
+            wait_for(lambda: _listening_on(grpc) and _listening_on(web), 10, what="the data port and page listening")
+            assert _listening_on(grpc) == {"0.0.0.0"} and _listening_on(web) == {"0.0.0.0"}
+            assert viewer.url == f"rerun+http://127.0.0.1:{grpc}/proxy"  # what a browser on this machine dials
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/status").read_text().split("State:", 1)[1].split("\n", 1)[0]
+    except (OSError, IndexError):
+        return "gone"
+
+
+@pytest.mark.system
+def test_a_sigkilled_viewer_takes_its_rerun_server_with_it():
+    """The page and the data come from a child of the viewer: a viewer killed with no chance to stop it must not
+    leave that child holding the ports (the parent-death signal, server.py)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    with loopback() as net:
+        grpc, web = free_port(), free_port()
+        exe = Path(sys.executable).with_name("deixis")
+        viewer = subprocess.Popen([str(exe), "service", "viewer", "--bus.connect", net.endpoint, "--grpc-port",
+                                   str(grpc), "--web-port", str(web)], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+        try:
+            wait_for(lambda: _listening_on(grpc) and _listening_on(web), 60, interval_s=0.1,
+                     what="the viewer's ports listening")
+            children = _children(viewer.pid)
+            assert len(children) == 1, children
+            os.kill(viewer.pid, signal.SIGKILL)
+            viewer.wait(10)
+            wait_for(lambda: _state(children[0]) == "gone", 10, interval_s=0.1, what="the Rerun server gone")
+            wait_for(lambda: not _listening_on(grpc) and not _listening_on(web), 10, interval_s=0.1,
+                     what="the ports free")
+        finally:
+            if viewer.poll() is None:
+                viewer.kill()
+                viewer.wait(10)
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                    out.append(int(entry.name))
+            except (OSError, IndexError, ValueError):
+                continue
+    return out

@@ -60,6 +60,7 @@ from .scene import (
     angle_column,
     fields_now,
 )
+from .server import RerunServer
 from .settings import ViewerConfig
 from .throttle import Throttle
 
@@ -80,25 +81,26 @@ class ViewerService(CameraPanel, Service):
         self.url: str | None = None
         self.web_url: str | None = None
         self.panels = Panels(cfg.history_rows, self.log)
+        self.server: RerunServer | None = None
         sinks: list[Any] = []
         if cfg.connect_url:
             sinks.append(rr.GrpcSink(cfg.connect_url))
         elif cfg.serve:
-            for what, port, ip in (("grpc_port", cfg.grpc_port, cfg.bind_ip), ("web_port", cfg.web_port, "0.0.0.0")):
-                if not port_free(ip, port):
+            for what, port in (("grpc_port", cfg.grpc_port), ("web_port", cfg.web_port)):
+                if not port_free(cfg.bind_ip, port):
                     raise OSError(f"{what} {port} is already taken (another viewer?); move it with deixis up "
                                        f"--viewer-{what.split('_')[0]}-port N or [viewer] {what} in the config")
-            # A sink rather than serve_grpc(), which binds every interface: the data stays on loopback unless asked.
-            sinks.append(rr.GrpcServerSink(bind_ip=cfg.bind_ip, port=cfg.grpc_port,
-                                           server_memory_limit=cfg.memory_limit))
+            # The page and the data from Rerun's CLI in a child (server.py): the in-process web server binds every
+            # interface, the CLI binds bind_ip (loopback unless asked), both ports.
+            self.server = RerunServer(cfg.bind_ip, cfg.grpc_port, cfg.web_port, cfg.memory_limit).start()
             self.url = grpc_url(cfg.bind_ip, cfg.grpc_port)
+            sinks.append(rr.GrpcSink(self.url))
         if cfg.save_path:
             sinks.append(rr.FileSink(cfg.save_path))
         if sinks:  # all at once: save() after a server sink would replace it (the page then shows no data)
             self.rec.set_sinks(*sinks, default_blueprint=self.panels.layout())
-        if self.url is not None:
-            rr.serve_web_viewer(web_port=cfg.web_port, open_browser=False, connect_to=self.url)
-            self.web_url = web_url(cfg.web_port, self.url)
+        if self.server is not None and self.url is not None:
+            self.web_url = web_url(cfg.web_port, self.url, self.server.host)
             self.log.info("web viewer: %s", self.web_url)
         self.inbox: queue.Queue[Message] = queue.Queue(maxsize=10000)
         self.frames = self.bus.mailbox(CAMERA)
@@ -136,6 +138,8 @@ class ViewerService(CameraPanel, Service):
 
     def run(self) -> None:
         while not self.stopping.is_set():
+            if self.server is not None and self.server.exited() is not None:  # the page and data are gone: restart
+                raise RuntimeError(f"the Rerun server (pid {self.server.pid}) exited with {self.server.exited()}")
             frame = self.frames.get(timeout_s=0.02)
             if frame is not None:
                 self._dispatch(frame)
@@ -148,7 +152,8 @@ class ViewerService(CameraPanel, Service):
 
     def info(self) -> dict[str, Any]:
         out = super().info()
-        out.update(url=self.url, web_url=self.web_url, logged=self.logged, errors=self.errors, **self.guard.info())
+        out.update(url=self.url, web_url=self.web_url, server_pid=None if self.server is None else self.server.pid,
+                   logged=self.logged, errors=self.errors, **self.guard.info())
         return out
 
     def _time(self, msg: Stamped, step: int | None = None) -> None:
@@ -247,4 +252,10 @@ class ViewerService(CameraPanel, Service):
             self.rec.log("truth/pointed_angle", rr.Scalars(m.pointed_angle_rad))
 
     def teardown(self) -> None:
-        self.rec.flush()
+        try:
+            self.rec.flush()
+            if self.server is not None:
+                self.rec.disconnect()  # before the server goes: no failed writes to it logged on the way out
+        finally:
+            if self.server is not None:
+                self.server.stop()

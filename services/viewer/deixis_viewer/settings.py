@@ -14,13 +14,13 @@ from deixis_runtime import ServiceConfig
 
 @dataclass(frozen=True)
 class ViewerConfig(ServiceConfig):
-    serve: bool = field(default=True, metadata={"help": "serve the web viewer (gRPC + page) from this process"})
+    serve: bool = field(default=True, metadata={"help": "serve the web viewer (gRPC + page) from a child process"})
     grpc_port: int = field(default=9876, metadata={"help": "Rerun gRPC port (the data)"})
     bind_ip: str = field(default="127.0.0.1", metadata={
-        "help": "address the gRPC data port binds (0.0.0.0: every interface, as in a container)"})
+        "help": "address the gRPC data port and the page bind (0.0.0.0: every interface, as in a container)"})
     web_port: int = field(default=9090, metadata={"help": "web viewer port (the page)"})
     memory_limit: str = field(default="16MiB", metadata={
-        "help": "gRPC server's buffer for late viewers (oldest dropped first; bounds this process's memory; "
+        "help": "gRPC server's buffer for late viewers (oldest dropped first; bounds the server child's memory; "
                 "16 MiB is about the last 12 s at the default rates)"})
     connect_url: str | None = field(default=None, metadata={"help": "log into this Rerun server instead"})
     save_path: str | None = field(default=None, metadata={"help": "also write an .rrd file here"})
