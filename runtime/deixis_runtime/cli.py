@@ -256,7 +256,7 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
     u.add_argument("--viewer-web-port", type=int, default=None, help="the viewer's page port (default 9090)")
     u.add_argument("--viewer-grpc-port", type=int, default=None, help="the viewer's data port (default 9876)")
     u.add_argument("--viewer-bind", default=None,
-                   help="address the viewer's data port binds (default 127.0.0.1; 0.0.0.0: every interface); "
+                   help="address the viewer's data port and page bind (default 127.0.0.1; 0.0.0.0: every interface); "
                         "also [viewer] in --config; the viewer logs the URL it serves")
     u.add_argument("--no-standby", action="store_true",
                    help="no warm spare per service (a crashed service then restarts from scratch)")
