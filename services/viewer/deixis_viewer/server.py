@@ -81,8 +81,10 @@ class RerunServer:
         """The thread that starts the child and waits on it: it lives as long as the child does."""
         env = dict(os.environ, RUST_LOG=os.environ.get("RUST_LOG", "warn"))  # its info lines are not ours to show
         try:
+            # its own process group: a terminal's Ctrl-C reaches the viewer, which stops it after its last write,
+            # and not the child first (the viewer would see its server gone and fail on the way out)
             self.proc = subprocess.Popen(self.argv, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, env=env,
-                                         preexec_fn=die_with_parent_preexec())
+                                         preexec_fn=die_with_parent_preexec(), process_group=0)
         except OSError as e:
             self._error = e
             return
