@@ -177,8 +177,8 @@ class Run:
             result["paired"] = paired_statistics(name, trials, result["per_trial"], record_dir, window,
                                                  self.noise_method)
         if cfg.out and trials:
-            shown = median_trial(trials)
-            result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name))
+            shown = median_trial(trials, window)
+            result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name, trials, window))
             result["figure_trial"] = shown.index
         return result
 
@@ -291,10 +291,14 @@ def threshold_steps(record_dir: Path, trials: list[TrialRecord]) -> dict[int, in
     return out
 
 
-def median_trial(trials: list[TrialRecord]) -> TrialRecord:
-    """The trial whose first onset is nearest the median onset (the lower index on a tie; trial 0 without
-    saccades), so Figure 2 shows a typical trial, not the first one."""
+def median_trial(trials: list[TrialRecord], window: int | None = None) -> TrialRecord:
+    """The trial whose first onset is nearest the median onset (the lower index on a tie), so Figure 2 shows a
+    typical trial, not the first one. With `window`, the median is the table's: a trial without a saccade
+    counts as censored at the window, in the median and as a candidate (where most trials make none, the one
+    shown makes none); without it, trials without a saccade are left out (trial 0 when none has one)."""
     onsets = {t.index: c.onset_step for t in trials if (c := t.first_saccade()) is not None}
+    if window is not None:
+        onsets = {t.index: onsets.get(t.index, window) for t in trials}
     if not onsets:
         return trials[0]
     med = float(np.median(list(onsets.values())))
@@ -302,7 +306,30 @@ def median_trial(trials: list[TrialRecord]) -> TrialRecord:
     return next(t for t in trials if t.index == best)
 
 
-def figure(trial: TrialRecord, path: Path, name: str) -> Path:
+def figure_title(name: str, trial: TrialRecord, trials: list[TrialRecord], window: int | None = None) -> str:
+    """Figure 2's title: which trial, by which rule, and where its first saccade went, saying so plainly when
+    that was not the ball (the median trial of a scenario whose saccades mostly win the ball may not)."""
+    onsets = [c.onset_step if (c := t.first_saccade()) is not None else window for t in trials]
+    known = [o for o in onsets if o is not None]
+    med = f"{float(np.median(known)):g} steps" if known else "none"
+    censored = f", no saccade counted at {window}" if window is not None else ""
+    rule = f"the trial whose first onset is nearest the median ({med} over {len(trials)} trials{censored})"
+    row = trial.summary()
+    won = [r["winner"] for t in trials if (r := t.summary())["winner"]]
+    if row["onset_step"] is None:
+        went = "no saccade within the trial; fields as the service computed them"
+    elif row["winner"] == "ball":
+        went = (f"first saccade's onset at step {row['onset_step']}, to the ball ({won.count('ball')} of "
+                f"{len(won)} trials' first saccades went there)")
+    else:
+        went = (f"first saccade's onset at step {row['onset_step']} did NOT go to the ball: it went to the "
+                f"{row['winner']} (as {won.count(row['winner'])} of {len(won)} trials' first saccades did; "
+                f"{won.count('ball')} went to the ball)")
+    return f"{name}, trial {trial.index}: {rule}\n{went}"
+
+
+def figure(trial: TrialRecord, path: Path, name: str, trials: list[TrialRecord] | None = None,
+           window: int | None = None) -> Path:
     from deixis_fields.figure import TrialHistory, plot_history
 
     h = trial.history()
@@ -310,6 +337,4 @@ def figure(trial: TrialRecord, path: Path, name: str) -> Path:
     hist = TrialHistory(steps=h["steps"], fields=h["fields"], nodes=h["nodes"], coords=h["coords"],
                         onset=sac.onset_step if sac else -1, offset=-1,
                         landing=sac.angle_rad if sac else math.nan)
-    onset = f"first saccade's onset at step {sac.onset_step}" if sac else "no saccade"
-    return plot_history(hist, path, title=f"{name}, trial {trial.index} (the one nearest the median onset)\n"
-                                          f"{onset}; fields as the service computed them")
+    return plot_history(hist, path, title=figure_title(name, trial, trials or [trial], window))

@@ -88,6 +88,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         def draw() -> object:
             hist = record_trial(model, protocols, args.protocol, args.seed, 0)
+            hist.space_label = f"field space ({unit})" if unit else "field space (samples' coordinate)"
             return plot_history(hist, args.plot, f"{model.name} / {args.protocol}, seed {args.seed}, trial 0: "
                                                  f"onset {hist.onset} steps (ms)")
 
