@@ -97,9 +97,10 @@ def test_second_hold_to_saccade():
 
 
 def test_describe_has_a_reproducible_ci():
-    d = describe([300, 400, 500, 600, 700])
-    assert d["median"] == 500 and d["n"] == 5 and d["ci95"][0] <= 500 <= d["ci95"][1]
-    assert describe([300, 400, 500, 600, 700]) == d and describe([])["median"] is None
+    d = describe([300, 400, 500, 600, 700, 800])
+    assert d["median"] == 550 and d["n"] == 6 and d["ci95"] == [300, 800]  # n = 6: the extremes, P = 0.969
+    assert describe([300, 400, 500, 600, 700, 800]) == d and describe([])["median"] is None
+    assert describe([300, 400, 500, 600, 700])["ci95"] is None  # no order statistics cover 95 % below n = 6
 
 
 def test_second_hold_from_the_scenario_timing():
