@@ -99,7 +99,9 @@ services:
 
   robot_sim:
     <<: *service
-    command: ["service", "robot_sim", "--clock", "realtime", "--scenario", "congruent", "--trials", "0"]
+    # the first trial waits for the stages that answer frames (their liveliness), as under `deixis up`
+    command: ["service", "robot_sim", "--clock", "realtime", "--scenario", "congruent", "--trials", "0",
+              "--stages", "perception,features,gesture_nets,fields"]
     cpu_shares: 2048              # twice any other container's weight when the CPUs are contended
     deploy:
       resources:
