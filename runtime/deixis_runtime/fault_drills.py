@@ -18,7 +18,7 @@ from typing import Any
 
 import msgpack
 
-from .fault_probe import OUTPUTS, PREFIX, Probe, System, poll, rss_kb
+from .fault_probe import OUTPUTS, PREFIX, Probe, System, poll, tree_rss_kb
 
 # Every key a service subscribes to, and who subscribes (proto/README.md's topic table; the viewer takes all).
 SUBSCRIBED = {
@@ -159,8 +159,8 @@ def fuzz(system: System, probe: Probe, gap_s: float = 0.03, seed: int = 0) -> di
 
 
 def soak(system: System, seconds: float, period_s: float = 5.0, warmup_s: float | None = None) -> dict[str, Any]:
-    """RSS of every process over `seconds`: growth from the end of the warm-up (a tenth, at least 10 s) to the
-    end, in % of the warm-up figure."""
+    """RSS of every process (with its own children) over `seconds`: growth from the end of the warm-up (a tenth,
+    at least 10 s) to the end, in % of the warm-up figure."""
     warmup_s = min(seconds / 2, max(10.0, seconds / 10)) if warmup_s is None else warmup_s
     t0 = time.monotonic()
     first: dict[str, int] = {}
@@ -169,7 +169,7 @@ def soak(system: System, seconds: float, period_s: float = 5.0, warmup_s: float 
     while True:
         now = time.monotonic() - t0
         for name, pid in system.children().items():
-            kb = rss_kb(pid)
+            kb = tree_rss_kb(pid)  # with its own children (the viewer's Rerun server)
             samples.setdefault(name, []).append(kb)
             if now >= warmup_s and name not in first:
                 first[name] = kb

@@ -56,6 +56,25 @@ def rss_kb(pid: int) -> int:
     return 0
 
 
+def tree_rss_kb(pid: int) -> int:
+    """Resident set size of `pid` and of every process below it, in kB: a service's own children (the viewer's
+    Rerun server, which holds its buffer for late viewers) are its memory too."""
+    parents: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    parents.setdefault(int(f.read().rsplit(")", 1)[1].split()[1]), []).append(int(entry))
+            except (OSError, IndexError, ValueError):
+                continue
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        total += rss_kb(p)
+        todo += parents.get(p, [])
+    return total
+
+
 def cpu_ticks(pid: int) -> int:
     try:
         with open(f"/proc/{pid}/stat") as f:

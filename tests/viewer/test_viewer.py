@@ -449,34 +449,40 @@ def _state(pid: int) -> str:
 
 
 @pytest.mark.system
-def test_a_sigkilled_viewer_takes_its_rerun_server_with_it():
+def test_a_sigkilled_viewer_takes_its_rerun_server_with_it_and_its_successor_serves_on_the_same_ports():
     """The page and the data come from a child of the viewer: a viewer killed with no chance to stop it must not
-    leave that child holding the ports (the parent-death signal, server.py)."""
+    leave that child holding the ports (the parent-death signal, server.py), and the viewer started at once in
+    its place (as `deixis up` promotes a spare) serves on the same ports, not refused as if another held them."""
     import os
     import signal
     import subprocess
     import sys
 
+    def viewer_process(endpoint: str, grpc: int, web: int) -> subprocess.Popen:
+        exe = Path(sys.executable).with_name("deixis")
+        return subprocess.Popen([str(exe), "service", "viewer", "--bus.connect", endpoint, "--grpc-port", str(grpc),
+                                 "--web-port", str(web)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
     with loopback() as net:
         grpc, web = free_port(), free_port()
-        exe = Path(sys.executable).with_name("deixis")
-        viewer = subprocess.Popen([str(exe), "service", "viewer", "--bus.connect", net.endpoint, "--grpc-port",
-                                   str(grpc), "--web-port", str(web)], stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.DEVNULL)
+        first = viewer_process(net.endpoint, grpc, web)
+        second = None
         try:
-            wait_for(lambda: _listening_on(grpc) and _listening_on(web), 60, interval_s=0.1,
-                     what="the viewer's ports listening")
-            children = _children(viewer.pid)
-            assert len(children) == 1, children
-            os.kill(viewer.pid, signal.SIGKILL)
-            viewer.wait(10)
-            wait_for(lambda: _state(children[0]) == "gone", 10, interval_s=0.1, what="the Rerun server gone")
-            wait_for(lambda: not _listening_on(grpc) and not _listening_on(web), 10, interval_s=0.1,
-                     what="the ports free")
+            wait_for(lambda: _listening_on(grpc) and _listening_on(web) and len(_children(first.pid)) == 1, 60,
+                     interval_s=0.1, what="the viewer's ports listening")
+            (server,) = _children(first.pid)
+            os.kill(first.pid, signal.SIGKILL)
+            first.wait(10)
+            second = viewer_process(net.endpoint, grpc, web)
+            wait_for(lambda: _state(server) == "gone", 10, interval_s=0.1, what="the first Rerun server gone")
+            wait_for(lambda: len(_children(second.pid)) == 1 and _listening_on(grpc) and _listening_on(web), 60,
+                     interval_s=0.1, what="the successor serving on the same ports")
+            assert second.poll() is None, f"the successor exited with {second.returncode}"
         finally:
-            if viewer.poll() is None:
-                viewer.kill()
-                viewer.wait(10)
+            for proc in (first, second):
+                if proc is not None and proc.poll() is None:
+                    proc.kill()
+                    proc.wait(10)
 
 
 def _children(pid: int) -> list[int]:

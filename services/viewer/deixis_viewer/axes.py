@@ -43,7 +43,10 @@ def log_axes(rec: rr.RecordingStream, x_min: float, x_max: float, samples: int, 
 
 
 def port_free(ip: str, port: int) -> bool:
+    """Whether a server could listen on `ip:port` now. With SO_REUSEADDR, as Rerun's server binds: the connections
+    a killed server left in TIME_WAIT (the viewer's own gRPC sink's, at least) do not hold the port."""
     with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind((ip, port))
         except OSError:

@@ -14,6 +14,7 @@ each at their own rate), and the gRPC server's buffer for late viewers is capped
 from __future__ import annotations
 
 import queue
+import time
 import uuid
 from collections.abc import Callable
 from typing import Any
@@ -66,6 +67,8 @@ from .throttle import Throttle
 
 __all__ = ["ViewerConfig", "ViewerService"]
 
+PORT_WAIT_S = 5.0  # for a port to free before it counts as taken by another program
+
 
 class ViewerService(CameraPanel, Service):
     """Subscribes to every topic and logs it to Rerun."""
@@ -87,7 +90,7 @@ class ViewerService(CameraPanel, Service):
             sinks.append(rr.GrpcSink(cfg.connect_url))
         elif cfg.serve:
             for what, port in (("grpc_port", cfg.grpc_port), ("web_port", cfg.web_port)):
-                if not port_free(cfg.bind_ip, port):
+                if not self._port_frees(cfg.bind_ip, port):
                     raise OSError(f"{what} {port} is already taken (another viewer?); move it with deixis up "
                                        f"--viewer-{what.split('_')[0]}-port N or [viewer] {what} in the config")
             # The page and the data from Rerun's CLI in a child (server.py): the in-process web server binds every
@@ -123,6 +126,17 @@ class ViewerService(CameraPanel, Service):
             EyeState: self._gaze, SceneTruth: self._truth,
         }
         self._static()
+
+    @staticmethod
+    def _port_frees(ip: str, port: int) -> bool:
+        """Whether `ip:port` is free, or frees within PORT_WAIT_S: the server of the viewer this one replaces
+        (after a crash) is still on its way out, its parent-death signal only just sent."""
+        deadline = time.monotonic() + PORT_WAIT_S
+        while not port_free(ip, port):
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)  # polling the port the old server holds
+        return True
 
     def _enqueue(self, msg: Message) -> None:
         try:
