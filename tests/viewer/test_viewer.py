@@ -334,7 +334,11 @@ def test_a_field_the_viewer_has_no_code_for_gets_its_panel_axes_and_history():
                 assert viewer.rec.blueprints == [], "the paper's elements are already laid out"
         assert len(viewer.rec.blueprints) == 1 and viewer.panels.shown.fields == ("p", "ptr", "a", "s", "q")
         assert viewer.panels.shown.nodes == ("r", "x", "g", "k")
-        assert "fields/q/spacetime/ticks" in viewer.rec.paths and "nodes/k" in viewer.rec.paths
+        assert "fields/q/spacetime/ticks" in viewer.rec.paths
+        style = viewer.rec.last["nodes"]  # one entity, a series per node (one chunk per flush for the page)
+        assert style.names.as_arrow_array().to_pylist() == ["reset r", "fixation x", "gaze change g", "k"]
+        assert not any(p.startswith("nodes/") for p in viewer.rec.paths)
+        assert len(viewer.rec.last["angles"].scalars.as_arrow_array()) == 4, "object, edge, flow, saccade"
         assert "q" in viewer.histories, "its space x time picture is kept like the others'"
 
 

@@ -9,6 +9,7 @@ uses the service's recording, settings, throttle and marks), so the handlers kee
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -29,6 +30,7 @@ from .scene import (
     flow_vectors,
     fovea_origin,
     rf_centres,
+    sent_label,
 )
 from .settings import ViewerConfig
 
@@ -42,6 +44,7 @@ class CameraPanel:
     marks: dict[tuple[int, int, int], float | None]
     size: tuple[int, int]
     ahead: tuple[float, float] | None
+    angles: dict[str, float]
 
     # The service's (ViewerService overrides each): the timelines, the throttle, the image encoding.
     def _time(self, msg: Stamped, step: int | None = None) -> None:
@@ -72,9 +75,12 @@ class CameraPanel:
             return
         if img.ndim == 2:
             img = np.repeat(img[..., None], 3, axis=2)
-        if self.config.clock_stripe:
+        if self.config.clock_stripe or self.config.live:
             img = img.copy()
+        if self.config.clock_stripe:
             clock_stripe(img, time.time())
+        if self.config.live:
+            sent_label(img, time.time())
         self._time(f)
         ahead = None if f.ahead_px is None else (float(f.ahead_px[0]), float(f.ahead_px[1]))
         moved = ahead != self.ahead or (f.width, f.height) != self.size
@@ -116,10 +122,10 @@ class CameraPanel:
             o = m.objects[0]
             self.rec.log("camera/objects", rr.Points2D([ob.px for ob in m.objects], radii=7, colors=[OBJECT_RGB],
                                                        labels=[ob.name for ob in m.objects]))
-            if self._due("angles/object", m, self.config.scalars_rate_hz):
-                self.rec.log("angles/object", rr.Scalars(o.angle_rad))
+            self.angles["object"] = o.angle_rad  # logged with the nodes (service.py)
         else:
             self.marks[OBJECT_RGB] = None
+            self.angles["object"] = math.nan
             self.rec.log("camera/objects", rr.Clear(recursive=False))
 
     def _pointing(self, m: PointingEstimate) -> None:
@@ -127,16 +133,19 @@ class CameraPanel:
         if drawn:
             self._time(m)
         w, h = self.size
+        arrows: list[tuple[np.ndarray, np.ndarray, tuple[int, int, int], str]] = []
         for name, angle, colour in (("edge", m.edge_angle_rad, EDGE_RGB), ("flow", m.flow_angle_rad, FLOW_RGB)):
             shown = angle if m.gesture else None
             self.marks[colour] = shown
-            if not drawn:
-                continue
+            self.angles[name] = math.nan if shown is None else shown  # logged with the nodes (service.py)
             if shown is not None:
                 origin, vec = angle_arrow(shown, w, h, 90, self.ahead)  # from the hand: where the fovea is
-                self.rec.log(f"camera/pointing/{name}", rr.Arrows2D(origins=[origin], vectors=[vec], colors=[colour],
-                                                                    radii=1.5, labels=[f"{name}-NN"]))
-                if self._due(f"angles/{name}", m, self.config.scalars_rate_hz):
-                    self.rec.log(f"angles/{name}", rr.Scalars(shown))
-            else:
-                self.rec.log(f"camera/pointing/{name}", rr.Clear(recursive=False))
+                arrows.append((origin, vec, colour, f"{name}-NN"))
+        if not drawn:
+            return
+        if arrows:  # both networks' arrows as one entity: one chunk per flush (issue 29)
+            self.rec.log("camera/pointing", rr.Arrows2D(origins=[a[0] for a in arrows], vectors=[a[1] for a in arrows],
+                                                        colors=[a[2] for a in arrows], radii=1.5,
+                                                        labels=[a[3] for a in arrows]))
+        else:
+            self.rec.log("camera/pointing", rr.Clear(recursive=False))

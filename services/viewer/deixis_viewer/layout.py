@@ -32,6 +32,7 @@ from .scene import EDGE_RGB, FLOW_RGB, OBJECT_RGB, fovea_origin
 FOVEA_PX = 168
 ZOOM = "camera/zoom"  # the fovea's own coordinates (its corner less ZOOM_MARGIN_PX), logged by the camera panel
 ZOOM_MARGIN_PX = 4
+NOW_LINES = "fields/now/lines"  # every field's 'fields now' line, one entity (one chunk per flush)
 LEGEND = "x: image angle -π..0 rad, t: down; green object, cyan edge-NN, pink flow-NN, white saccade"
 
 

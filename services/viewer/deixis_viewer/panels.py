@@ -61,8 +61,9 @@ class Panels:
         return geometry
 
     def _style_nodes(self, rec: Any, names: Iterable[str], elements: Elements) -> None:
-        for name in names:
-            if name not in self.styled:
-                self.styled.add(name)
-                rec.log(f"nodes/{name}", rr.SeriesLines(names=elements.node_title(name),
-                                                        colors=[elements.node_colour(name)]), static=True)
+        """Every node is one series of the one `nodes` entity (a row per snapshot in `elements.nodes`' order: one
+        chunk per flush for the page to ingest, not one per node), so a new node restyles them all."""
+        if set(names) - self.styled:
+            self.styled.update(names)
+            rec.log("nodes", rr.SeriesLines(names=[elements.node_title(n) for n in elements.nodes],
+                                            colors=[elements.node_colour(n) for n in elements.nodes]), static=True)

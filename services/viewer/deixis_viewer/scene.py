@@ -10,6 +10,7 @@ viewer, and the markers (object, pointed places, saccade targets) sit in the pic
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -213,3 +214,14 @@ def read_clock(rgb: np.ndarray, bits: int = 14) -> int | None:
         r, g, _ = px[y, x]
         code = (code << 1) | int(g > r)
     return code
+
+
+def sent_label(img: np.ndarray, wall_s: float) -> None:
+    """Write the local wall clock (HH:MM:SS) into the image's bottom-left corner: the page then shows when the
+    picture it draws was sent, so a person sees its lag against any clock (the soak reads the stripe instead)."""
+    import cv2  # only here: the rest of the module is plain numpy
+
+    text = "sent " + time.strftime("%H:%M:%S", time.localtime(wall_s))
+    h = img.shape[0]
+    cv2.putText(img, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(img, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)

@@ -13,6 +13,7 @@ each at their own rate), and the gRPC server's buffer for late viewers is capped
 
 from __future__ import annotations
 
+import math
 import queue
 import time
 import uuid
@@ -49,7 +50,7 @@ from deixis_runtime import Service
 from .axes import jpeg, port_free
 from .camera_panel import CameraPanel
 from .guard import Guard
-from .layout import grpc_url, web_url
+from .layout import NOW_LINES, grpc_url, web_url
 from .panels import Panels
 from .scene import (
     EDGE_RGB,
@@ -67,6 +68,8 @@ from .throttle import Throttle
 
 __all__ = ["ViewerConfig", "ViewerService"]
 
+# the angles panel's series, in the order of its one entity's rows (object, the two networks, saccades)
+ANGLES = {"object": OBJECT_RGB, "edge": EDGE_RGB, "flow": FLOW_RGB, "saccade": TARGET_RGB}
 PORT_WAIT_S = 5.0  # for a port to free before it counts as taken by another program
 
 
@@ -118,6 +121,9 @@ class ViewerService(CameraPanel, Service):
         self.logged = 0
         self.activation_trial = -1
         self.marks: dict[tuple[int, int, int], float | None] = {OBJECT_RGB: None, EDGE_RGB: None, FLOW_RGB: None}
+        # gaze and truth are on no panel: sent for a recording or an analysis, not to a live page that must keep up
+        self.recorded_only_sent = bool(cfg.save_path or cfg.connect_url or not cfg.live)
+        self.angles: dict[str, float] = dict.fromkeys(ANGLES, math.nan)  # the newest of each, logged as one row
         self.scenarios: dict[str, int] = {}
         self.scenario: int | None = None
         self.handlers: dict[type[Message], Callable[[Any], None]] = {
@@ -147,8 +153,13 @@ class ViewerService(CameraPanel, Service):
     def _static(self) -> None:
         self._fovea_box()
         self.panels.start(self.rec)
-        for name, colour in (("object", OBJECT_RGB), ("edge", EDGE_RGB), ("flow", FLOW_RGB), ("saccade", TARGET_RGB)):
-            self.rec.log(f"angles/{name}", rr.SeriesPoints(names=name, colors=[colour], marker_sizes=2), static=True)
+        # One entity per panel of series (issue 29): the page ingests a few chunks per frame, one chunk per entity
+        # per flush, so four angles as four entities cost it four times what one row of four does.
+        self.rec.log("angles", rr.SeriesPoints(names=list(ANGLES), colors=list(ANGLES.values()),
+                                               marker_sizes=[2] * len(ANGLES)), static=True)
+        if self.recorded_only_sent:
+            self.rec.log("gaze", rr.SeriesLines(names=["pan", "tilt"]), static=True)
+            self.rec.log("truth", rr.SeriesLines(names=["ball angle", "pointed angle"]), static=True)
 
     def run(self) -> None:
         while not self.stopping.is_set():
@@ -215,25 +226,30 @@ class ViewerService(CameraPanel, Service):
         marks = {c: [col] for c, col in cols.items() if col is not None}
         now = self._due("now", m, self.config.now_rate_hz)
         redraw = self._due("spacetime", m, self.config.spacetime_rate_hz)
+        lines: list[tuple[str, np.ndarray]] = []
         for name, raw in m.fields.items():
             values = self.guard.activations(raw)
             hist = self.histories.setdefault(name, History(self.config.history_rows))
             hist.add(values, trial_start=new_trial, marks=marks)
             if now:
-                self.rec.log(f"fields/now/{name}", rr.LineStrips2D(
-                    [fields_now(values, m.x_min_rad, m.x_max_rad)], colors=[self.panels.elements.field_colour(name)],
-                    radii=0.8, labels=[name]))
+                lines.append((name, fields_now(values, m.x_min_rad, m.x_max_rad)))
             if redraw:
                 self.rec.log(f"fields/{name}/spacetime/image", self._picture(hist.image()[:, ::2], 92))
+        if lines:  # every field's line as one entity: one chunk per flush, not one per field
+            self.rec.log(NOW_LINES, rr.LineStrips2D([xy for _, xy in lines], radii=0.8, labels=[n for n, _ in lines],
+                                                    colors=[self.panels.elements.field_colour(n) for n, _ in lines]))
         if self._due("nodes", m, self.config.scalars_rate_hz):
-            for name, value in m.nodes.items():
-                self.rec.log(f"nodes/{name}", rr.Scalars(value))
+            # one row of every node (the layout's order, NaN for one this model lacks), and the angles' newest
+            # beside it: two chunks per flush where there were seven
+            self.rec.log("nodes", rr.Scalars([m.nodes.get(n, math.nan) for n in self.panels.elements.nodes]))
+            self.rec.log("angles", rr.Scalars(list(self.angles.values())))
+            self.angles["saccade"] = math.nan  # a saccade is one point, at the snapshot after it
 
     def _saccade(self, m: SaccadeCommand) -> None:
         self._time(m, m.onset_step)
         self.rec.log("events", rr.TextLog(f"trial {m.stamp.trial}: saccade to {m.angle_rad:.3f} rad at step "
                                           f"{m.onset_step}"))
-        self.rec.log("angles/saccade", rr.Scalars(m.angle_rad))
+        self.angles["saccade"] = m.angle_rad
         if self.panels.geometry is not None:
             col = angle_column(m.angle_rad, *self.panels.geometry)
             if col is not None:
@@ -245,11 +261,10 @@ class ViewerService(CameraPanel, Service):
                                                   labels=["eyes go here"], show_labels=True))
 
     def _gaze(self, m: EyeState) -> None:
-        if not self._due("gaze", m, self.config.scalars_rate_hz):
+        if not self.recorded_only_sent or not self._due("gaze", m, self.config.scalars_rate_hz):
             return
         self._time(m)
-        self.rec.log("gaze/pan", rr.Scalars(m.pan_rad))
-        self.rec.log("gaze/tilt", rr.Scalars(m.tilt_rad))
+        self.rec.log("gaze", rr.Scalars([m.pan_rad, m.tilt_rad]))
 
     def _truth(self, m: SceneTruth) -> None:
         if m.scenario not in self.scenarios:
@@ -258,12 +273,11 @@ class ViewerService(CameraPanel, Service):
             self._time(m)
             self.rec.log("events", rr.TextLog(f"scenario {self.scenario}: {m.scenario}"))
         self.scenario = self.scenarios[m.scenario]
-        if not self._due("truth", m, self.config.scalars_rate_hz):
+        if not self.recorded_only_sent or not self._due("truth", m, self.config.scalars_rate_hz):
             return
         self._time(m)
-        self.rec.log("truth/ball_angle", rr.Scalars(m.ball_angle_rad))
-        if m.pointed_angle_rad is not None:
-            self.rec.log("truth/pointed_angle", rr.Scalars(m.pointed_angle_rad))
+        pointed = math.nan if m.pointed_angle_rad is None else m.pointed_angle_rad
+        self.rec.log("truth", rr.Scalars([m.ball_angle_rad, pointed]))
 
     def teardown(self) -> None:
         try:

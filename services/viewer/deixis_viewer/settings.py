@@ -40,6 +40,10 @@ class ViewerConfig(ServiceConfig):
     flush_tick_s: float = field(default=1.0, metadata={
         "help": "Rerun's batcher flush period: the web page ingests chunks only while it draws a frame (~10 ms "
                 "each), so fewer, larger chunks keep a slow page nearer real time (the SDK's default: 0.2 s)"})
+    live: bool = field(default=True, metadata={
+        "help": "a page that keeps up: the series no panel shows (gaze, truth) are sent only to a recording or "
+                "another server, and the camera image carries the wall clock it was sent at (HH:MM:SS, bottom "
+                "left), so the page shows how far behind it is"})
     clock_stripe: bool = field(default=False, metadata={
         "help": "paint the wall clock into the camera image's top rows (to measure the browser's lag)"})
 
