@@ -102,13 +102,16 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         sys.stderr.write(f"deixis experiment: {e}\n")
         return 2
     args.trials = 1 if args.trials is None else args.trials
+    if not 0.0 <= args.vary_scene <= 1.0:
+        sys.stderr.write("deixis experiment: --vary-scene must be a level in [0, 1]\n")
+        return 2
     if args.trials < 1:
         sys.stderr.write("deixis experiment: --trials must be >= 1\n")
         return 2
     out = Path(args.out) if args.out else None
     cfg = ExperimentConfig(scenarios=scenarios, trials=args.trials, seed=args.seed, ball_angle_rad=ball,
                            point_angle_rad=point, duration_s=args.duration_s, out=out, viewer=args.viewer,
-                           settings=settings)
+                           settings=settings, vary_scene=args.vary_scene)
     if out:
         out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
@@ -166,7 +169,7 @@ def _summary(results: list[dict[str, Any]], cfg: ExperimentConfig, noise_method:
              ball: float, point: float) -> dict[str, Any]:
     summary = {"scenarios": results, "order_congruent_object_incongruent": order_ok(results),
                "wall_s": time.monotonic() - t0, "seed": cfg.seed, "noise_method": noise_method, "trials": cfg.trials,
-               "ball_angle_rad": ball, "point_angle_rad": point, "partial": False}
+               "ball_angle_rad": ball, "point_angle_rad": point, "vary_scene": cfg.vary_scene, "partial": False}
     return dict(to_jsonable(summary))
 
 
@@ -204,6 +207,10 @@ def register(subparsers: Any) -> None:
                    help="sim time per trial, and the window at which a trial without a saccade is censored, for "
                         "the pipeline and the field model it is paired with alike (default: the fields "
                         "protocol's t_max, 3 s for the paper's scenarios)")
+    p.add_argument("--vary-scene", type=float, nargs="?", const=1.0, default=0.0, metavar="LEVEL",
+                   help="vary each trial's scene within its scenario (robot_sim's vary_scene; LEVEL in ]0, 1], "
+                        "1 without one): camera noise, the person's arm and timing, the ball a few px, trial k's "
+                        "drawn from default_rng([seed, k, stream]); default off (every trial the same scene)")
     p.add_argument("--out", default=None, help="folder for summary.json, Figure-2 PNGs, records and logs")
     p.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE",
                    help="a service setting, e.g. --set fields.model=paper (repeatable)")

@@ -63,6 +63,7 @@ class ExperimentConfig:
     out: Path | None = None
     model: str = "paper"
     viewer: str = "save"
+    vary_scene: float = 0.0  # robot_sim's vary_scene: 0 every trial the same scene, 1 varied (variation.py)
     settings: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
@@ -89,6 +90,8 @@ def scenario_settings(cfg: ExperimentConfig, scenario: str) -> dict[str, Any]:
     s: dict[str, Any] = {"scenario": scenario, "clock": "lockstep", "trials": cfg.trials, "seed": cfg.seed,
                          "ball_angle_rad": cfg.ball_angle_rad, "duration_s": window_steps(cfg, scenario) / 1000,
                          "end_after_saccade_s": cfg.settle_s}
+    if cfg.vary_scene > 0:
+        s["vary_scene"] = cfg.vary_scene
     if scenario == TWO_OBJECTS:  # the scene as its file sets it, run to its end: its point is the second saccade
         s = {k: v for k, v in s.items() if k not in ("ball_angle_rad", "duration_s", "end_after_saccade_s")}
     if scenario == "incongruent":

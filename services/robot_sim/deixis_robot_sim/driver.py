@@ -127,11 +127,15 @@ class TrialDriver:
         """A saccade command from the bus, queued until the frame it follows is done."""
         self._saccades.put(cmd)
 
-    def run(self, stage: Stage, base_seed: int, duration_s: float, name: str = "") -> None:
+    def run(self, stage: Stage, base_seed: int, duration_s: float, name: str = "",
+            before_trial: Callable[[int], None] | None = None) -> None:
         """Every trial (see the module docstring), in the calling thread, until done or stopped; `name` (the
-        scenario's) is for the log."""
+        scenario's) is for the log. `before_trial(k)` runs before trial k's reset: the shell's hook to put that
+        trial's varied scene on the stage (vary_scene), so the trial count stays the driver's alone."""
         n_frames = self.pace.n_frames(duration_s)
         while not self.stopping.is_set() and (self.pace.trials == 0 or self.trial < self.pace.trials):
+            if before_trial is not None:
+                before_trial(self.trial)
             self.run_trial(stage, base_seed + self.trial, n_frames, name)
             with self._ack_cond:
                 self.trial += 1

@@ -31,7 +31,10 @@ gesture_nets loads its networks; the `ready` token, declared once a stage has wa
 finer signal and would replace it in `stages_live`.)
 
 Trials end after `max_frames` (0: the scenario's `duration_s`, or `duration_s` here); `trials` of them run
-(0: forever), each reset with seed + trial index. Rendering happens in run()'s thread, never in a callback.
+(0: forever), each reset with seed + trial index. With `vary_scene` > 0 trial k shows the scenario varied by
+its own draw (variation.py: camera noise, the person's arm and timing, the ball a few px), from
+`default_rng([seed, k, variation.STREAM])`; off by default, so the live loop shows the scenario as written.
+Rendering happens in run()'s thread, never in a callback.
 These rules are the pure TrialDriver's (driver.py, tested without a bus); this module wires it to the bus.
 """
 
@@ -39,6 +42,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -56,6 +60,7 @@ from deixis_proto import (
 )
 from deixis_runtime import Service, ServiceConfig
 
+from . import variation
 from .driver import CLOCKS, Frame, Pace, TrialDriver
 from .motor import MotorConfig, SaccadeResult
 from .scenario import BUILTIN, Scenario, load_scenario
@@ -80,6 +85,10 @@ class RobotSimConfig(ServiceConfig):
     cue: str = field(default="", metadata={  # a str, not optional: the kind "none" must not read as None
         "help": "override, cueing scenario: the cue's kind (none, dynamic, static, motion, against; '': the file's)"})
     soa_s: float | None = field(default=None, metadata={"help": "override, cueing scenario: cue onset to target"})
+    vary_scene: float = field(default=0.0, metadata={
+        "help": "vary each trial's scene within the scenario at this level (0: off, every trial the same scene; "
+                "1: camera noise, the person's arm and timing, the ball a few px; variation.py), trial k's drawn "
+                "from default_rng([seed, k, variation.STREAM])"})
     width: int = field(default=320, metadata={"help": "camera width in pixels"})
     height: int = field(default=240, metadata={"help": "camera height in pixels"})
     msaa_samples: int = field(default=0, metadata={"help": "offscreen multisampling (0: off, fastest)"})
@@ -119,6 +128,8 @@ class RobotSimConfig(ServiceConfig):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be > 0, got {v!r}")
+        if not (math.isfinite(self.vary_scene) and 0.0 <= self.vary_scene <= 1.0):
+            raise ValueError(f"vary_scene must be in [0, 1] (0: off), got {self.vary_scene!r}")
         if self.max_frames < 0 or self.trials < 0:
             raise ValueError("max_frames and trials must be >= 0")
         if self.end_after_saccade_s is not None and not (math.isfinite(self.end_after_saccade_s)
@@ -255,9 +266,22 @@ class RobotSimService(Service):
             self.wait_for_stages()
             if self.stopping.is_set():
                 return
-            self.driver.run(sim, sim.seed, self.scenario.duration_s, self.scenario.name)
+            self.driver.run(sim, sim.seed, self.scenario.duration_s, self.scenario.name,
+                            self._vary(sim) if cfg.vary_scene > 0 else None)
         finally:
             sim.close()
+
+    def _vary(self, sim: Simulation) -> Callable[[int], None]:
+        """The driver's before-trial hook under vary_scene: trial k shows the scenario varied by its own draw
+        (variation.py), seeded by the run's base seed so that trial k's scene is the same in every run."""
+        base, level = sim.seed, self.config.vary_scene
+
+        def put(k: int) -> None:
+            scene = variation.vary(self.scenario, base, k, level)
+            sim.load(scene, base + k)
+            self.log.info("trial %d: scene varied at level %g: %s", k, level,
+                          ", ".join(f"{n} {v:.3g}" for n, v in variation.summary(self.scenario, scene).items()))
+        return put
 
     # The driver's outlet: its frames onto the bus, what it drops or refuses into the bus's counters.
 
