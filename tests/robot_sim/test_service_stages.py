@@ -1,4 +1,4 @@
-"""Ready before trials: robot_sim's first trial waits for the liveliness tokens of the stages that answer its
+"""Ready before trials: robot_sim's first trial waits for the ready tokens of the stages that answer its
 frames (its `stages`, which `deixis up` names), over the in-process bus; or runs without them, saying so, once
 `wait_for_stages_s` has passed."""
 
@@ -8,7 +8,7 @@ import logging
 
 import pytest
 
-from deixis_proto import CAMERA, alive_key
+from deixis_proto import CAMERA, alive_key, ready_key
 from deixis_robot_sim.service import RobotSimConfig, RobotSimService
 from deixis_runtime import ConfigError
 from deixis_runtime.config import load_config
@@ -22,10 +22,12 @@ def test_no_trial_starts_before_the_stages_tokens_are_there():
         with running(RobotSimService, net.bus("robot_sim"), max_frames=3, trials=1,
                      stages=("perception", "features"), wait_for_stages_s=600.0) as svc:
             wait_for(lambda: svc.waiting_for == ["perception", "features"], 30, what="robot_sim waiting for both")
-            tokens.append(net.bus("perception").session.liveliness().declare_token(alive_key("perception")))
-            wait_for(lambda: svc.waiting_for == ["features"], 30, what="robot_sim seeing perception live")
+            perception, features = net.bus("perception").session, net.bus("features").session
+            tokens.append(perception.liveliness().declare_token(ready_key("perception")))
+            tokens.append(features.liveliness().declare_token(alive_key("features")))  # alive is not ready
+            wait_for(lambda: svc.waiting_for == ["features"], 30, what="robot_sim seeing perception ready")
             assert frames.messages == [] and svc.info()["waiting_for_stages"] == ["features"]
-            tokens.append(net.bus("features").session.liveliness().declare_token(alive_key("features")))
+            tokens.append(features.liveliness().declare_token(ready_key("features")))
             wait_for(lambda: any(m.stamp.seq == 2 for m in frames.messages), 30, what="the trial's frames")
             assert svc.waiting_for == [] and svc.without == []
         assert not svc.failed
@@ -72,6 +74,7 @@ def test_on_the_secured_bus_only_robot_sim_may_ask_for_the_stages_tokens():
     from deixis_runtime.access import _ingress
 
     assert "deixis/alive/*" in _ingress("robot_sim", "deixis")["liveliness_query"]
-    assert "deixis/ready/*" in _ingress("robot_sim", "deixis")["liveliness_query"]  # for when ready replaces alive
+    assert "deixis/ready/*" in _ingress("robot_sim", "deixis")["liveliness_query"]  # what the first trial waits for
     for other in ("perception", "features", "gesture_nets", "fields", "viewer"):
         assert "deixis/alive/*" not in _ingress(other, "deixis")["liveliness_query"], other
+        assert "deixis/ready/*" not in _ingress(other, "deixis")["liveliness_query"], other

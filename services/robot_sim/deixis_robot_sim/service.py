@@ -23,12 +23,12 @@ to the frame shown, else none (the semicircle). In lock-step the command waits u
 frame's Objects when perception has been heard in this trial, so a run stays deterministic.
 
 Ready before trials: with `stages` named (`deixis up` names the stages it starts that answer frames: perception,
-features, gesture_nets, fields), the first trial starts only once each holds its liveliness token
-`<prefix>/alive/<name>`, or after `wait_for_stages_s` with a warning that names the stages it runs without: a
+features, gesture_nets, fields), the first trial starts only once each holds its ready token
+`<prefix>/ready/<name>`, or after `wait_for_stages_s` with a warning that names the stages it runs without: a
 frame sent while gesture_nets still loads its weights is a frame nobody reads, and the saccades that come late
-for it are dropped as stale. (Liveliness says a stage holds a session, after its setup, which is where
-gesture_nets loads its networks; the `ready` token, declared once a stage has warmed up and answers, is the
-finer signal and would replace it in `stages_live`.)
+for it are dropped as stale. Ready, not alive: liveliness says a stage holds a session, after its setup; the
+ready token comes once it has warmed up and answers (fields: its engine's first step, seconds later after a
+restart).
 
 Trials end after `max_frames` (0: the scenario's `duration_s`, or `duration_s` here); `trials` of them run
 (0: forever), each reset with seed + trial index. With `vary_scene` > 0 trial k shows the scenario varied by
@@ -55,8 +55,8 @@ from deixis_proto import (
     TRUTH,
     SaccadeCommand,
     StepAck,
-    alive_key,
     new_run_id,
+    ready_key,
 )
 from deixis_runtime import Service, ServiceConfig
 
@@ -107,7 +107,7 @@ class RobotSimConfig(ServiceConfig):
     objects_wait_s: float = field(
         default=0.2, metadata={"help": "lock-step: wait this long for the command frame's objects"})
     stages: tuple[str, ...] = field(default=(), metadata={
-        "help": "stages that answer frames whose liveliness the first trial waits for (deixis up names the ones "
+        "help": "stages that answer frames whose ready tokens the first trial waits for (deixis up names the ones "
                 "it starts: perception, features, gesture_nets, fields); empty: none"})
     wait_for_stages_s: float = field(default=180.0, metadata={
         "help": "wait this long at most for `stages` before the first trial, then run without the missing ones "
@@ -224,16 +224,16 @@ class RobotSimService(Service):
         return out
 
     def stages_live(self) -> set[str]:
-        """The names of the stages holding their liveliness token now (a ready token would be asked here)."""
-        prefix = alive_key("", self.bus.prefix)
+        """The names of the stages holding their ready token now (they answer, not merely run)."""
+        prefix = ready_key("", self.bus.prefix)
         names = set()
-        for reply in self.bus.session.liveliness().get(alive_key("*", self.bus.prefix), timeout=1.0):
+        for reply in self.bus.session.liveliness().get(ready_key("*", self.bus.prefix), timeout=1.0):
             if reply.ok is not None:
                 names.add(str(reply.ok.key_expr)[len(prefix):])
         return names
 
     def wait_for_stages(self) -> None:
-        """Hold the first trial until every configured stage is live, or `wait_for_stages_s` has passed."""
+        """Hold the first trial until every configured stage is ready, or `wait_for_stages_s` has passed."""
         cfg = self.config
         if not cfg.stages or cfg.wait_for_stages_s <= 0:
             return
@@ -246,7 +246,7 @@ class RobotSimService(Service):
             live = self.stages_live()
             self.waiting_for = [s for s in cfg.stages if s not in live]
             if not self.waiting_for:
-                self.log.info("robot_sim: %s live after %.1f s; the first trial starts", ", ".join(cfg.stages),
+                self.log.info("robot_sim: %s ready after %.1f s; the first trial starts", ", ".join(cfg.stages),
                               time.monotonic() - t0)
                 return
             if time.monotonic() >= deadline:
@@ -255,7 +255,7 @@ class RobotSimService(Service):
         if self.stopping.is_set():
             return
         self.without, self.waiting_for = self.waiting_for, []
-        self.log.warning("robot_sim runs without %s: not live after %g s (wait_for_stages_s); its frames go "
+        self.log.warning("robot_sim runs without %s: not ready after %g s (wait_for_stages_s); its frames go "
                          "unanswered by them", ", ".join(self.without), cfg.wait_for_stages_s)
 
     def run(self) -> None:
