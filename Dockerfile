@@ -9,7 +9,7 @@
 # Three stages: the dependency list; the build stage installs everything into a virtual environment
 # (/opt/venv); the runtime stage is the base image, Mesa's EGL and that environment, with what the services never
 # load left out (pip's caches, torch's C++ headers, tests and test binaries, packages' tests, torch's and
-# Rerun's symbol tables, Rerun's native viewer binary). Whatever build/docker-local/ held (wheels, a CA bundle)
+# Rerun's symbol tables). Whatever build/docker-local/ held (wheels, a CA bundle)
 # stays in the build stage.
 # The public base by digest, so that a rebuild of the tag upstream does not change this image (refresh:
 # `docker buildx imagetools inspect python:3.11-slim-bookworm`). Where Docker Hub cannot be reached,

@@ -30,16 +30,17 @@ site=$(python3 -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
 if [ -x "$site/rerun_cli/rerun" ]; then
   rerun analytics disable >/dev/null
 fi
-# torch's C++ headers, tests and test binaries (torch_shm_manager is loaded at import), Rerun's native viewer
-# (the services serve the web viewer from the SDK), packages' tests
-rm -rf "$site"/torch/include "$site"/torch/test "$site"/torch/share/cmake "$site"/torch/lib/libtorchbind_test.so \
-       "$site"/rerun_cli/rerun
+# torch's C++ headers, tests and test binaries (torch_shm_manager is loaded at import), packages' tests. Rerun's
+# CLI binary stays: the viewer serves its page and data from it (`rerun --serve-web --bind`, the only server of
+# Rerun 0.41 that binds one address), as `deixis view` does
+rm -rf "$site"/torch/include "$site"/torch/test "$site"/torch/share/cmake "$site"/torch/lib/libtorchbind_test.so
 if [ -d "$site/torch/bin" ]; then
   find "$site/torch/bin" -type f ! -name torch_shm_manager -delete
 fi
 find "$site" -depth -type d -name tests -path '*/site-packages/*/tests' -exec rm -rf {} +
-# symbol tables of torch's and Rerun's libraries (120 MB); not the libraries auditwheel bundled (numpy's
-# OpenBLAS breaks when stripped)
-for lib in "$site"/torch/lib/libtorch_cpu.so "$site"/torch/lib/libtorch_python.so "$site"/rerun_bindings/*.so; do
+# symbol tables of torch's and Rerun's libraries and Rerun's CLI (160 MB); not the libraries auditwheel bundled
+# (numpy's OpenBLAS breaks when stripped)
+for lib in "$site"/torch/lib/libtorch_cpu.so "$site"/torch/lib/libtorch_python.so "$site"/rerun_bindings/*.so \
+           "$site"/rerun_cli/rerun; do
   if [ -f "$lib" ]; then strip --strip-unneeded "$lib"; fi
 done
