@@ -175,8 +175,13 @@ def _cmd_service(args: argparse.Namespace, rest: list[str]) -> int:
     except KeyError as e:
         sys.stderr.write(f"deixis service: {e.args[0]}\n")
         return 2
-    if spare and not wait_for_go():  # a warm spare of `deixis up`, imports done: run once told to
-        return 0
+    if spare:  # a warm spare of `deixis up`, imports done: what it can warm beforehand, then run once told to
+        try:
+            cls.prewarm()
+        except Exception as e:  # the promoted service warms up on its own anyway
+            logging.getLogger(f"deixis.{args.name}").debug("prewarm failed: %r", e)
+        if not wait_for_go():
+            return 0
     return cls.main(rest)
 
 

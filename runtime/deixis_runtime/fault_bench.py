@@ -2,7 +2,10 @@
 
 Why a bench: the recovery and shutdown goals (a crash back to liveliness within 3 s, a router restart within
 5 s, Ctrl-C within 5 s and no SIGKILL, RSS growth under 5 % over 10 minutes) only mean something measured the
-same way on every machine, including a loaded one. `--hogs N` runs the drills beside N busy processes.
+same way on every machine, including a loaded one. `--hogs N` runs the drills beside N busy processes. Each
+crash is timed three ways: back alive (a new process holds the session's token), back ready (its ready token:
+it has warmed up and answers) and its output flowing again; alive without ready is what a healthcheck would
+have called healthy too early.
 """
 
 from __future__ import annotations

@@ -68,6 +68,12 @@ class Service:
         on the run thread, so that a restarted service is seen (and its status readable) at once while it warms
         up, and messages that arrive meanwhile wait for run(). The default: nothing to warm."""
 
+    @classmethod
+    def prewarm(cls) -> None:
+        """In a warm spare (standby.py), before it waits to be told to run: what warm_up would load that needs no
+        config and no session (a JIT's compiled code), so that a promoted spare is ready soon after it is alive.
+        A failure here is the spare's only: the service's own warm_up does the work again. Default: nothing."""
+
     def run(self) -> None:
         """The main loop; the default waits for stop (services driven by callbacks need no loop)."""
         self.stopping.wait()

@@ -77,3 +77,33 @@ def test_status_rows_show_alive_and_ready():
     lines = format_rows(rows).splitlines()
     assert lines[0].split()[4:6] == ["alive", "ready"]
     assert lines[1].split()[3:6] == ["?", "yes", "no"] and lines[2].split()[3:6] == ["?", "yes", "yes"]
+
+
+def test_a_warm_spare_prewarms_before_it_waits_and_a_failing_prewarm_does_not_end_it(monkeypatch):
+    """`deixis service NAME --standby` runs the class's prewarm (fields: its jitted step) before it blocks on its
+    pipe, so that once promoted its warm_up has little left to do; a prewarm that fails leaves the spare waiting."""
+    import io
+    import sys
+
+    from deixis_runtime import cli, registry
+
+    calls: list[str] = []
+
+    class Spare(Service):
+        name = "spare"
+
+        @classmethod
+        def prewarm(cls) -> None:
+            calls.append("prewarm")
+            raise RuntimeError("no model here")
+
+    monkeypatch.setattr(registry, "load_service", lambda name: Spare)
+    monkeypatch.setattr(sys, "stdin", io.StringIO(""))  # closed pipe: the spare ends quietly, never told go
+    assert cli.main(["service", "spare", "--standby"]) == 0
+    assert calls == ["prewarm"]
+
+
+def test_fields_prewarms_without_a_config_or_a_session():
+    from deixis_fields.service import FieldsService
+
+    FieldsService.prewarm()  # the default model, one step: the jitted step loaded in this process

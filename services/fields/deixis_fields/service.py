@@ -142,6 +142,14 @@ class FieldsService(Service):
         LiveTrial(self.driver.setup, trial=0).advance(1)
         self.log.info("engine warmed up (one step) in %.2f s", time.monotonic() - t0)
 
+    @classmethod
+    def prewarm(cls) -> None:
+        """In a warm spare: one step of the default model, which loads the jitted step (its code is the same for
+        every model), so that a fields promoted after a crash is ready about as soon as it is alive (its warm_up
+        took 5.9-6.7 s after a kill at a load of 11-27 without this)."""
+        model, protocols = FieldsConfig().load()
+        LiveTrial(TrialSetup(model, protocols, 0, first_saccade=False), trial=0).advance(1)
+
     def _on_input(self, msg: Any) -> None:
         self.driver.offer(msg)
         self.wake.set()
