@@ -21,6 +21,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "results" / "scene-variation.md"
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling generator: its median/CI format, provenance
@@ -28,6 +30,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling generato
 import pipeline_paired_results as paired_results  # type: ignore[import-not-found]  # noqa: E402
 
 from deixis_fields.summary import paired_difference  # noqa: E402
+
+DRAWS = {"noise_sigma": "camera noise σ", "onset_s": "reach onset shift (s)", "transport_x": "transport ×",
+         "ball_px": "ball moved (px)", "hand_px": "hold place moved (px)"}
 
 
 def _iqr(o: dict[str, Any]) -> str:
@@ -59,6 +64,34 @@ def _between(off: dict[str, Any], on: dict[str, Any]) -> str:
     same = sum(a[k] == b[k] for k in ks)
     return (f"| {on['scenario']} | {len(ks)} | {paired_results._mc(d)} | {d['positive']}/{d['zero']}/"
             f"{d['negative']} | {d['censored_pairs']} | {same} |")
+
+
+def _draws(off: dict[str, Any], on: dict[str, Any]) -> str:
+    """Which part of the draw goes with the per-trial change: Spearman's rho of varied − same onset against each
+    of the trial's drawn shifts (variation.summary, re-drawn here from the run's seed and level: the stream is
+    fixed, so these are the very draws the run rendered)."""
+    from deixis_robot_sim.scenario import load_scenario
+    from deixis_robot_sim.variation import summary as drawn
+    from deixis_robot_sim.variation import vary
+
+    window = int(on["paired"]["window"])
+    a = {t["trial"]: t["pipeline"] for t in on["paired"]["per_trial"]}
+    b = {t["trial"]: t["pipeline"] for t in off["paired"]["per_trial"]}
+    ks = sorted(set(a) & set(b))
+    delta = [min(a[k] if a[k] is not None else window, window) - min(b[k] if b[k] is not None else window, window)
+             for k in ks]
+    base = load_scenario(on["scenario"])
+    draws = [drawn(base, vary(base, int(on["paired"]["seed"]), k, float(on["level"]))) for k in ks]
+    cells = []
+    for key in DRAWS:
+        x = [d[key] for d in draws]
+        cells.append("–" if len(set(x)) < 2 else f"{_spearman(x, delta):+.2f}")
+    return f"| {on['scenario']} | {len(ks)} | " + " | ".join(cells) + " |"
+
+
+def _spearman(x: list[float], y: list[float]) -> float:
+    rx, ry = (np.argsort(np.argsort(v, kind="stable"), kind="stable").astype(float) for v in (x, y))
+    return float(np.corrcoef(rx, ry)[0, 1])
 
 
 def render(off: dict[str, Any], on: dict[str, Any], git_off: str, git_on: str, machine: str) -> str:
@@ -111,6 +144,18 @@ def render(off: dict[str, Any], on: dict[str, Any], git_off: str, git_on: str, m
         "|---|---|---|---|---|---|",
     ]
     out += [_between(rows_off[n], rows_on[n]) for n in names]
+    out += [
+        "",
+        "Which part of the draw goes with that change: Spearman's ρ, over the trials, of varied − same onset "
+        "against each drawn shift (the draws re-made from the run's seed and level by variation.py; its "
+        "stream is fixed, so they are the ones rendered). The onset shift is the reach's delay against the "
+        "scenario's (≥ 0 where the scenario's reach starts at 0: half the trials keep 0, the others wait up to "
+        "0.15 s, 0.0375 s on average); with 20 trials |ρ| below about 0.45 is not told from 0 (p = 0.05).",
+        "",
+        "| scenario | pairs | " + " | ".join(DRAWS.values()) + " |",
+        "|---|---|" + "---|" * len(DRAWS),
+    ]
+    out += [_draws(rows_off[n], {**rows_on[n], "level": on["vary_scene"]}) for n in names]
     out += ["", f"Written {datetime.date.today().isoformat()}.", ""]
     return "\n".join(out)
 
