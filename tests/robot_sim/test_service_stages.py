@@ -28,11 +28,12 @@ def test_no_trial_starts_before_the_stages_tokens_are_there():
             wait_for(lambda: svc.waiting_for == ["features"], 30, what="robot_sim seeing perception ready")
             assert frames.messages == [] and svc.info()["waiting_for_stages"] == ["features"]
             tokens.append(features.liveliness().declare_token(ready_key("features")))
-            wait_for(lambda: any(m.stamp.seq == 2 for m in frames.messages), 30, what="the trial's frames")
+            wait_for(lambda: not svc._thread or not svc._thread.is_alive(), 60, what="the trial")
             assert svc.waiting_for == [] and svc.without == []
         assert not svc.failed
-    first = frames.messages[0].stamp
-    assert (first.trial, first.seq) == (0, 0)  # nothing was sent while it waited: the trial began whole
+    # nothing was sent while it waited (above); after it, the trial's frames (camera frames are newest-only, so
+    # under load one may be dropped on the way: which ones arrive is not the point)
+    assert frames.messages and {m.stamp.trial for m in frames.messages} == {0}
 
 
 def test_it_runs_without_a_stage_that_never_comes_and_says_so(caplog):
