@@ -41,13 +41,13 @@ def test_fuzz_of_every_subscribed_key_is_rejected_counted_and_crashes_nothing(sy
 def test_a_sigkilled_service_is_alive_again(system, name):
     sut, probe = system
     out = kill_service(sut, probe, name, timeout_s=DEADLINE_S)
-    assert out["liveliness_s"] is not None, out
+    assert out["liveliness_s"] is not None, (out, sut.lines[-40:])
 
 
 def test_a_sigkilled_router_is_back_with_the_pipeline(system):
     sut, probe = system
     out = kill_router(sut, probe, set(SERVICES), timeout_s=DEADLINE_S)
-    assert out["pipeline_s"] is not None, out
+    assert out["pipeline_s"] is not None, (out, sut.lines[-40:])
 
 
 def test_a_frozen_consumer_answers_again_after_sigcont_in_the_same_process(system):
