@@ -64,23 +64,12 @@ def record_trial(model: ModelSpec, protocols: ProtocolSpec, name: str, seed: int
 
 def first_region(above: np.ndarray) -> np.ndarray:
     """The 8-connected region of a (steps × samples) boolean map that contains its earliest True cell(s)."""
-    keep = np.zeros_like(above, dtype=bool)
+    start = np.zeros_like(above, dtype=bool)
     rows = np.flatnonzero(above.any(axis=1))
     if rows.size == 0:
-        return keep
-    stack = [(int(rows[0]), int(c)) for c in np.flatnonzero(above[rows[0]])]
-    for r, c in stack:
-        keep[r, c] = True
-    n_r, n_c = above.shape
-    while stack:
-        r, c = stack.pop()
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                rr, cc = r + dr, c + dc
-                if 0 <= rr < n_r and 0 <= cc < n_c and above[rr, cc] and not keep[rr, cc]:
-                    keep[rr, cc] = True
-                    stack.append((rr, cc))
-    return keep
+        return start
+    start[rows[0]] = above[rows[0]]
+    return _grow(above, start)
 
 
 def onset_region(above: np.ndarray, steps: np.ndarray, onset: int) -> np.ndarray:
@@ -98,6 +87,7 @@ def onset_region(above: np.ndarray, steps: np.ndarray, onset: int) -> np.ndarray
 
 
 def _grow(above: np.ndarray, seeds: np.ndarray) -> np.ndarray:
+    """`seeds` grown to every cell of `above` 8-connected to them."""
     keep = seeds.copy()
     stack = [(int(r), int(c)) for r, c in zip(*np.nonzero(seeds), strict=True)]
     n_r, n_c = above.shape
