@@ -25,6 +25,10 @@ def _token_names(bus: Bus, prefix: str, timeout_s: float) -> set[str]:
     return names
 
 
+def _has_token(bus: Bus, key: str, timeout_s: float) -> bool:
+    return any(r.ok is not None for r in bus.session.liveliness().get(key, timeout=timeout_s))
+
+
 def live_services(bus: Bus, timeout_s: float = 1.0) -> list[dict[str, Any]]:
     """One row per liveliness token under `<prefix>/alive/`, joined with the service's info queryable and with
     whether it holds its ready token (`ready`)."""
@@ -74,12 +78,11 @@ def check(cfg: BusConfig, name: str, timeout_s: float) -> str | None:
     runs (a hung service keeps its tokens).
     """
     with Bus.open(cfg, "status") as bus:
-        key = alive_key(name, bus.prefix)
-        if not any(r.ok is not None for r in bus.session.liveliness().get(key, timeout=timeout_s)):
-            return f"{name}: no liveliness token on {key}"
-        key = ready_key(name, bus.prefix)
-        if not any(r.ok is not None for r in bus.session.liveliness().get(key, timeout=timeout_s)):
-            return f"{name}: live, but not ready yet (no token on {key})"
+        alive, ready = alive_key(name, bus.prefix), ready_key(name, bus.prefix)
+        if not _has_token(bus, alive, timeout_s):
+            return f"{name}: no liveliness token on {alive}"
+        if not _has_token(bus, ready, timeout_s):
+            return f"{name}: live, but not ready yet (no token on {ready})"
         info = bus.query(info_key(name, bus.prefix), timeout_s=timeout_s)
         if not info or "error" in info[0]:
             return f"{name}: live, but its info queryable did not answer within {timeout_s:g} s"
