@@ -39,6 +39,7 @@ log = logging.getLogger("deixis.bench.live")
 # which message type shows that a stage answered a trial's frames
 STAGE_TYPES = {"robot_sim": "SceneTruth", "perception": "Objects", "features": "EdgeFeatures",
                "gesture_nets": "PointingEstimate", "fields": "StepAck"}
+PHASES = ("scenario", "ball_elsewhere", TWO_OBJECTS)
 GOALS = {"on_ball_share": 0.9, "final_error_deg": 5.0, "on_pointed_share": ON_POINTED_GOAL}
 
 
@@ -50,11 +51,17 @@ def parse(argv: list[str]) -> argparse.Namespace:
     ap.add_argument("--ball-angle-rad", type=float, default=-1.2, help="ball_elsewhere: the ball's image angle")
     ap.add_argument("--ball-distance-px", type=float, default=120.0,
                     help="ball_elsewhere: the ball's distance from the image centre")
-    ap.add_argument("--phases", default="scenario,ball_elsewhere,two_objects", help="comma-separated subset")
+    ap.add_argument("--phases", default=",".join(PHASES),
+                    help=f"comma-separated subset of {', '.join(PHASES)} (the scenario itself is --scenario)")
     ap.add_argument("--viewer", action="store_true", help="run the viewer too (on free ports), as `deixis up` does")
     ap.add_argument("--set", action="append", default=[], metavar="SERVICE.KEY=VALUE", help="a service setting")
     ap.add_argument("--logs", default=None, help="folder for the services' logs (default: a temporary one)")
-    return ap.parse_args(argv)
+    a = ap.parse_args(argv)
+    unknown = [p for p in a.phases.split(",") if p and p not in PHASES]
+    if unknown:  # a misspelt phase ran nothing and printed an empty result
+        ap.error(f"--phases: no phase {', '.join(map(repr, unknown))} (phases: {', '.join(PHASES)}; the scenario "
+                 f"the first one loops is --scenario)")
+    return a
 
 
 def bench(argv: list[str]) -> dict[str, Any]:

@@ -64,3 +64,12 @@ def test_two_objects_share_on_the_pointed_object():
                                    ball_px=(1.0, 1.0), pointed_angle_rad=BALL, phase="hold",
                                    pointed_object=None if err is None else "ball", gaze_to_pointed_deg=err)
     assert scoring.on_pointed_frames(t) == (4, 6) and scoring.on_pointed_share(t) == 4 / 6
+
+
+def test_an_unknown_phase_is_refused_with_the_known_ones(capsys):
+    from deixis_experiment.live_bench import parse
+
+    with pytest.raises(SystemExit) as e:
+        parse(["--phases", "scenario,congruent"])
+    assert e.value.code == 2 and "no phase 'congruent'" in capsys.readouterr().err
+    assert parse(["--phases", "two_objects"]).phases == "two_objects"
