@@ -36,6 +36,7 @@ CAMERA_KEY = "deixis/robot_sim/camera/left"
 
 def _harness():
     """tests/security/conftest.py, the two-host fixture's module (TwoHosts, available)."""
+    sys.path.insert(0, str(ROOT / "tests" / "support"))  # its helpers' folder, on pytest's pythonpath there
     spec = importlib.util.spec_from_file_location("security_conftest", ROOT / "tests" / "security" / "conftest.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -124,15 +125,7 @@ def run(a: argparse.Namespace) -> int:
         loads["watch_end"] = _load()
         alive()
     finally:
-        for p in reversed(list(procs.values())):
-            if p.poll() is None:
-                p.terminate()
-        for p in procs.values():
-            try:
-                p.wait(20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        h.stop_all(list(procs.values()), 20)
         for p in hogs:
             p.kill()
             p.wait()

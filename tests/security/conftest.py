@@ -14,6 +14,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from processes import stop_all  # noqa: F401  (tests/support; scripts/two_hosts_under_load.py takes it from here)
 
 
 def _ip(*args: str) -> subprocess.CompletedProcess:

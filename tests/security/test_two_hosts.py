@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from processes import stop_all
 
 from deixis_runtime.certs import make_certs
 from deixis_runtime.registry import service_names
@@ -119,15 +120,7 @@ def test_two_hosts_over_tls(hosts, tmp_path: Path):
         print("operator sees", sorted(out["services"]), "and", out["params_replies"], "params reply")
         assert set(out["services"]) >= {"robot_sim", "fields", *ON_B} and out["params_replies"] == 1
     finally:
-        for p in reversed(list(procs.values())):
-            if p.poll() is None:
-                p.terminate()
-        for p in procs.values():
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+        stop_all(list(procs.values()), 10)
 
 
 def _tails(folder: Path, names) -> str:
