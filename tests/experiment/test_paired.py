@@ -12,18 +12,16 @@ import math
 from pathlib import Path
 
 import pytest
+from pipeline_run import run_scenarios
 
-from deixis_experiment.launcher import ThreadLauncher
 from deixis_experiment.observer import TrialRecord
 from deixis_experiment.paired import counterfactual_onset, still_from_step
 from deixis_experiment.report import table
-from deixis_experiment.runner import ExperimentConfig, Run
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.record import InputRecord, replay
 from deixis_fields.spec import ModelSpec
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_proto import SceneTruth, Stamp
-from deixis_runtime.testing import loopback
 
 BALL = -2 * math.pi / 3
 POINTED = -math.pi / 6
@@ -79,16 +77,8 @@ def test_the_scene_is_still_from_the_frame_after_the_hand_last_moved():
 @pytest.fixture(scope="module")
 def incongruent(tmp_path_factory) -> dict:
     """Two incongruent trials through the whole pipeline, in process, on the default window (the protocol's)."""
-    with loopback() as net:
-        launcher = ThreadLauncher(net)
-        cfg = ExperimentConfig(scenarios=("incongruent",), trials=2, seed=0, out=tmp_path_factory.mktemp("p"),
-                               viewer="off")
-        try:
-            run = Run(cfg, launcher, net.bus("experiment"))
-            run.start_stages()
-            return run.scenario("incongruent")
-        finally:
-            launcher.stop_all()
+    return run_scenarios(scenarios=("incongruent",), trials=2, seed=0,
+                         out=tmp_path_factory.mktemp("p"))["incongruent"]
 
 
 def test_the_pipeline_and_the_model_are_paired_trial_by_trial(incongruent):

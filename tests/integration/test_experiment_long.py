@@ -7,25 +7,14 @@ ball, incongruent pointing slows it), one saccade per trial, landing on the ball
 from __future__ import annotations
 
 import pytest
-
-from deixis_experiment.launcher import ThreadLauncher
-from deixis_experiment.runner import ExperimentConfig, Run
-from deixis_runtime.testing import loopback
+from pipeline_run import run_scenarios
 
 SCENARIOS = ("object", "congruent", "incongruent")
 
 
 @pytest.mark.slow
 def test_ten_trials_per_scenario_keep_the_papers_order_and_land_on_the_ball(tmp_path):
-    with loopback() as net:
-        launcher = ThreadLauncher(net)
-        cfg = ExperimentConfig(scenarios=SCENARIOS, trials=10, seed=0, out=tmp_path, viewer="off")
-        try:
-            run = Run(cfg, launcher, net.bus("experiment"))
-            run.start_stages()
-            results = {name: run.scenario(name) for name in SCENARIOS}
-        finally:
-            launcher.stop_all()
+    results = run_scenarios(scenarios=SCENARIOS, trials=10, seed=0, out=tmp_path)
     onset = {name: r["onset"]["median"] for name, r in results.items()}
     assert onset["congruent"] < onset["object"] < onset["incongruent"], onset
     for name, r in results.items():

@@ -13,6 +13,7 @@ from collections import defaultdict
 import msgpack
 import pytest
 import zenoh
+from pipeline_run import run_scenarios
 from schema_check import accepts
 
 from deixis_experiment.launcher import ThreadLauncher
@@ -96,16 +97,8 @@ def test_every_payload_on_the_bus_fits_the_schema(two_trials):
 def following(tmp_path_factory):
     """robot_sim's two_objects scene, two trials in lock-step: the person points at the blue ball, holds, then
     points anew at the green one."""
-    with loopback() as net:
-        launcher = ThreadLauncher(net)
-        cfg = ExperimentConfig(scenarios=("two_objects",), trials=2, seed=0, out=tmp_path_factory.mktemp("two"),
-                               viewer="off")
-        try:
-            run = Run(cfg, launcher, net.bus("experiment"))
-            run.start_stages()
-            return run.scenario("two_objects")
-        finally:
-            launcher.stop_all()
+    return run_scenarios(scenarios=("two_objects",), trials=2, seed=0,
+                         out=tmp_path_factory.mktemp("two"))["two_objects"]
 
 
 def test_the_robot_follows_the_second_gesture_to_the_other_object(following):

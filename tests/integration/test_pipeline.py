@@ -9,22 +9,12 @@ import math
 from pathlib import Path
 
 import pytest
-
-from deixis_experiment.launcher import ThreadLauncher
-from deixis_experiment.runner import ExperimentConfig, Run
-from deixis_runtime.testing import loopback
+from pipeline_run import run_scenarios
 
 
 def run_in_process(tmp: Path, scenarios: tuple[str, ...], seed: int, duration_s: float = 1.6) -> list[dict]:
-    with loopback() as net:
-        launcher = ThreadLauncher(net)
-        cfg = ExperimentConfig(scenarios=scenarios, trials=1, seed=seed, duration_s=duration_s, out=tmp, viewer="off")
-        try:
-            run = Run(cfg, launcher, net.bus("experiment"))
-            run.start_stages()
-            return [run.scenario(name) for name in scenarios]
-        finally:
-            launcher.stop_all()
+    results = run_scenarios(scenarios=scenarios, trials=1, seed=seed, duration_s=duration_s, out=tmp)
+    return [results[name] for name in scenarios]
 
 
 @pytest.fixture(scope="module")
