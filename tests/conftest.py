@@ -18,6 +18,7 @@ from __future__ import annotations
 import inspect
 import os
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -27,7 +28,7 @@ KINDS = ("unit", "contract", "system")
 SYSTEM_DIRS = {"integration", "faults", "security", "bustools", "deploy"}
 SYSTEM_WORDS = ("subprocess", "Popen", "cpu_hogs", "screenshot(", "ip netns", "fault_probe", "main([\"up\"")
 SYSTEM_FIXTURES = {"system", "stack", "swarm", "image", "engine"}
-CONTRACT_WORDS = ("loopback(", "Net(", "Bus.open", "zenoh.open", "Router(", "open_session(")
+CONTRACT_WORDS = ("loopback(", "Net(", "Bus.open", "zenoh.open", "Router(", "open_session(", "run_scenarios(")
 
 
 def kind_of(item: pytest.Item) -> str:
@@ -40,17 +41,23 @@ def kind_of(item: pytest.Item) -> str:
         return "system"
     if path.name.startswith("test_service"):  # a service's shell on the bus, through the module's helpers
         return "contract"
-    fn = getattr(item, "function", None)
-    try:
-        source = inspect.getsource(fn) if fn is not None else ""
-    except (OSError, TypeError):
-        source = ""
     fixtures = set(getattr(item, "fixturenames", ()))
+    # the test's own body and those of the fixtures it uses (a module's fixture may run the whole pipeline)
+    defs = getattr(getattr(item, "_fixtureinfo", None), "name2fixturedefs", {})
+    funcs = [getattr(item, "function", None), *(d.func for name in fixtures for d in defs.get(name, ()))]
+    source = "".join(_source(f) for f in funcs if f is not None)
     if any(w in source for w in SYSTEM_WORDS) or fixtures & SYSTEM_FIXTURES:
         return "system"
     if any(w in source for w in CONTRACT_WORDS):
         return "contract"
     return "unit"
+
+
+def _source(fn: Any) -> str:
+    try:
+        return inspect.getsource(fn)
+    except (OSError, TypeError):
+        return ""
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
