@@ -57,5 +57,7 @@ def register_replay(subparsers: Any) -> None:
     p.add_argument("--fast", action="store_true", help="as fast as the fields service acknowledges each frame")
     p.add_argument("--speed", type=float, default=1.0, help="timed replay: this many times the recorded pace")
     p.add_argument("--ack-timeout-s", type=float, default=5.0, help="--fast: go on after this long without an ack")
-    p.add_argument("--wait-s", type=float, default=10.0, help="wait this long for subscribers before starting")
+    p.add_argument("--wait-s", type=float, default=10.0,
+                   help="wait up to this long for subscribers before starting (once one key has one, the rest "
+                        "get 1 s more)")
     p.set_defaults(func=cmd_replay)

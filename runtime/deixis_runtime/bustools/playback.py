@@ -98,9 +98,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
                 for k, e in {m.key: m.encoding for m in messages}.items()}
         try:
             with raw_subscriber(bus, ACK.key(bus.prefix), acks.on_sample):
-                deadline = time.monotonic() + args.wait_s
-                while not all(matching(p) for p in pubs.values()) and time.monotonic() < deadline:
-                    time.sleep(0.05)  # polling Zenoh's matching status until the subscribers are there
+                _await_subscribers(pubs, args.wait_s)
                 sent, missed = _play(args, messages, pubs, camera_key, acks)
         except KeyboardInterrupt:
             sent, missed = -1, 0
@@ -111,6 +109,26 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"replayed {sent} messages from {path}" + (f"; {missed} frames not acknowledged in "
                                                          f"{args.ack_timeout_s:g} s" if missed else ""))
     return 0
+
+
+SUBSCRIBER_GRACE_S = 1.0
+
+
+def _await_subscribers(pubs: dict, wait_s: float) -> None:
+    """Wait until every replayed key has a subscriber, for at most `wait_s`; once one has, the others get only
+    `SUBSCRIBER_GRACE_S` more: a recording holds keys nobody here reads (robot_sim's truth without a viewer),
+    and waiting the whole `wait_s` for them only delayed every replay."""
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline:
+        matched = [matching(p) for p in pubs.values()]
+        if all(matched):
+            return
+        if any(matched):
+            deadline = min(deadline, time.monotonic() + SUBSCRIBER_GRACE_S)
+        time.sleep(0.05)  # polling Zenoh's matching status until the subscribers are there
+    idle = sorted(k for k, p in pubs.items() if not matching(p))
+    if idle:
+        sys.stderr.write(f"deixis replay: no subscriber for {', '.join(idle)}; replaying anyway\n")
 
 
 def _play(args: argparse.Namespace, messages: list[bag.Recorded], pubs: dict, camera_key: str,
