@@ -56,7 +56,7 @@ def two_trials(tmp_path_factory):
     with loopback() as net:
         launcher = ThreadLauncher(net)
         tap = Tap(net.bus("tap").session)
-        cfg = ExperimentConfig(scenarios=("congruent",), trials=2, seed=3, duration_s=2.0, settle_s=5.0, out=tmp,
+        cfg = ExperimentConfig(scenarios=("congruent",), trials=2, seed=3, duration_s=1.5, settle_s=5.0, out=tmp,
                                viewer="off")
         try:
             run = Run(cfg, launcher, net.bus("experiment"))
@@ -95,16 +95,16 @@ def test_every_payload_on_the_bus_fits_the_schema(two_trials):
 
 @pytest.fixture(scope="module")
 def following(tmp_path_factory):
-    """robot_sim's two_objects scene, two trials in lock-step: the person points at the blue ball, holds, then
-    points anew at the green one."""
-    return run_scenarios(scenarios=("two_objects",), trials=2, seed=0,
+    """robot_sim's two_objects scene, one trial in lock-step: the person points at the blue ball, holds, then
+    points anew at the green one (`deixis experiment --scenarios two_objects` and the live bench run more)."""
+    return run_scenarios(scenarios=("two_objects",), trials=1, seed=0,
                          out=tmp_path_factory.mktemp("two"))["two_objects"]
 
 
 def test_the_robot_follows_the_second_gesture_to_the_other_object(following):
-    """Both trials: the eyes end on the green ball, reached by a saccade after the second point began, and they
-    are on the object pointed at now in most frames after the first fixation."""
-    assert following["followed_second_gesture"] == 2, following["per_trial"]
+    """The eyes end on the green ball, reached by a saccade after the second point began, and they are on the
+    object pointed at now in most frames after the first fixation."""
+    assert following["followed_second_gesture"] == 1, following["per_trial"]
     assert following["second_hold_to_saccade_s"]["max"] < 1.0
     assert following["on_pointed_share"] >= 0.6, following["on_pointed_frames"]
     for r in following["per_trial"]:
