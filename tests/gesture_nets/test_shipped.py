@@ -62,21 +62,33 @@ def test_frames_without_a_hand_give_no_pointing(pointer, small_set) -> None:
     assert all(e["edge_angle_rad"] is None for e in said if not e["gesture"])
 
 
-# The issue's goal is <= 5 % on each kind; the floor allows for a small sample (32-64 frames a kind).
+# The goal is <= 5 % on each kind; the floor allows for a small sample (32-64 frames a kind).
 # poised: see docs/results/gesture-nets.md
 FALSE_GESTURE_FLOOR_PCT = {"nobody": 10.0, "rest": 10.0, "saccade": 10.0, "ball": 10.0}
 
 
-def test_shipped_weights_stay_quiet_on_generated_negatives(pointer, negative_set) -> None:
-    """Nobody there, the hand at rest, the eyes turned away by a saccade, the ball fixated: "no gesture"."""
+def _said_pct(pointer: Pointer, frames, min_frames: int) -> dict[str, float]:
     said_pct = {}
-    kinds = negative_set.negative_kinds()
+    kinds = frames.negative_kinds()
     for kind in FALSE_GESTURE_FLOOR_PCT:
         idx = np.flatnonzero(kinds[kind])
-        assert len(idx) >= 30, (kind, len(idx))
-        said = [pointer.estimate(negative_set.edges[i], negative_set.flow[i] if negative_set.flow_valid[i] else None)
-                for i in idx]
+        assert len(idx) >= min_frames, (kind, len(idx))
+        said = [pointer.estimate(frames.edges[i], frames.flow[i] if frames.flow_valid[i] else None) for i in idx]
         said_pct[kind] = 100.0 * np.mean([e["gesture"] for e in said])
+    return said_pct
+
+
+def test_shipped_weights_stay_quiet_on_generated_negatives(pointer, negative_set) -> None:
+    """Nobody there, the hand at rest, the eyes turned away by a saccade, the ball fixated: "no gesture", on 3
+    clips of each kind (8 frames each: one clip read as a gesture breaks the floor)."""
+    said_pct = _said_pct(pointer, negative_set, min_frames=20)
+    assert all(said_pct[k] <= bound for k, bound in FALSE_GESTURE_FLOOR_PCT.items()), said_pct
+
+
+@pytest.mark.slow
+def test_shipped_weights_stay_quiet_on_generated_negatives_full_size(pointer, negative_set_full) -> None:
+    """The same on 8-16 clips of each kind, 32-64 frames: the rate floor."""
+    said_pct = _said_pct(pointer, negative_set_full, min_frames=30)
     assert all(said_pct[k] <= bound for k, bound in FALSE_GESTURE_FLOOR_PCT.items()), said_pct
 
 
