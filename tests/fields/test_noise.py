@@ -1,4 +1,4 @@
-"""The two noise methods: the spectral one keeps the convolved one's statistics; neither wastes a draw.
+"""The two noise methods: the spectral one keeps the convolved one's statistics; drawing ahead keeps the stream.
 
 Why these tests: the engine replaced the noise stream (white normals convolved with G_σq, "convolved") by
 smoothed noise synthesised from the few spectral modes the kernel keeps ("spectral"), which is allowed only
@@ -163,7 +163,7 @@ def test_the_spectral_stream_is_float32_normals_on_the_modes():
 
 
 @pytest.mark.parametrize("method", ["spectral", "convolved"])
-def test_a_trial_is_the_same_in_any_batch_and_draws_only_what_it_integrates(method):
+def test_a_trial_is_the_same_in_any_batch_and_draws_little_past_what_it_integrates(method):
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     one = [run_condition(TrialSetup(model, protocols, 6 + k, batch=1), "congruent", 1) for k in range(2)]
     eng = Engine(model, [6, 7, 6], [0, 0, 0], saccade=Saccade(), noise_method=method)
@@ -173,7 +173,7 @@ def test_a_trial_is_the_same_in_any_batch_and_draws_only_what_it_integrates(meth
     for n in (3, 250, 40, 1):  # requests across block lengths (256 alone, 256//3 … in the batch)
         eng.step(n)
         alone.step(n)
-        assert alone.noise.drawn_steps == alone.t  # nothing drawn beyond the request
+        assert 0 <= alone.noise.drawn_steps - alone.t <= 2 * alone.noise.lookahead  # a block ahead at most
     np.testing.assert_allclose(eng.u[1], alone.u[0], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(eng.u[0], eng.u[2])
     if method == default_noise_method():
@@ -191,3 +191,91 @@ def test_the_method_is_chosen_by_argument_then_environment(monkeypatch):
     monkeypatch.setenv("DEIXIS_FIELDS_NOISE", "pink")
     with pytest.raises(ValueError, match="unknown noise method"):
         Engine(model, [0])
+
+
+def _no_lookahead(eng: Engine, prefetch: bool = True) -> Engine:
+    """eng with noise drawn only within each request (the engine before the lookahead), or inline."""
+    eng.noise = make_noise(eng.noise_method, eng.rngs, eng.D, eng.dtype, prefetch=prefetch, lookahead=0)
+    eng.noise.configure(eng.amp, eng.noise_smoothed)
+    return eng
+
+
+@pytest.mark.parametrize("method", ["spectral", "convolved"])
+@pytest.mark.parametrize("batch", [1, 3])
+def test_drawing_ahead_gives_the_same_trials_to_the_bit(method, batch):
+    """The lookahead only moves when a step's noise is drawn: states and saccades are those of an engine that
+    draws within each request, or inline, for requests of any length, a live change of q included."""
+    model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
+    seeds = [3, 4, 5][:batch]
+
+    def build():
+        eng = Engine(model, seeds, list(range(batch)), saccade=protocols.saccade(), first_saccade=False,
+                     noise_method=method)
+        eng.set_stimuli(protocols.condition("congruent").active(1))
+        return eng
+
+    ahead, within, inline = build(), _no_lookahead(build()), _no_lookahead(build(), prefetch=False)
+    assert ahead.noise.lookahead > 0
+    for i, n in enumerate((25, 25, 3, 1, 250, 64, 33, 33, 300, 7)):
+        if i == 5:
+            for e in (ahead, within, inline):
+                e.set_param("q_a", 0.7)  # the drawn-ahead steps are re-derived with the new amplitude
+        for e in (ahead, within, inline):
+            e.step(n)
+        assert np.array_equal(ahead.u, within.u) and np.array_equal(ahead.u, inline.u), (i, n)
+        assert ahead.noise.drawn_steps - ahead.t <= 2 * ahead.noise.lookahead
+    assert ahead.events == within.events == inline.events
+    assert ahead.noise.drawn_steps > within.noise.drawn_steps == within.t == inline.noise.drawn_steps
+
+
+def test_a_layout_change_rewinds_the_drawn_ahead_stream():
+    """A live change of how many numbers a step draws (a spectral σ_q) after drawing ahead: the generators go
+    back to the first unused step, so the stream is the one of noise that never drew ahead."""
+    G3 = kernels.gauss_normalized(3.0, kernels.support_of(3.0))
+
+    def run(lookahead: int) -> list[np.ndarray]:
+        rngs = [np.random.default_rng([8, k]) for k in range(2)]
+        noise = make_noise("spectral", rngs, N + 1, np.float64, lookahead=lookahead)
+        noise.configure(np.full(N + 1, Q), [(slice(0, N), G)])
+        out = []
+        for n, g in ((25, G), (10, G), (40, G3), (300, G3), (5, G)):
+            if noise.remaining == 0 or g is not G:
+                noise.configure(np.full(N + 1, Q), [(slice(0, N), g)])
+            left = n
+            while left:
+                if noise.remaining == 0:
+                    noise.refill(left)
+                m = min(left, noise.remaining)
+                out.append(noise.block[:, noise.k:noise.k + m].copy())
+                noise.k += m
+                left -= m
+        noise._wait()
+        return out
+
+    ahead, within = np.concatenate(run(64), axis=1), np.concatenate(run(0), axis=1)
+    assert np.array_equal(ahead, within)
+
+
+def test_a_big_batch_is_drawn_on_several_threads_with_the_same_stream(monkeypatch):
+    """Past PARALLEL_TRIALS trials each pool thread but one draws a range of trials (a GPU's host): the
+    trials' own generators, so the same noise as one thread's."""
+    from deixis_fields import noise as noise_mod
+
+    model = ModelSpec.load("iowa")
+    blocks = []
+    for parts in (1, 3):
+        monkeypatch.setattr(noise_mod, "PARALLEL_TRIALS", 4)
+        monkeypatch.setattr(noise_mod, "_workers", lambda parts=parts: parts + 1)
+        eng = Engine(model, [2] * 10, first_saccade=False, noise_method="spectral")
+        assert len(eng.noise._parts()) == parts
+        eng.step(2 * eng.noise.C)  # the second block was drawn ahead, by `parts` threads
+        blocks.append((eng.noise.block.copy(), eng.u.copy()))
+    assert np.array_equal(blocks[0][0], blocks[1][0]) and np.array_equal(blocks[0][1], blocks[1][1])
+
+
+def test_a_huge_batch_keeps_its_blocks_in_memory():
+    """A GPU's batch of 100,000 trials: blocks of fewer than 8 steps, so each raw block stays near 1 GB."""
+    from deixis_fields.noise import MAX_BLOCK_BYTES, block_steps
+
+    assert block_steps(1, 1207) == 256 and block_steps(1000, 1207) == 8  # as before at the CPU's batches
+    assert block_steps(100_000, 1207) == 1 and block_steps(20_000, 1207) * 20_000 * 1207 * 8 <= MAX_BLOCK_BYTES

@@ -89,8 +89,8 @@ class Dynamics:
         """Advance every trial by n steps; returns the saccades that ended (or, at onset, began) meanwhile.
 
         The batch is integrated in chunks of ROWS trials, each for as many steps as the current noise block
-        lasts (blocks never reach past these n steps: no noise is drawn that is not used); events are put
-        back in time order (step, onsets before offsets, row) afterwards.
+        lasts (the next block is drawn on a thread meanwhile, and one block past these n steps for the next
+        call: noise.py); events are put back in time order (step, onsets before offsets, row) afterwards.
         """
         tagged: list[tuple[int, int, int, SaccadeEvent]] = []
         with np.errstate(over="ignore"):  # exp overflow at very negative β·u is a harmless output of 0

@@ -6,8 +6,17 @@ output sequentially, so one (C, Z) draw gives exactly the numbers of C successiv
 steps is drawn and turned into noise at once (vectorized over steps and trials, the per-step work only adds
 it), and trial k of a batch still sees exactly the noise of trial k run alone, whatever the block lengths.
 
-No wasted noise: `refill(horizon)` draws at most the steps of the current `Engine.step(n)` request (and the
-thread pool draws the next block ahead only within it), so a trial that stops never leaves drawn steps unused.
+Drawn ahead, off the critical path: `refill(horizon)` draws the steps of the current `Engine.step(n)` request in
+blocks, the next block on a thread while the engine integrates this one; and when the request ends inside the
+current block, one more block of LOOKAHEAD_STEPS steps (fewer for a big batch) is drawn ahead on the thread,
+for the next request. Why: run_condition steps a trial 25 steps at a time and the live service 33 a frame, so
+with draws only within a request every request's first block was drawn on the integrating thread (at batch 1
+all of them: the prefetch thread idled). The stream is the same: a block is the next rows of each trial's own
+generator, whatever the blocks' lengths, so a trial's noise does not depend on the lookahead (tested bit for
+bit against an engine without it). The price is draws left unused when a trial stops (at most the rest of the
+current block and one block ahead: `drawn_steps`), on the thread. A live change that changes how many numbers a
+step draws (a spectral field's σ_q) rewinds the generators to the first unused step (their states are kept
+before each block drawn ahead), so it too gives what an engine that never drew ahead would.
 
 The two methods (`NOISE_METHODS`; the engine's `noise_method`):
 
@@ -21,7 +30,9 @@ The two methods (`NOISE_METHODS`; the engine's `noise_method`):
 
 from __future__ import annotations
 
+import itertools
 import os
+from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
 
@@ -30,40 +41,61 @@ import numpy as np
 DERIVE_TRIAL_STEPS = 128  # trial-steps drawn and derived together (cache-sized)
 BLOCK_TRIAL_STEPS = 4096  # trial-steps per block: the block (B × C × D numbers) stays a few tens of MB
 MAX_BLOCK_STEPS = 256
+MIN_BLOCK_STEPS = 8  # a big batch's blocks: at least this many steps, unless a raw block would pass MAX_BLOCK_BYTES
+MAX_BLOCK_BYTES = 1 << 30  # one raw block of a huge batch (100,000 trials: 1 GB a step), there are four
+LOOKAHEAD_STEPS = 64  # steps drawn ahead past a request (a batch: at most a block); 0: only within the request
+PARALLEL_TRIALS = 256  # a fill of more trials than this is split over the pool's threads (all but one)
 _POOL: ThreadPoolExecutor | None = None
 
 Smoothed = list[tuple[slice, np.ndarray]]  # (field slice, its sum-normalized σ_q kernel) per smoothed field
 
 
+def _workers() -> int:
+    return max(1, min(8, os.cpu_count() or 1))
+
+
 def _pool() -> ThreadPoolExecutor:
     global _POOL
     if _POOL is None:
-        _POOL = ThreadPoolExecutor(max(1, min(8, os.cpu_count() or 1)), thread_name_prefix="deixis-noise")
+        _POOL = ThreadPoolExecutor(_workers(), thread_name_prefix="deixis-noise")
     return _POOL
 
 
+def block_steps(trials: int, Z: int, itemsize: int = 8) -> int:
+    """Steps per block for `trials` trials of Z draws: BLOCK_TRIAL_STEPS trial-steps, within [8, 256] steps,
+    and fewer than 8 only where a raw block of 8 would pass MAX_BLOCK_BYTES (a GPU's batch of 100,000)."""
+    lo = max(1, min(MIN_BLOCK_STEPS, MAX_BLOCK_BYTES // max(1, trials * Z * itemsize)))
+    return int(max(lo, min(MAX_BLOCK_STEPS, BLOCK_TRIAL_STEPS // max(1, trials))))
+
+
 class BlockNoise:
-    """Blocks of q·√Δt-scaled noise per trial and step, double-buffered, drawn within the step request.
+    """Blocks of q·√Δt-scaled noise per trial and step, double-buffered, drawn ahead on a thread.
 
     A subclass says how many numbers a step draws (`Z`, `raw_dtype`) and how they become the (trials, steps,
-    D) noise (`_derive`). While the engine integrates one block, the next one of the same request is drawn
-    on a background thread (numpy's generators and FFTs release the GIL). Only that thread touches the
-    generators while it runs; everything that changes them or the block waits for it first.
+    D) noise (`_derive`). While the engine integrates one block, the next one is drawn on a background thread
+    (numpy's generators and FFTs release the GIL): the rest of the request, else `lookahead` steps past it
+    (module docstring). Only that thread touches the generators while it runs; everything that changes them or
+    the block waits for it first.
     """
 
     method = ""
 
-    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True) -> None:
+    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
+                 lookahead: int = LOOKAHEAD_STEPS) -> None:
         self.rngs, self.D, self.dtype, self.prefetch = rngs, D, dtype, prefetch
-        self.C = int(max(8, min(MAX_BLOCK_STEPS, BLOCK_TRIAL_STEPS // max(1, len(rngs)))))
+        self.C = block_steps(len(rngs), D)
+        self.lookahead = lookahead  # steps drawn ahead past a request (0: none; prefetch off: none)
         self.n_block = self.k = 0  # steps in the current block, steps of it used
         self.Z, self.raw_dtype = D, dtype
         self.amp: np.ndarray = np.zeros(D, dtype)
         self._pairs: list[list[np.ndarray]] = []  # [raw, block] current and drawn-ahead
         self._cur = 0
         self._ahead = 0  # steps drawn ahead into the other pair (0: none)
-        self._future: Future | None = None
-        self.drawn_steps = 0  # steps drawn so far (every trial): the bench checks that none is wasted
+        self._futures: list[Future] = []
+        # the generators' states before each pair's block, where it was drawn past a request (None: within
+        # one, so it is used up before the request returns): what a rewind goes back to
+        self._states: list[list[Mapping[str, Any]] | None] = [None, None]
+        self.drawn_steps = 0  # steps drawn so far (every trial): the bench sets it beside the steps used
 
     @property
     def raw(self) -> np.ndarray:
@@ -76,9 +108,9 @@ class BlockNoise:
         return self._pairs[self._cur][1]
 
     def _wait(self) -> None:
-        if self._future is not None:
-            self._future.result()
-            self._future = None
+        futures, self._futures = self._futures, []
+        for fut in futures:
+            fut.result()
 
     def configure(self, amp: np.ndarray, smoothed: Smoothed) -> None:
         """New amplitudes and smoothing kernels (compile / live change): re-derive the unused drawn steps."""
@@ -88,7 +120,7 @@ class BlockNoise:
         self._layout(smoothed)
         if not self._pairs or self.Z != Z:  # the number of draws per step changed: fresh buffers
             if self.remaining or self._ahead:
-                raise ValueError("a live change of the noise layout needs the drawn block used up first")
+                self._rewind(Z)
             self._alloc()
         if self.remaining:
             self._derive(self.raw[:, self.k:self.n_block], self.block[:, self.k:self.n_block])
@@ -96,11 +128,29 @@ class BlockNoise:
             raw, block = self._pairs[1 - self._cur]
             self._derive(raw[:, :self._ahead], block[:, :self._ahead])
 
+    def _rewind(self, Z: int) -> None:
+        """Put every generator back where an engine that never drew ahead would be: before the first unused
+        step (the states kept before a block drawn past a request; the used steps of it drawn again, Z each)."""
+        if self.remaining:
+            states, used = self._states[self._cur], self.k
+        else:
+            states, used = self._states[1 - self._cur], 0
+        if states is None:
+            raise ValueError("a live change of the noise layout needs the drawn block used up first")
+        for rng, st in zip(self.rngs, states, strict=True):
+            rng.bit_generator.state = st
+            if used:
+                rng.standard_normal((used, Z), dtype=self.raw_dtype)
+        self.drawn_steps -= self.remaining + self._ahead
+        self._cur = self.n_block = self.k = self._ahead = 0
+        self._states = [None, None]
+
     def _alloc(self) -> None:
         B = len(self.rngs)
         self._pairs = [[np.zeros((B, self.C, self.Z), self.raw_dtype), np.zeros((B, self.C, self.D), self.dtype)]
                        for _ in range(2 if self.prefetch else 1)]
         self._cur = self.n_block = self.k = self._ahead = 0
+        self._states = [None, None]
 
     def _layout(self, smoothed: Smoothed) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -119,11 +169,13 @@ class BlockNoise:
             raise ValueError(f"restart needs {len(self.rngs)} generators, got {len(rngs)}")
         self.rngs = list(rngs)
         self._cur = self.n_block = self.k = self._ahead = self.drawn_steps = 0
+        self._states = [None, None]
 
     def select(self, keep: np.ndarray) -> None:
         self._wait()
         self.rngs = [self.rngs[i] for i in keep]
         self._pairs = [[raw[keep], block[keep]] for raw, block in self._pairs]
+        self._states = [None if st is None else [st[i] for i in keep] for st in self._states]
 
     @property
     def remaining(self) -> int:
@@ -133,8 +185,9 @@ class BlockNoise:
     def refill(self, horizon: int | None = None) -> None:
         """Make the next block current: min(C, horizon) steps (drawn ahead when prefetching), then draw ahead.
 
-        `horizon` is how many steps the current request still integrates (None: a whole block); nothing
-        beyond it is drawn, so the block drawn ahead is the rest of the same request only.
+        `horizon` is how many steps the current request still integrates (None: a whole block). The block
+        drawn ahead is the rest of the request, or, where the request ends in this block, `lookahead` steps
+        past it (min(C, lookahead)), for the next request.
         """
         self._wait()
         horizon = self.C if horizon is None else max(1, int(horizon))
@@ -142,28 +195,48 @@ class BlockNoise:
             self._cur, s, self._ahead = 1 - self._cur, self._ahead, 0
         else:
             s = min(self.C, horizon)
+            self._states[self._cur] = None
             self._fill(self.raw, self.block, s)
         self.n_block, self.k = s, 0
-        ahead = min(self.C, horizon - s)
+        ahead, past = min(self.C, horizon - s), False
+        if ahead <= 0 and self.lookahead > 0:
+            ahead, past = min(self.C, self.lookahead), True
         if self.prefetch and ahead > 0:
-            raw, block = self._pairs[1 - self._cur]
+            other = 1 - self._cur
+            raw, block = self._pairs[other]
+            self._states[other] = [rng.bit_generator.state for rng in self.rngs] if past else None
             self._ahead = ahead
-            self._future = _pool().submit(self._fill, raw, block, ahead)
+            self.drawn_steps += ahead
+            self._futures = [_pool().submit(self._fill_trials, raw, block, ahead, lo, hi)
+                             for lo, hi in self._parts()]
+
+    def _parts(self) -> list[tuple[int, int]]:
+        """The trials' ranges drawn by one thread each: all of them, or, for a big batch where the pool has
+        threads to spare (a GPU's host), one range per thread but one (the integrating thread's core)."""
+        B, parts = len(self.rngs), max(1, _workers() - 1)
+        if B <= PARALLEL_TRIALS or parts == 1:
+            return [(0, B)]
+        edges = np.linspace(0, B, parts + 1).astype(int)
+        return [(int(a), int(b)) for a, b in itertools.pairwise(edges) if b > a]
 
     def _fill(self, raw: np.ndarray, block: np.ndarray, steps: int | None = None) -> None:
-        """Draw `steps` steps of every trial from its own generator (in order: the stream is the per-step one).
+        """Draw `steps` steps of every trial from its own generator, here (the pool's threads: _fill_trials)."""
+        s = self.C if steps is None else steps
+        self._fill_trials(raw, block, s, 0, len(self.rngs))
+        self.drawn_steps += s
+
+    def _fill_trials(self, raw: np.ndarray, block: np.ndarray, s: int, first: int, stop: int) -> None:
+        """Draw s steps of trials first..stop-1 (in order: the stream is the per-step one), and derive them.
 
         Trials go in groups of about DERIVE_TRIAL_STEPS trial-steps, drawn and derived at once, so that a
         group's raw and derived noise stay in cache between the draw and the transform.
         """
-        s = self.C if steps is None else steps
         g = max(1, DERIVE_TRIAL_STEPS // s)
-        for lo in range(0, len(self.rngs), g):
-            hi = min(len(self.rngs), lo + g)
+        for lo in range(first, stop, g):
+            hi = min(stop, lo + g)
             for i in range(lo, hi):
                 self.rngs[i].standard_normal((s, self.Z), dtype=self.raw_dtype, out=raw[i, :s])
             self._derive(raw[lo:hi, :s], block[lo:hi, :s])
-        self.drawn_steps += s
 
 
 class ConvolvedNoise(BlockNoise):
@@ -178,8 +251,9 @@ class ConvolvedNoise(BlockNoise):
 
     method = "convolved"
 
-    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True) -> None:
-        super().__init__(rngs, D, dtype, prefetch)
+    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
+                 lookahead: int = LOOKAHEAD_STEPS) -> None:
+        super().__init__(rngs, D, dtype, prefetch, lookahead)
         self.white_runs = [slice(0, D)]  # the white units as runs of adjacent ones (slices, not a fancy index)
         self.smooth: list[tuple[int, int, np.ndarray]] = []  # runs of fields: first unit, size n, taps × q
 
@@ -233,14 +307,14 @@ def _compiled_smooth() -> Any:
 
 
 def make_noise(method: str, rngs: list[np.random.Generator], D: int, dtype: type,
-               prefetch: bool = True) -> BlockNoise:
+               prefetch: bool = True, lookahead: int = LOOKAHEAD_STEPS) -> BlockNoise:
     """The noise blocks of `method` (one of NOISE_METHODS)."""
     from .noise_spectral import SpectralNoise
 
     classes: dict[str, type[BlockNoise]] = {"convolved": ConvolvedNoise, "spectral": SpectralNoise}
     if method not in classes:
         raise ValueError(f"unknown noise method {method!r} (known: {', '.join(NOISE_METHODS)})")
-    return classes[method](rngs, D, dtype, prefetch)
+    return classes[method](rngs, D, dtype, prefetch, lookahead)
 
 
 NOISE_METHODS = ("spectral", "convolved")

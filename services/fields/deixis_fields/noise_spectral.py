@@ -24,10 +24,12 @@ model's structure (which fields are smoothed, σ_q, n), not on q, so a live chan
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from . import kernels
-from .noise import BlockNoise, Smoothed
+from .noise import LOOKAHEAD_STEPS, BlockNoise, Smoothed
 from .spectra import irfft_into, noise_length, wrapped_spectrum
 
 NOISE_MODE_TOLERANCE = 1e-3  # share of a smoothed field's noise variance the dropped modes may carry
@@ -54,15 +56,16 @@ class SpectralNoise(BlockNoise):
 
     method = "spectral"
 
-    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True) -> None:
-        super().__init__(rngs, D, dtype, prefetch)
+    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
+                 lookahead: int = LOOKAHEAD_STEPS) -> None:
+        super().__init__(rngs, D, dtype, prefetch, lookahead)
         self.raw_dtype = np.float32
         self.white: list[tuple[slice, slice]] = []  # (state slice, draw slice) of white units
         # runs of adjacent smoothed fields with the same n and K: state slice, draw offset, fields, n, K,
         # per-field mode amplitudes [A_0, 0, A_1, A_1, ...] (× q·√Δt), per-field envelope
         self.runs: list[tuple[slice, int, int, int, int, np.ndarray, np.ndarray]] = []
         self.length = 0
-        self._spec: dict[tuple, np.ndarray] = {}  # full-length spectra by shape; bins above K stay 0
+        self._spec: dict[tuple, np.ndarray] = {}  # full-length spectra by shape and thread; bins above K stay 0
 
     def _layout(self, smoothed: Smoothed) -> None:
         fields = sorted(smoothed, key=lambda p: p[0].start)
@@ -106,7 +109,7 @@ class SpectralNoise(BlockNoise):
         L = self.length
         for sl, off, F, n, K, rows, env in self.runs:
             z = raw[..., off:off + F * (2 * K + 1)].reshape(*lead, F, 2 * K + 1)
-            key = (*lead, F, off)
+            key = (*lead, F, off, threading.get_ident())  # a big batch is derived on several threads at once
             if key not in self._spec:
                 self._spec[key] = np.zeros((*lead, F, L // 2 + 1), np.result_type(rows.dtype, np.complex64))
             spec = self._spec[key]
