@@ -48,6 +48,11 @@ CUE_ONSET_S = 0.5  # the cueing scenario's onset_s: 500 ms of fixation
 LOOK_S = 2.0  # how long after the target a trial may run, as the protocols' t_max (a first saccade ends it sooner)
 FPS = 30.0
 PERCEPTION = {"objects": f"ball:h100-130:s120-255:v40-255,{FIXATION_OBJECT}"}
+# The fields run the cueing model (models/cueing.toml: sub-threshold edge and flow inputs, a memory trace over
+# the pointing field), the one fitted to this task, on the paper's live protocol file (its background: the
+# gaze-change drive every live trial holds; the cueing protocols are the field model's idealised inputs).
+MODEL = "cueing"
+FIELDS = {"model": MODEL, "protocol_file": "paper"}
 
 
 @dataclass(frozen=True)
@@ -193,13 +198,13 @@ def run_task(run: Run, trials: int, seed: int, kinds: tuple[str, ...] = KINDS, s
 
 
 def field_model(trials: int, seed: int, age: str | None, kinds: tuple[str, ...] = KINDS,
-                soas: tuple[int, ...] = SOAS) -> tuple[list[CueCell], list[CueEffect]]:
+                soas: tuple[int, ...] = SOAS, model_name: str = MODEL) -> tuple[list[CueCell], list[CueEffect]]:
     """The field model's own table for the same cells, trials and seeds (its protocols, idealised inputs)."""
     from deixis_fields.cueing import run_cueing
     from deixis_fields.protocol import ProtocolSpec
     from deixis_fields.spec import ModelSpec
 
-    model = ModelSpec.load("paper", variant=age or None)
+    model = ModelSpec.load(model_name, variant=age or None)
     return run_cueing(model, ProtocolSpec.load("cueing"), trials, seed, kinds=kinds, soas=soas)
 
 

@@ -1,7 +1,8 @@
 """`deixis experiment --task cueing`: the pointing-cueing task through the pipeline, beside the field model.
 
 The shell of cueing.py: it starts the services (one process each, a real router), runs every condition in
-lock-step, and prints the field model's table twice: from the pipeline's trials, and from the field model's
+lock-step (the fields run models/cueing.toml, the model fitted to this task, unless --model says otherwise), and
+prints the field model's table twice: from the pipeline's trials, and from the field model's
 own protocols for the same cells, trials and seeds (cheap: a few seconds), so a gap between the two rows of a
 cell is what the robot's front end (rendering, perception, features, gesture networks) did to the cue.
 """
@@ -19,7 +20,7 @@ from typing import Any
 from deixis_fields.cueing import format_table, to_json
 
 from .cli import parse_settings, progress_line
-from .cueing import PERCEPTION, field_model, readout_table, run_task, tabulate
+from .cueing import FIELDS, MODEL, PERCEPTION, field_model, readout_table, run_task, tabulate
 from .launcher import ServiceFailed, processes
 from .report import to_jsonable
 from .runner import ExperimentConfig, Run
@@ -31,6 +32,8 @@ DEFAULT_TRIALS = 4  # a cell: 2 cued left, 2 mirrored; 72 trials in all (the mac
 def _config(args: argparse.Namespace) -> ExperimentConfig:
     settings = parse_settings(args.set)
     settings["perception"] = {**PERCEPTION, **settings.get("perception", {})}
+    # the cueing model unless --model or --set fields.model names another (its protocol file stays the paper's)
+    settings["fields"] = {**FIELDS, **settings.get("fields", {}), **({"model": args.model} if args.model else {})}
     if args.age:
         settings["fields"] = {**settings.get("fields", {}), "variant": str(args.age)}
     out = Path(args.out) if args.out else None
@@ -71,9 +74,11 @@ def cmd_cueing(args: argparse.Namespace) -> int:
         return 130
     wall = time.monotonic() - t0
     cells, effects = tabulate(scored)
-    ref_cells, ref_effects = field_model(cfg.trials, cfg.seed, args.age)
+    model = str(cfg.settings["fields"].get("model", MODEL))
+    ref_cells, ref_effects = field_model(cfg.trials, cfg.seed, args.age, model_name=model)
     age = args.age or "the model file's default"
-    summary = to_jsonable({"task": "cueing", "trials_per_cell": cfg.trials, "seed": cfg.seed,
+    summary = to_jsonable({"task": "cueing", "model": model,
+                           "trials_per_cell": cfg.trials, "seed": cfg.seed,
                            "noise_method": noise_method, "age": age,
                            "pipeline": to_json(cells, effects), "field_model": to_json(ref_cells, ref_effects),
                            "conditions": details, "wall_s": wall})
@@ -82,7 +87,7 @@ def cmd_cueing(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    print(f"the pointing-cueing task, paper model (age {age}), {cfg.trials} trials a cell, seed {cfg.seed}\n"
+    print(f"the pointing-cueing task, the {model} model (age {age}), {cfg.trials} trials a cell, seed {cfg.seed}\n"
           f"latency: first saccade onset - target onset (model steps); share: first saccades to the target\n")
     print("through the whole pipeline (robot_sim, perception, features, gesture_nets, fields; lock-step)")
     print(format_table(cells, effects))
