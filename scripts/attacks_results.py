@@ -56,10 +56,10 @@ def render(out: dict[str, Any], git: str, machine: str) -> str:
         "# The outside checks, before and after",
         "",
         "What: the attacks an outside tester ran on a live system (a plain Zenoh + msgpack client, importing nothing "
-        "of deixis), rerun by `deixis bench attacks` on a whole `deixis up` (runtime/deixis_runtime/attack_drills.py): "
+        "of deixis), rerun by `deixis bench attacks` on a whole `deixis up` (lab/deixis_lab/attacks/drills.py): "
         "one forged camera stamp, the payloads that once crashed or flooded a service, where the viewer's ports "
         "listen, `kill -9` of the supervisor, and the connection flood (its own probe, in a network namespace). "
-        "The before column was measured by hand before the fixes (attack_bench.BEFORE).",
+        "The before column was measured by hand before the fixes (deixis_lab.attacks.bench.BEFORE).",
         "",
         f"Run: {git}; {machine}; load {run['load_average_start']} → {run['load_average_end']}, "
         f"{run['wall_s']:.0f} s. Written by scripts/attacks_results.py.",

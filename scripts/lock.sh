@@ -18,11 +18,11 @@ venv=build/lock-venv
 rm -rf "$venv"
 "$PY" -m venv "$venv"
 "$venv/bin/pip" install -q --upgrade pip
-"$venv/bin/pip" install -q -e '.[test,lab]'  # what scripts/setup.sh installs: the lab extra (ray, cma) too
+"$venv/bin/pip" install -q -e '.[test,lab]' -e ./lab  # what scripts/setup.sh installs: the lab too
 {
   echo "# The exact versions every install of deixis uses: pip install -c requirements.lock ... (scripts/setup.sh,"
   echo "# the Dockerfile, CI). Written by scripts/lock.sh from pyproject.toml on $(uname -m) with Python $("$venv/bin/python" -c 'import platform; print(platform.python_version())'); refresh with it."
-  "$venv/bin/pip" freeze --exclude-editable | sed -e 's/^\(torch==[^+]*\)+.*/\1/' | LC_ALL=C sort -f
+  "$venv/bin/pip" freeze --exclude-editable | grep -v "^deixis" | sed -e 's/^\(torch==[^+]*\)+.*/\1/' | LC_ALL=C sort -f
 } >requirements.lock
 rm -rf "$venv"
 echo "lock: requirements.lock, $(grep -vc '^#' requirements.lock) packages"

@@ -21,11 +21,13 @@ fi
 
 PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
-# every version from requirements.lock (scripts/lock.sh refreshes it), so that each install of a commit is the same
-if ! .venv/bin/python -c "import deixis_runtime, torch, mujoco, zenoh, rerun, cv2, ray, cma" 2>/dev/null \
-   || [ pyproject.toml -nt .venv/.deixis-installed ] || [ requirements.lock -nt .venv/.deixis-installed ]; then
+# every version from requirements.lock (scripts/lock.sh refreshes it), so that each install of a commit is the same;
+# the product (pyproject.toml) and its lab (lab/pyproject.toml: benches, drills, soaks), both editable
+if ! .venv/bin/python -c "import deixis_runtime, deixis_lab, torch, mujoco, zenoh, rerun, cv2, ray, cma" 2>/dev/null \
+   || [ pyproject.toml -nt .venv/.deixis-installed ] || [ lab/pyproject.toml -nt .venv/.deixis-installed ] \
+   || [ requirements.lock -nt .venv/.deixis-installed ]; then
   .venv/bin/pip install -q --upgrade pip
-  .venv/bin/pip install -q -c requirements.lock -e '.[test,lab]'
+  .venv/bin/pip install -q -c requirements.lock -e '.[test,lab]' -e ./lab
   touch .venv/.deixis-installed
 fi
 .venv/bin/rerun analytics disable >/dev/null 2>&1 || true

@@ -23,7 +23,7 @@ import pytest
 
 KINDS = ("unit", "contract", "system")
 SYSTEM_DIRS = {"integration", "faults", "security", "bustools", "deploy"}
-SYSTEM_WORDS = ("subprocess", "Popen", "cpu_hogs", "screenshot(", "ip netns", "fault_probe", "main([\"up\"")
+SYSTEM_WORDS = ("subprocess", "Popen", "cpu_hogs", "screenshot(", "ip netns", "faults.probe", "main([\"up\"")
 SYSTEM_FIXTURES = {"system", "stack", "swarm", "image", "engine"}
 CONTRACT_WORDS = ("loopback(", "Net(", "Bus.open", "zenoh.open", "Router(", "open_session(", "run_scenarios(")
 

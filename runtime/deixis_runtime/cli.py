@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import logging
 import math
@@ -194,6 +195,10 @@ def _cmd_service(args: argparse.Namespace, rest: list[str]) -> int:
     return cls.main(rest)
 
 
+# where the lab is not installed (a container carries only the product), what a missing bench is
+_LAB_HINT = " (most benches are the lab's, not installed here: pip install -e ./lab from a checkout)"
+
+
 def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
     if args.name is None:
         if args.bench_help:
@@ -204,7 +209,8 @@ def _cmd_bench(args: argparse.Namespace, rest: list[str]) -> int:
     try:
         fn = registry.load(registry.BENCHES, args.name)
     except KeyError as e:
-        sys.stderr.write(f"deixis bench: {e.args[0]}\n")
+        hint = _LAB_HINT if importlib.util.find_spec("deixis_lab") is None else ""
+        sys.stderr.write(f"deixis bench: {e.args[0]}{hint}\n")
         return 2
     if args.bench_help:  # the bench's own parser prints its options and exits
         try:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from deixis_experiment.features_bench import bench, synthetic_frames
+from deixis_lab.benches.features import bench, synthetic_frames
 
 
 def test_bench_reports_each_stage() -> None:

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from deixis_experiment.live_bench import bench, figures
 from deixis_experiment.observer import Observer
+from deixis_lab.benches.live import bench, figures
 from deixis_proto import EdgeFeatures, EyeState, SaccadeCommand, SceneTruth, Stamp, StepAck
 
 BALL = -2 * math.pi / 3
@@ -67,7 +67,7 @@ def test_two_objects_share_on_the_pointed_object():
 
 
 def test_an_unknown_phase_is_refused_with_the_known_ones(capsys):
-    from deixis_experiment.live_bench import parse
+    from deixis_lab.benches.live import parse
 
     with pytest.raises(SystemExit) as e:
         parse(["--phases", "scenario,congruent"])

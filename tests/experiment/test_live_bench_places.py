@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from deixis_experiment.live_bench import PLACES_PX, parse, place_of
+from deixis_lab.benches.live import PLACES_PX, parse, place_of
 
 
 def test_the_places_cover_the_lower_image_and_include_below_the_gaze_and_the_edges():

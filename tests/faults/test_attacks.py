@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from deixis_runtime.attack_bench import bench
+from deixis_lab.attacks.bench import bench
 
 
 @pytest.mark.slow

@@ -1,9 +1,9 @@
-"""The fault suite: a running `deixis up` judged from a separate plain Zenoh client (deixis_runtime.fault_probe imports
+"""The fault suite: a running `deixis up` judged from a separate plain Zenoh client (deixis_lab.faults.probe imports
 nothing of deixis), through fuzz, SIGKILL of each service and the router, SIGSTOP/SIGCONT, a soak and a Ctrl-C,
 quiet and beside CPU hogs. The default run stays short (one system, a 6 s soak, the Ctrl-C last, on that same system
 beside 4 hogs) and checks that each thing happens (a killed service or router comes back and the pipeline answers
 again, a soak keeps every process, Ctrl-C stops everything), within deadlines that hold at a load of 40 on 2 cores
-(DEADLINE_S); how fast (fault_bench's GOALS: back within 3 s, the pipeline within 5 s, memory growth, shutdown
+(DEADLINE_S); how fast (the faults bench's GOALS: back within 3 s, the pipeline within 5 s, memory growth, shutdown
 within 5 s) is measured by `deixis bench faults` and asserted only in the slow tier (the 10-minute soak, quiet and
 under load)."""
 
@@ -14,9 +14,9 @@ import time
 
 import pytest
 
-from deixis_runtime.fault_bench import SERVICES, drills, verdict
-from deixis_runtime.fault_drills import fuzz, kill_router, kill_service, soak, stop_cont
-from deixis_runtime.fault_probe import cpu_hogs, poll, running
+from deixis_lab.faults.bench import SERVICES, drills, verdict
+from deixis_lab.faults.drills import fuzz, kill_router, kill_service, soak, stop_cont
+from deixis_lab.faults.probe import cpu_hogs, poll, running
 
 DEADLINE_S = 120.0  # for each thing to happen at all; seen at a load of 32-42: a router back in 7.4 s
 

@@ -152,9 +152,9 @@ def test_the_frame_stages_are_those_the_declarations_make_answer_frames():
 
 
 def test_the_fault_drills_fuzz_only_declared_subscribers():
-    """fault_drills names the subscribers apart (it judges from outside and imports nothing of the services):
+    """The fault drills name the subscribers apart (it judges from outside and imports nothing of the services):
     each one it expects to count a bad payload must declare that key."""
-    from deixis_runtime.fault_drills import SUBSCRIBED
+    from deixis_lab.faults.drills import SUBSCRIBED
 
     for suffix, names in SUBSCRIBED.items():
         for name in names:

@@ -185,8 +185,8 @@ def test_the_live_pipeline_keeps_acknowledging_after_the_forged_stamps():
     """The whole live loop (`deixis up`, plain bus), judged from a plain client: one camera frame with trial
     2**62, seq 0, run 0, one `Objects` with trial 2**62 on perception's key, and 30 frames of a new run. Before,
     the fields' acks stopped for good after the first; now they go on, and each stage counts what it refused."""
-    from deixis_runtime.fault_probe import poll
-    from deixis_runtime.fault_probe import running as system_running
+    from deixis_lab.faults.probe import poll
+    from deixis_lab.faults.probe import running as system_running
 
     services = ("robot_sim", "perception", "features", "gesture_nets", "fields")
     with system_running(services, extra=("--no-standby",)) as (_system, probe):

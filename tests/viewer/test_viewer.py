@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from deixis_lab.browser import chromium_path, screenshot
 from deixis_proto import (
     ACTIVATION,
     CAMERA,
@@ -22,7 +23,6 @@ from deixis_proto import (
     Stamp,
 )
 from deixis_runtime.testing import free_port, loopback, running, wait_for
-from deixis_viewer.browser import chromium_path, screenshot
 from deixis_viewer.elements import Elements, ordered
 from deixis_viewer.layout import ZOOM, ZOOM_FOVEA_PX, blueprint, zoom_transform
 from deixis_viewer.scene import (
@@ -174,7 +174,7 @@ def _fields_varied(png: bytes) -> float:
 
 # The longest wait for the page to show what it must (the first screenshot that does ends it): Rerun's WASM viewer
 # compiles and paints in software, 2-4 s quiet here and past 90 s at a load of 40 on 2 cores. How fast the page
-# keeps up is the soak's (`python -m deixis_viewer.soak`, the slow tier).
+# keeps up is the soak's (`python -m deixis_lab.viewer_soak`, the slow tier).
 BROWSER_DEADLINE_S = 300
 
 
@@ -329,7 +329,7 @@ def test_every_message_sets_a_trial_timeline_and_a_new_trial_restarts_the_pictur
 @pytest.mark.browser
 @pytest.mark.skipif(chromium_path() is None, reason="needs Chromium (scripts/setup.sh installs it)")
 def test_a_three_minute_soak_keeps_memory_bounded_and_the_page_near_real_time(tmp_path: Path):
-    from deixis_viewer.soak import soak
+    from deixis_lab.viewer_soak import soak
 
     r = soak(180, tmp_path, every_s=20)
     print(json.dumps({k: v for k, v in r.items() if k != "samples"}))

@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .attack_drills import crash_payloads, forged_stamp, supervisor_sigkill, viewer_doors
-from .fault_bench import SERVICES
-from .fault_probe import running
+from deixis_lab.attacks.drills import crash_payloads, forged_stamp, supervisor_sigkill, viewer_doors
+from deixis_lab.faults.bench import SERVICES
+from deixis_lab.faults.probe import running
 
 BEFORE = {
     "forged_stamp": "fields' answers 97 in the 5 s before, 0 in the 15 s after, and for good",

@@ -16,9 +16,10 @@ import statistics
 import time
 from typing import Any
 
+from deixis_robot_sim.scenario import (
+    BUILTIN,  # pure data, no MuJoCo: LP_NUM_THREADS is still set before the first GL context
+)
 from deixis_runtime.frames import pixel_size
-
-from .scenario import BUILTIN  # pure data, no MuJoCo: LP_NUM_THREADS is still set before the first GL context
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -52,7 +53,7 @@ def bench(argv: list[str]) -> dict[str, Any]:
     """Run the bench; return the figures (the CLI prints them, `--json` included)."""
     args = _parse(argv)
     os.environ["LP_NUM_THREADS"] = str(args.threads)
-    from .simulation import Simulation
+    from deixis_robot_sim.simulation import Simulation
 
     out: dict[str, Any] = {"scenario": args.scenario, "frames": args.frames, "render_threads": args.threads,
                            "msaa": args.msaa, "mujoco_gl": os.environ["MUJOCO_GL"], "goal_fps_320x240": 60}

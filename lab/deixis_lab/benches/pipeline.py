@@ -17,12 +17,11 @@ from typing import Any
 
 import numpy as np
 
+from deixis_experiment.launcher import ProcessLauncher, wait_live
+from deixis_experiment.runner import STAGES
 from deixis_proto import CAMERA, EDGES, FLOW, OBJECTS, POINTING, Topic
 from deixis_runtime import Bus, BusConfig, Router
 from deixis_runtime.polling import free_port
-
-from .launcher import ProcessLauncher, wait_live
-from .runner import STAGES
 
 
 class Clock:

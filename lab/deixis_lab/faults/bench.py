@@ -15,8 +15,8 @@ import os
 import time
 from typing import Any
 
-from .fault_drills import fuzz, kill_router, kill_service, soak, stop_cont
-from .fault_probe import cpu_hogs, running
+from deixis_lab.faults.drills import fuzz, kill_router, kill_service, soak, stop_cont
+from deixis_lab.faults.probe import cpu_hogs, running
 
 GOALS = {"crash_liveliness_s": 3.0, "router_pipeline_s": 5.0, "shutdown_s": 5.0, "rss_growth_pct": 5.0}
 SERVICES = ("robot_sim", "perception", "features", "gesture_nets", "fields", "viewer")

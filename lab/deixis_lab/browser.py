@@ -1,7 +1,7 @@
 """Headless Chromium over the DevTools protocol: open a page, wait for it to settle, take a screenshot.
 
 Why not `chromium --screenshot`: it fires before Rerun's WASM viewer has compiled. Used by the viewer's browser
-test and by its soak (`python -m deixis_viewer.soak`, which saves the page every `--every-s`), so a run on a
+test and by its soak (`python -m deixis_lab.viewer_soak`, which saves the page every `--every-s`), so a run on a
 headless machine shows what the web viewer shows.
 """
 

@@ -4,7 +4,7 @@ and every so often the viewer process's memory, the browser's memory, and the br
 How the lag is read: the viewer paints the wall clock into the camera image's top rows (`clock_stripe`); a
 screenshot decoded at time t shows the clock of the newest frame the browser drew, so t minus that clock is how
 far the page is behind (it includes the camera's own 0.25 s between images). Run it with
-`python -m deixis_viewer.soak --seconds 600 --out out/soak`; tests/viewer runs 3 minutes of it under `-m slow`.
+`python -m deixis_lab.viewer_soak --seconds 600 --out out/soak`; tests/viewer runs 3 minutes of it under `-m slow`.
 `--window` sizes the Chromium window itself (what the software GPU process paints, so the page's frame rate) and
 `--flush-tick` the viewer's Rerun batcher flush (the chunks per second the page must ingest); docs/results/viewer-lag.md
 says why both decide the lag.
@@ -28,10 +28,9 @@ from typing import Any
 import cv2
 import numpy as np
 
+from deixis_lab.browser import _free_port, chromium, tree_rss_mb
 from deixis_runtime.frames import pixel_size
-
-from .browser import _free_port, chromium, tree_rss_mb
-from .scene import read_clock
+from deixis_viewer.scene import read_clock
 
 CODE_SPAN = 1 << 14  # tenths of a second before the stripe's clock wraps
 
@@ -152,7 +151,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m deixis_viewer.soak", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m deixis_lab.viewer_soak", description=__doc__.split("\n")[0])
     p.add_argument("--seconds", type=float, default=600.0)
     p.add_argument("--every-s", type=float, default=15.0)
     p.add_argument("--out", default="out/soak")

@@ -31,15 +31,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from deixis_experiment import scoring
+from deixis_experiment.launcher import ProcessLauncher, ServiceFailed, processes, wait_live
+from deixis_experiment.observer import Observer, TrialRecord
+from deixis_experiment.paper import ON_POINTED_GOAL, TWO_OBJECTS
+from deixis_experiment.runner import STAGES
+from deixis_experiment.stats import describe
 from deixis_proto import ACK, EDGES, FLOW, GAZE, OBJECTS, POINTING, SACCADE, TRUTH, Topic
 from deixis_runtime.polling import free_port, wait_for
-
-from . import scoring
-from .launcher import ProcessLauncher, ServiceFailed, processes, wait_live
-from .observer import Observer, TrialRecord
-from .paper import ON_POINTED_GOAL, TWO_OBJECTS
-from .runner import STAGES
-from .stats import describe
 
 log = logging.getLogger("deixis.bench.live")
 # which message type shows that a stage answered a trial's frames
@@ -82,7 +81,7 @@ def parse(argv: list[str]) -> argparse.Namespace:
 
 
 def bench(argv: list[str]) -> dict[str, Any]:
-    from .cli import parse_settings
+    from deixis_experiment.cli import parse_settings
 
     a = parse(argv)
     settings = parse_settings(a.set)

@@ -18,7 +18,7 @@ from typing import Any
 
 import msgpack
 
-from .fault_probe import OUTPUTS, PREFIX, Probe, System, poll, tree_rss_kb
+from deixis_lab.faults.probe import OUTPUTS, PREFIX, Probe, System, poll, tree_rss_kb
 
 # Every key a service subscribes to, and who is expected to count a bad payload on it: the drills judge from
 # outside, so they name these apart; tests/runtime/test_dataflow.py checks each against the declared dataflow.

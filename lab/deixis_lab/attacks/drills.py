@@ -4,7 +4,7 @@ viewer's ports, and `kill -9` of the supervisor.
 Why drills and not only tests: each attack found a hole once (a stamp that stalled the fields for good, payloads
 that crashed the viewer, a data port any client could read, orphans holding the port), and the tests that
 closed them run the services in-process or one at a time. These rerun each attack as it was run, on a whole
-`deixis up`, from a plain Zenoh + msgpack client (like fault_drills, this imports nothing of deixis), and report
+`deixis up`, from a plain Zenoh + msgpack client (like the fault drills, this imports nothing of deixis), and report
 what the tester measured, so `deixis bench attacks` puts each figure beside the one found before.
 """
 
@@ -19,7 +19,7 @@ from typing import Any
 
 import msgpack
 
-from .fault_probe import PREFIX, Probe, System, poll, rss_kb
+from deixis_lab.faults.probe import PREFIX, Probe, System, poll, rss_kb
 
 CAMERA = "robot_sim/camera/left"
 ANSWER = "fields/activation"  # what fields publishes for each frame it integrates

@@ -25,12 +25,11 @@ import numpy as np
 import zenoh
 
 from deixis_proto import CameraFrame, Stamp, StepAck, Topic
-
-from .bus import Bus
-from .certs import make_certs
-from .config import BusConfig
-from .polling import free_port
-from .router import Router
+from deixis_runtime.bus import Bus
+from deixis_runtime.certs import make_certs
+from deixis_runtime.config import BusConfig
+from deixis_runtime.polling import free_port
+from deixis_runtime.router import Router
 
 W, H = 320, 240
 KINDS = ("frame", "small")

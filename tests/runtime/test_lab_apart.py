@@ -1,0 +1,53 @@
+"""The product and its lab apart: no product module imports the lab, the image copies no lab folder, and the
+lab's benches still plug into the product's `deixis bench`."""
+
+from __future__ import annotations
+
+import ast
+import tomllib
+from pathlib import Path
+
+from deixis_runtime import registry
+
+ROOT = Path(__file__).resolve().parents[2]
+LAB_PACKAGES = ("deixis_lab",)
+
+
+def _product_folders() -> list[Path]:
+    where = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["where"]
+    return [ROOT / w for w in where]
+
+
+def _imports(path: Path) -> set[str]:
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.add(node.module)
+    return found
+
+
+def test_no_product_module_imports_the_lab():
+    offenders = []
+    for folder in _product_folders():
+        assert folder.is_dir(), folder
+        for path in folder.rglob("*.py"):
+            bad = sorted(m for m in _imports(path) if m.split(".")[0] in LAB_PACKAGES)
+            if bad:
+                offenders.append(f"{path.relative_to(ROOT)}: {', '.join(bad)}")
+    assert offenders == []
+
+
+def test_the_product_lists_no_lab_folder_and_the_image_copies_none():
+    where = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["where"]
+    assert not any(w == "lab" or w.startswith("lab/") for w in where), where
+    copies = [line.split()[1] for line in (ROOT / "Dockerfile").read_text().splitlines()
+              if line.startswith("COPY ") and "--from" not in line]
+    assert not any(c == "lab" or c.startswith("lab/") for c in copies), copies
+
+
+def test_the_lab_benches_plug_into_deixis_bench():
+    lab = tomllib.loads((ROOT / "lab" / "pyproject.toml").read_text())["project"]["entry-points"]["deixis.benches"]
+    assert set(lab) <= set(registry.names(registry.BENCHES)), "lab not installed (scripts/setup.sh installs it)"
+    assert all(target.startswith(LAB_PACKAGES) for target in lab.values()), lab
