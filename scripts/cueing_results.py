@@ -6,8 +6,10 @@ written from the commands' --json output into docs/results/cueing-memory.md. Run
     deixis fields simulate --model cueing --protocol-file services/fields/deixis_fields/models/paper.protocol.toml \\
         --protocol object --trials 100 --seed 0 --json > s_object.json
 (the cueing runs at ages 5 and 7, the hand going and staying; the scenarios object, congruent, incongruent)
+    deixis experiment --task cueing --age 7 --trials 4 --seed 0 --viewer off --json > pipeline_a7.json
+(the task through the whole pipeline, the fields running the same model; its own commit and tree: pipeline_git.txt)
     python scripts/cueing_results.py --fit fit.json --fit-log fit.jsonl --cueing c5_goes.json ... \\
-        --scenarios s_object.json ... [--git-state git.txt] [--note-file note.md]
+        --scenarios s_object.json ... [--pipeline pipeline_a7.json ...] [--git-state git.txt] [--note-file note.md]
 
 The shipped file's inputs (and its closing note, what the run shows) are kept in docs/results/cueing-memory/:
 `python scripts/cueing_results.py --from-dir docs/results/cueing-memory` writes it again.
@@ -82,8 +84,78 @@ def cueing_table(run: dict[str, Any]) -> list[str]:
     return out
 
 
+def pipeline_section(runs: list[dict[str, Any]], git: str) -> list[str]:
+    """The task through the whole pipeline (`deixis experiment --task cueing --json`), beside the field model's
+    own protocols on the same cells, trials and noise: what the robot's front end did to each cue."""
+    if not runs:
+        return []
+    out = ["## The cueing task through the whole pipeline", "",
+           f"`deixis experiment --task cueing --age A --trials N --seed S --json` ({git}): robot_sim renders each",
+           "condition (a fixation mark at the hand, the cue, the target ball at 0.5 s + SOA, the hand going),",
+           "perception, features and the shipped gesture networks read it, and the fields run the model above",
+           "(`--model cueing`, the paper's live protocol file) in lock-step; half of a cell's trials cued left, half",
+           "mirrored, trial k of a side with the field model's noise of trial k, so each pipeline cell has the field",
+           "model's own cell (its idealised protocols) on the same trials beside it. Latency and share as above",
+           "(the pipeline's first saccade goes to the target when its commanded angle is within 20° of the ball's).",
+           ""]
+    for run in sorted(runs, key=lambda r: str(r.get("age"))):
+        pipe, model = run["pipeline"], run["field_model"]
+        by_p = {(c["kind"], c["soa"], c["congruent"]): c for c in pipe["cells"]}
+        by_m = {(c["kind"], c["soa"], c["congruent"]): c for c in model["cells"]}
+        eff_p = {(e["kind"], e["soa"]): e for e in pipe["effects"]}
+        eff_m = {(e["kind"], e["soa"]): e for e in model["effects"]}
+        cue: dict[tuple[str, int], dict[str, int]] = {}
+        for d in run["conditions"]:
+            got = cue.setdefault((d["kind"], d["soa_ms"]), {"frames": 0, "edge": 0, "flow": 0, "edge_on": 0,
+                                                              "flow_on": 0, "fix": 0, "fix_said": 0})
+            c, f = d["gesture_nets"]["cue"], d["gesture_nets"]["fixation"]
+            got["frames"] += c["frames"]
+            got["edge"] += c["edge"]
+            got["flow"] += c["flow"]
+            got["edge_on"] += c["edge_on_cued_side"]
+            got["flow_on"] += c["flow_on_motion_side"]
+            got["fix"] += f["frames"]
+            got["fix_said"] += f["edge"] + f["flow"]
+        out += [f"### {run['age']} months, {run['model']} model, {run['trials_per_cell']} trials a cell, seed "
+                f"{run['seed']} ({run['wall_s']:.0f} s)", "",
+                "| cue | SOA | pipeline: congruent / incongruent latency | pipeline effect [95 % CI] (pairs) | "
+                "field model: congruent / incongruent | its effect [95 % CI] (pairs) | to the target, pipeline / "
+                "model | the nets during the cue: edge on the cued side / flow on the side moved to |",
+                "|---|---|---|---|---|---|---|---|"]
+        for kind, soa in dict.fromkeys((c["kind"], c["soa"]) for c in pipe["cells"]):
+            keys = [(kind, soa, None)] if kind == "none" else [(kind, soa, True), (kind, soa, False)]
+
+            def lat(by: dict[Any, Any], keys: list[Any] = keys) -> str:
+                return " / ".join(_ci(by[k]["latency_median"], None) for k in keys if k in by)
+
+            def share(by: dict[Any, Any], keys: list[Any] = keys) -> str:
+                hits = sum(round(by[k]["share_to_target"] * by[k]["trials"]) for k in keys
+                           if k in by and by[k]["share_to_target"] is not None)
+                return f"{hits} of {sum(by[k]['trials'] for k in keys if k in by)}"
+
+            def effect(eff: dict[Any, Any], key: tuple[str, int] = (kind, soa)) -> str:
+                e = eff.get(key)
+                return f"{_ci(e['median'], e['ci95'])} ({e['pairs']})" if e else "–"
+
+            g = cue.get((kind, soa), {})
+            n = max(g.get("frames", 0), 1)
+            out.append(f"| {kind} | {soa} | {lat(by_p)} | {effect(eff_p)} | {lat(by_m)} | {effect(eff_m)} | "
+                       f"{share(by_p)} / {share(by_m)} | {100 * g.get('edge_on', 0) / n:.0f} / "
+                       f"{100 * g.get('flow_on', 0) / n:.0f} % of {g.get('frames', 0)} frames |")
+        fix = sum(g["fix"] for g in cue.values())
+        said = sum(g["fix_said"] for g in cue.values())
+        checks = "; ".join(f"SOA {s}: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in c.items())
+                           for s, c in pipe["pattern"].items())
+        checks_m = "; ".join(f"SOA {s}: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in c.items())
+                             for s, c in model["pattern"].items())
+        out += ["", f"The networks said something on {said} of the {fix} fixation frames. Rohlfing et al.'s pattern "
+                f"through the pipeline: {checks}; the field model alone on the same trials: {checks_m}.", ""]
+    return out
+
+
 def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[str, Any]],
-           scenarios: list[dict[str, Any]], git: str, machine: str, note: str) -> str:
+           scenarios: list[dict[str, Any]], git: str, machine: str, note: str,
+           pipeline: list[dict[str, Any]] | None = None, pipeline_git: str = "") -> str:
     from deixis_fields.cueing import BERTENTHAL_2014, CueEffect, bertenthal
 
     trials = sorted({r["trials"] for r in runs})
@@ -173,9 +245,10 @@ def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[
     published = ", ".join(f"{a} mo SOA {s}: " + ("cues" if v else "no cue") for (a, s), v in BERTENTHAL_2014.items())
     out += ["", f"`dynamic` agrees with the published pattern in {sum(r['agrees'] for r in n_dyn)} of "
             f"{len(n_dyn)} (age, SOA) cells (published: {published})."]
+    out += ["", *pipeline_section(pipeline or [], pipeline_git)]
     if note:
         out += ["", note]
-    return "\n".join(out) + "\n"
+    return "\n".join(out).rstrip("\n").replace("\n\n\n", "\n\n") + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -186,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fit-log", type=Path, help="cueing_fit's --log JSONL")
     ap.add_argument("--cueing", nargs="+", default=[], type=Path, help="`deixis fields cueing --json` outputs")
     ap.add_argument("--scenarios", nargs="*", default=[], type=Path, help="`deixis fields simulate --json` outputs")
+    ap.add_argument("--pipeline", nargs="*", default=[], type=Path,
+                    help="`deixis experiment --task cueing --json` outputs (the task through the whole pipeline)")
+    ap.add_argument("--pipeline-git-state", type=Path, default=None, help="the pipeline runs' commit and tree")
     ap.add_argument("--git-state", type=Path, default=None)
     ap.add_argument("--note-file", type=Path, default=None, help="a closing section (what the run shows), markdown")
     ap.add_argument("--out", type=Path, default=OUT)
@@ -196,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         args.cueing, args.scenarios = sorted(d.glob("c*.json")), sorted(d.glob("s_*.json"))
         args.git_state = d / "git.txt" if (d / "git.txt").exists() else None
         args.note_file = d / "note.md" if (d / "note.md").exists() else None
+        args.pipeline = sorted(d.glob("pipeline_a*.json"))
+        args.pipeline_git_state = d / "pipeline_git.txt" if (d / "pipeline_git.txt").exists() else None
     if args.fit is None or args.fit_log is None or not args.cueing:
         ap.error("--fit, --fit-log and --cueing are needed (or --from-dir)")
     fit = json.loads(args.fit.read_text())
@@ -203,7 +281,9 @@ def main(argv: list[str] | None = None) -> int:
     runs = [json.loads(p.read_text()) for p in args.cueing]
     scen = [json.loads(p.read_text()) for p in args.scenarios]
     note = args.note_file.read_text().strip() if args.note_file else ""
-    args.out.write_text(render(fit, rows, runs, scen, _git(args.git_state), _machine(), note))
+    pipeline = [json.loads(p.read_text()) for p in args.pipeline]
+    pipeline_git = _git(args.pipeline_git_state) if pipeline else ""
+    args.out.write_text(render(fit, rows, runs, scen, _git(args.git_state), _machine(), note, pipeline, pipeline_git))
     print(args.out)
     return 0
 
