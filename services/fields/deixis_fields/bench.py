@@ -9,10 +9,14 @@ each measured alone on one core: the draw (numpy's normals/s over the normals a 
 `*_draw_bound_*`: the step's draws alone, each trial's generator filling its block in the engine's buffer as the
 engine draws it, and the rate as a share of that, `*_of_draw_bound`), the noise blocks (draw + smoothing or
 synthesis, which the engine runs on a second thread), the kernel couplings of one batch step (the transforms and the
-spectral product) and the rest of the step; and how much noise a stopping trial draws per step it integrates (1.0:
-none wasted). The machine's load average is printed too (the CPU is shared, so the second thread only helps when a
-core is free). `--device cpu` (or cuda) adds the torch back end's figures on that device, float64 and float32, with
-the numpy figures of the same run beside them."""
+spectral product) and the rest of the step; and how much noise a stopping trial draws per step it integrates (the
+lookahead's price: what it draws past the trial's end, on the thread). `paired_single` and `paired_batch` set the
+engine beside its draw bound alternated in short windows (`_paired`: the ratio within one run that a shared
+machine's load does not tilt), a single trial also in requests of 25 and 33 steps (run_condition's, a live
+frame's) with the noise drawn ahead past each request and, beside it, only within it. The machine's load average
+is printed too (the CPU is shared, so the second thread only helps when a core is free). `--device cpu` (or cuda)
+adds the torch back end's figures on that device, float64 and float32, with the numpy figures of the same run beside
+them."""
 
 from __future__ import annotations
 
@@ -25,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from . import dynamics
+from . import noise as noise_mod
 from .engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
 from .protocol import ProtocolSpec, Stimulus
 from .spec import ModelSpec
@@ -75,6 +80,70 @@ def _warm_up(model: ModelSpec, seconds: float = WARM_UP_S) -> None:
         eng.step(200)
 
 
+def _draws(noise: Any) -> float:
+    """Seconds of one block's normal draws alone, as the engine makes them (BlockNoise._fill_trials without the
+    smoothing or synthesis): each trial's own generator fills C steps x Z normals into the engine's buffer."""
+    raw, steps = noise.raw, noise.C
+    t0 = time.perf_counter()
+    for i, rng in enumerate(noise.rngs):
+        rng.standard_normal((steps, noise.Z), dtype=noise.raw_dtype, out=raw[i, :steps])
+    return (time.perf_counter() - t0) / steps
+
+
+def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
+            requests: tuple[int, ...] = (), lookahead: tuple[int, ...] = (noise_mod.LOOKAHEAD_STEPS,),
+            noise_method: str | None = None) -> dict[str, Any]:
+    """The engine and its draw bound alternated in short windows, the best window of each (trial-steps/s).
+
+    Why: on a shared machine a long run and a short kernel are not measured under the same load (the bound's
+    few ms find an unpreempted slice far more easily than a 2000-step run does), so their ratio says more about
+    the load than about the engine. Here each round times `steps` steps of the engine (in one request, and in
+    requests of each of `requests` steps, as run_condition's 25 and a live frame's 33, with each `lookahead`)
+    and then one block of the bound's draws (the engine's noise thread idle meanwhile); the best of `rounds`
+    of each is the rate when the machine gives it both cores, so `of_draw_bound` compares like with like."""
+    def engine(la: int) -> Engine:
+        eng = Engine(model, list(range(batch)), first_saccade=False, dtype=dtype, noise_method=noise_method)
+        eng.noise.lookahead = la
+        eng.set_stimuli(_stimuli(model))
+        eng.step(NOISE_CHUNK_STEPS)
+        return eng
+
+    runs = {(req, la): engine(la) for req in (steps, *requests) for la in (lookahead if req != steps else
+                                                                          lookahead[:1])}
+    ref = engine(0)
+    ref.noise._wait()
+    best, cpu = dict.fromkeys(runs, math.inf), dict.fromkeys(runs, math.inf)
+    bound = bound_cpu = math.inf
+    for _ in range(rounds):
+        for (req, la), eng in runs.items():
+            n = max(1, steps // req) * req
+            t0, c0 = time.perf_counter(), time.process_time()
+            for _ in range(n // req):
+                eng.step(req)
+            eng.noise._wait()  # the CPU time of what it drew ahead is counted (the wall clock: not waited for)
+            best[req, la] = min(best[req, la], (time.perf_counter() - t0) / n)
+            cpu[req, la] = min(cpu[req, la], (time.process_time() - c0) / n)
+            c0 = time.process_time()
+            bound = min(bound, _draws(ref.noise))
+            bound_cpu = min(bound_cpu, (time.process_time() - c0) / ref.noise.C)
+    main = steps, lookahead[0]
+    out: dict[str, Any] = {"trial_steps_per_s": round(batch / best[main]),
+                           "draw_bound_trial_steps_per_s": round(batch / bound),
+                           "of_draw_bound": round(bound / best[main], 3),
+                           # the load-free view: the draws' share of the engine's CPU time (both threads); on
+                           # two free cores the wall-clock share can reach at most twice this
+                           "cpu_us_per_trial_step": round(cpu[main] / batch * 1e6, 2),
+                           "draws_cpu_us_per_trial_step": round(bound_cpu / batch * 1e6, 2),
+                           "of_draw_bound_cpu": round(bound_cpu / cpu[main], 3),
+                           "window_steps": steps, "rounds": rounds}
+    for (req, la), t in best.items():
+        if req != steps:
+            key = f"in_requests_of_{req}" + ("" if la else "_drawn_within_requests")
+            out[key] = {"trial_steps_per_s": round(batch / t), "of_draw_bound": round(bound / t, 3),
+                        "of_draw_bound_cpu": round(bound_cpu / cpu[req, la], 3), "lookahead_steps": la}
+    return out
+
+
 def bench(argv: list[str]) -> dict[str, Any]:
     ap = argparse.ArgumentParser(prog="deixis bench fields", description=__doc__.splitlines()[0])
     ap.add_argument("--model", default="paper", help="a shipped model (iowa, paper) or a model file")
@@ -82,16 +151,35 @@ def bench(argv: list[str]) -> dict[str, Any]:
     ap.add_argument("--batch", type=int, default=1000, help="trials integrated together in the batched run")
     ap.add_argument("--batch-steps", type=int, default=48, help="steps of the batched run")
     ap.add_argument("--repeats", type=int, default=5, help="single-trial runs (best and median); batches half")
+    ap.add_argument("--paired-steps", type=int, default=None,
+                    help="steps of one window of the paired single-trial figures (engine and bound alternated; "
+                         "default: 500, at most --steps)")
+    ap.add_argument("--paired-rounds", type=int, default=None,
+                    help="windows of each paired figure (default: 4 x --repeats; the batch's a quarter)")
     ap.add_argument("--device", action="append", default=[],
                     help="also measure the torch back end on this device (cpu, cuda, cuda:N); repeatable")
     ap.add_argument("--torch-threads", type=int, default=1, help="torch's CPU threads for the torch figures")
+    ap.add_argument("--device-batches", default="",
+                    help="with --device: only the torch back end's batched rates at these batch sizes (comma-"
+                         "separated, e.g. 1000,10000,100000), each with the host's noise draw rate at that batch, "
+                         "and the numpy engine's batch beside the first (scripts/gpu-bench.sh)")
     args = ap.parse_args(argv)
     for dev in args.device:
         try:
             torch_device(dev, args.torch_threads)
         except ValueError as exc:
             ap.error(f"--device: {exc}")
+    try:
+        device_batches = [int(b) for b in args.device_batches.split(",") if b.strip()]
+    except ValueError:
+        ap.error(f"--device-batches: not a list of integers: {args.device_batches!r}")
+    if device_batches and (not args.device or min(device_batches) < 1):
+        ap.error("--device-batches needs --device and batch sizes >= 1")
+    args.paired_steps = args.paired_steps or min(500, args.steps)
+    args.paired_rounds = args.paired_rounds or 4 * args.repeats
     model = ModelSpec.load(args.model)
+    if device_batches:
+        return _device_batches(model, args.device, device_batches, args.batch_steps)
     if model.data["space"].get("samples_y"):  # a 2-D model: its own engine's figures (retina_bench.py)
         from .retina_bench import bench_retina
 
@@ -115,7 +203,11 @@ def bench(argv: list[str]) -> dict[str, Any]:
                      "single_of_draw_bound": round(max(singles) / single_bound, 3),
                      "batch_trial_steps_per_s": round(batched),
                      "batch_draw_bound_trial_steps_per_s": round(batch_bound),
-                     "batch_of_draw_bound": round(batched / batch_bound, 3)}
+                     "batch_of_draw_bound": round(batched / batch_bound, 3),
+                     "paired_single": _paired(model, 1, dtype, args.paired_steps, args.paired_rounds,
+                                              requests=(25, 33), lookahead=(noise_mod.LOOKAHEAD_STEPS, 0)),
+                     "paired_batch": _paired(model, args.batch, dtype, NOISE_CHUNK_STEPS,
+                                             max(2, args.paired_rounds // 4))}
     for dev in args.device:
         import torch
 
@@ -135,6 +227,53 @@ def bench(argv: list[str]) -> dict[str, Any]:
     return out
 
 
+def _device_batches(model: ModelSpec, devices: list[str], batches: list[int], steps: int) -> dict[str, Any]:
+    """The torch back end's batched trial-steps/s at each batch size (float64 and float32), beside the host's
+    noise fill at that batch (the pool's threads drawing and smoothing one block, as the engine does while the
+    device integrates: the rate no device can pass with numpy's per-trial streams) and the numpy engine's batch
+    at the first size; a CUDA machine's figures (goal: GOAL_BATCH)."""
+    import torch
+
+    out: dict[str, Any] = {"model": model.name, "cpu_count": os.cpu_count(), "noise_threads": noise_mod._workers(),
+                           "load_average_1min": round(os.getloadavg()[0], 2), "goal_trial_steps_per_s": GOAL_BATCH,
+                           "steps": steps}
+    first = batches[0]
+    out["numpy"] = {"batch": first, "float64_trial_steps_per_s": round(
+        _rate(model, first, steps, np.float64, 1) * first)}
+    for dev in devices:
+        figs: dict[str, Any] = {}
+        if torch.device(dev).type == "cuda":
+            figs["name"] = torch.cuda.get_device_name(torch.device(dev))
+        for batch in batches:
+            row: dict[str, Any] = {}
+            for name, dtype in (("float64", np.float64), ("float32", np.float32)):
+                eng = make_engine(model, list(range(batch)), first_saccade=False, dtype=dtype, device=dev)
+                eng.set_stimuli(_stimuli(model))
+                eng.step(NOISE_CHUNK_STEPS)
+                if torch.device(dev).type == "cuda":
+                    torch.cuda.synchronize()
+                t0 = time.perf_counter()
+                eng.step(steps)
+                if torch.device(dev).type == "cuda":
+                    torch.cuda.synchronize()
+                row[f"{name}_trial_steps_per_s"] = round(batch * steps / (time.perf_counter() - t0))
+                noise = eng.noise
+                noise._wait()
+                t0 = time.perf_counter()
+                for fut in [noise_mod._pool().submit(noise._fill_trials, noise.raw, noise.block, noise.C, lo, hi)
+                            for lo, hi in noise._parts()]:
+                    fut.result()
+                row[f"{name}_host_noise_trial_steps_per_s"] = round(batch * noise.C / (time.perf_counter() - t0))
+                row["noise_block_steps"] = noise.C
+                del eng, noise
+                if torch.device(dev).type == "cuda":
+                    torch.cuda.empty_cache()
+            row["goal_met"] = max(row["float64_trial_steps_per_s"], row["float32_trial_steps_per_s"]) >= GOAL_BATCH
+            figs[f"batch_{batch}"] = row
+        out[f"torch_{dev}"] = figs
+    return out
+
+
 def _draw_bound(model: ModelSpec, batch: int, dtype: type, noise_method: str | None = None,
                 repeats: int = 5) -> float:
     """Trial-steps/s of the step's normal draws alone, as the engine makes them (noise.BlockNoise._fill without
@@ -145,15 +284,8 @@ def _draw_bound(model: ModelSpec, batch: int, dtype: type, noise_method: str | N
     eng = Engine(model, list(range(batch)), first_saccade=False, dtype=dtype, noise_method=noise_method)
     eng.set_stimuli(_stimuli(model))
     eng.step(1)  # the engine's own buffers, allocated and faulted in
-    noise = eng.noise
-    noise._wait()
-    raw, steps, best = noise.raw, noise.C, math.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for i, rng in enumerate(noise.rngs):
-            rng.standard_normal((steps, noise.Z), dtype=noise.raw_dtype, out=raw[i, :steps])
-        best = min(best, time.perf_counter() - t0)
-    return batch * steps / best
+    eng.noise._wait()
+    return batch / min(_draws(eng.noise) for _ in range(repeats))
 
 
 def _method_figures(paper: ModelSpec, method: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -238,7 +370,8 @@ def _couplings_pass(eng: Engine, f: np.ndarray, inp: np.ndarray) -> float:
 
 
 def _waste(model: ModelSpec, method: str) -> float:
-    """Noise steps drawn per step integrated by one trial run as run_condition runs it (25 steps a call)."""
+    """Noise steps drawn per step integrated by one trial run as run_condition runs it (25 steps a call): above
+    1 by what the lookahead drew past the trial's end (at most the rest of a block and one block ahead)."""
     protocols = ProtocolSpec.load(model.name)
     name = "object" if "object" in protocols.names else "none"
     cond = protocols.condition(name)
