@@ -4,6 +4,7 @@ the live params.
     deixis fields simulate --model iowa --age 7 --protocol none --trials 200
     deixis fields simulate --model paper --protocol incongruent --trials 300 --seed 1 --json
     deixis fields simulate --model paper --protocol congruent --plot fig2.png
+    deixis fields simulate --model retina --protocol below --plot below.png --plot-steps 200,onset,offset
     deixis fields simulate --model paper --protocol object --trials 10000 --batch 10000 --device cuda
     deixis fields simulate --model paper --inputs recorded.json --seed 3
     deixis fields sweep --objects='-5*pi/6,-2*pi/3,-pi/3' --pointing='none,-2*pi/3,-pi/6' --trials 100 --plot s.png
@@ -74,6 +75,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             raise SpecError(f"--protocol is required (one of: {', '.join(protocols.names)})")
         cond = protocols.condition(args.protocol)
         _check_run(args)
+        from .figure import parse_plot_steps
+
+        try:  # before the trials: a bad --plot-steps must not cost the run
+            at = parse_plot_steps(args.plot_steps)
+        except ValueError as exc:
+            raise SpecError(str(exc)) from None
     except SpecError as exc:
         sys.stderr.write(f"deixis fields simulate: {exc}\n")
         return 2
@@ -107,6 +114,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         summary["plot"] = str(args.plot)
     unit = str(model.data.get("space", {}).get("unit", ""))
     print(json.dumps(_clean(summary)) if args.json else format_text(summary, unit), flush=True)
+    if args.plot and model.data.get("space", {}).get("samples_y"):  # a 2-D model: its fields as images
+        from .figure import plot_retina, record_retina_trial
+
+        def draw_2d() -> object:
+            hist = record_retina_trial(model, protocols, args.protocol, args.seed, 0, at)
+            where = (f"first saccade at step {hist.onset} to ({hist.target[0]:.1f}, {hist.target[1]:.1f}) {unit}"
+                     if hist.onset > 0 else "no saccade")
+            return plot_retina(hist, args.plot, f"{model.name} / {args.protocol}, seed {args.seed}, trial 0: "
+                                                f"{where}")
+
+        return _write_plot("simulate", args.plot, draw_2d)
     if args.plot:
         from .figure import plot_history, record_trial
 
@@ -321,7 +339,15 @@ def register(subparsers: Any) -> None:
     _trial_args(s, trials=300)
     _executor_args(s)
     s.add_argument("--inputs", default=None, help="replay a recorded-inputs JSON file (the service's record)")
-    s.add_argument("--plot", default=None, help="draw Figure 2 for trial 0 into this PNG")
+    s.add_argument("--plot", default=None,
+                   help="draw trial 0 into this PNG: for a 1-D model (paper, iowa) the paper's Figure 2, each field "
+                        "over space x time and the nodes; for a 2-D model (retina) each field as an image, azimuth "
+                        "x elevation in degrees, at the --plot-steps times, with the inputs (an object's place, the "
+                        "pointing rays), the fovea, the outline where the output passes 0.5 and the first "
+                        "saccade's target, and the nodes over time")
+    s.add_argument("--plot-steps", default=None, metavar="STEPS",
+                   help="2-D models: the model steps --plot shows, comma-separated, with the words onset (the "
+                        "fields the saccade's target was read from) and offset; default 100,300,onset,offset")
     s.set_defaults(func=_simulate_entry)
     w = sub.add_parser("sweep", help="move the object and the pointed place over a grid; onsets and landings")
     w.add_argument("--objects", default="-5*pi/6,-2*pi/3,-pi/3,-pi/6",
