@@ -76,6 +76,26 @@ def check_settings(service: str, values: dict[str, Any]) -> None:
         raise ValueError(f"--set {service}: {e}") from None
 
 
+def pick_model(flag: str | None, settings: dict[str, dict[str, Any]]) -> str:
+    """The fields model the run uses: --model, else `--set fields.model=...`, else the paper's. Why one name
+    and not either: the runner reads the model for the protocol's window and the landing's meaning (a 2-D
+    model's own target against the paper model's snap), so both spellings must agree, or the run stops
+    (ValueError) before anything starts. A model that cannot be loaded is refused here too, the shipped ones named."""
+    from deixis_fields.spec import MODELS_DIR, ModelSpec, SpecError
+
+    given = settings.get("fields", {}).get("model")
+    if flag is not None and given is not None and str(given) != flag:
+        raise ValueError(f"--model {flag} and --set fields.model={given} disagree: give one")
+    model = flag if flag is not None else str(given) if given is not None else "paper"
+    try:
+        ModelSpec.load(model)
+    except (SpecError, OSError) as e:
+        shipped = sorted(f.stem for f in MODELS_DIR.glob("*.toml") if not f.name.endswith(".protocol.toml"))
+        raise ValueError(f"--model {model}: {str(e).splitlines()[0]} (shipped: {', '.join(shipped)})") from None
+    settings.setdefault("fields", {})["model"] = model
+    return model
+
+
 def _viewer_url(bus: Bus) -> str:
     """The page the viewer really serves (its ports may be moved with --set viewer.web_port=...), from its info."""
     for info in bus.query(info_key("viewer", bus.prefix), timeout_s=2.0):
@@ -109,10 +129,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.trials < 1:
         sys.stderr.write("deixis experiment: --trials must be >= 1\n")
         return 2
+    try:
+        model = pick_model(args.model, settings)
+    except ValueError as e:
+        sys.stderr.write(f"deixis experiment: {e}\n")
+        return 2
     out = Path(args.out) if args.out else None
     cfg = ExperimentConfig(scenarios=scenarios, trials=args.trials, seed=args.seed, ball_angle_rad=ball,
                            point_angle_rad=point, duration_s=args.duration_s, out=out, viewer=args.viewer,
-                           settings=settings, vary_scene=args.vary_scene)
+                           settings=settings, vary_scene=args.vary_scene, model=model)
     if out:
         out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
@@ -201,6 +226,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--trials", type=int, default=None,
                    help="trials per scenario (new noise seed each; default 1), or per cueing cell (default 4)")
     p.add_argument("--seed", type=int, default=0, help="seed of trial 0; trial k uses seed + k")
+    p.add_argument("--model", default=None, metavar="NAME",
+                   help="the fields model: paper (the default, the paper's 1-D polar space; robot_sim snaps each "
+                        "saccade to the seen object) or retina (2-D azimuth x elevation; the eyes go to the "
+                        "model's own target, no snap, so the landing error is the model's); the same as "
+                        "--set fields.model=NAME")
     p.add_argument("--ball-angle", default="-2pi/3", help=f"ball's image angle (default {BALL_ANGLE_RAD:.4f})")
     p.add_argument("--point-angle", default="-pi/6",
                    help=f"pointed angle in incongruent (default {INCONGRUENT_POINT_RAD:.4f})")

@@ -97,13 +97,92 @@ def table(results: list[dict[str, Any]]) -> str:
                      f"(goal {ON_POINTED_GOAL:.0%}); followed the second gesture in "
                      f"{r['followed_second_gesture']}/{r['trials']} trials, "
                      + _num(r["second_hold_to_saccade_s"], "median", "{:.2f} s") + " after its hold began")
+    lines += landing_table(results)
     lines += paired_table(results)
+    lines += model_alone_table(results)
     lines += ["", "does the paper's onset lie in the 95% CI of the median onset measured here?"]
     lines += [f"  {paper_in_ci(r)}" for r in results]
     lines += ["", "columns (onsets and steps in model steps, 1 step = 1 ms):"]
     width = max(len(c) for c in COLUMNS)
     lines += [f"  {name:<{width}}  {text}" for name, text in zip(COLUMNS, LEGEND, strict=True)]
     return "\n".join(lines)
+
+
+LANDING_COLUMNS = ("scenario", "trials", "no sacc", "landing err", "aimed", "landed - aimed", "sacc/trial",
+                   "mean", "final err")
+LANDING_WIDTHS = (12, 6, 7, 22, 22, 14, 12, 5, 10)
+LANDING_LEGEND = (
+    "the paper's scenario",
+    "trials run",
+    "trials without a saccade within the window: no landing; left out of the landing columns, counted as 0 "
+    "saccades in sacc/trial and at the window in the onset's median",
+    "angle between gaze and ball once the eyes settled after the first saccade (SceneTruth), median [95% CI] "
+    "(n: trials whose eyes settled)",
+    "2-D models: the first command's target (target_deg) to the ball on its frame, the model's aim, median [95% CI]",
+    "2-D models: landing error minus aim error, median: robot_sim's execution (camera geometry, the aim)",
+    "saccades per trial, every saccade counted, median [95% CI]",
+    "their mean",
+    "gaze to ball on the trial's last frame, median",
+)
+MODEL_COLUMNS = ("scenario", "n", "pipeline onset", "no sacc", "model onset", "no sacc", "P - M", "pipeline err",
+                 "model err")
+MODEL_WIDTHS = (12, 4, 16, 7, 16, 7, 16, 18, 18)
+
+
+def _deg_ci(d: dict[str, Any] | None, fmt: str = "{:.2f}") -> str:
+    """'median [lo, hi] (n)' of a described sample (stats.describe), '-' where it is empty."""
+    if not d or not d.get("n") or d.get("median") is None:
+        return "-"
+    text = fmt.format(d["median"])
+    if d.get("ci95"):
+        text += " [" + ", ".join(fmt.format(c) for c in d["ci95"]) + "]"
+    return text + f" ({d['n']})"
+
+
+def landing_table(results: list[dict[str, Any]]) -> list[str]:
+    """Where the first saccade landed and how many saccades a trial made, with n, medians and CIs; whose
+    decision the landing is (the paper model's snap or a 2-D model's own target) heads it."""
+    rows = [r for r in results if "landing_error_deg" in r]
+    if not rows:
+        return []
+    whose = sorted({r["landing_is"] for r in rows if r.get("landing_is")})
+    lines = ["", "landing and saccades per trial (landing: " + ("; ".join(whose) or "as robot_sim aimed") + "):",
+             _row(LANDING_COLUMNS, LANDING_WIDTHS)]
+    lines.append("-" * len(lines[-1]))
+    for r in rows:
+        spt = r.get("saccades_per_trial") or {}
+        diff = r.get("landed_minus_aimed_deg") or {}
+        cells = (r["scenario"], str(r["trials"]), str(r["trials"] - r["saccades"]),
+                 _deg_ci(r["landing_error_deg"]), _deg_ci(r.get("aim_error_deg")),
+                 _num(diff, "median", "{:+.2f}"), _deg_ci(spt, "{:g}").rsplit(" (", 1)[0],
+                 _num(spt, "mean", "{:.2f}"), _num(r.get("final_error_deg") or {}, "median", "{:.2f}"))
+        lines.append(_row(cells, LANDING_WIDTHS))
+    lines += ["", "landing columns (degrees):"]
+    width = max(len(c) for c in LANDING_COLUMNS)
+    lines += [f"  {name:<{width}}  {text}" for name, text in zip(LANDING_COLUMNS, LANDING_LEGEND, strict=True)]
+    return lines
+
+
+def model_alone_table(results: list[dict[str, Any]]) -> list[str]:
+    """A 2-D model's pipeline against the field model alone on the same trials (model_alone.py): onsets, their
+    paired difference and both landing errors."""
+    paired = [r for r in results if (r.get("model_alone") or {}).get("paired")]
+    if not paired:
+        return []
+    lines = ["", "the pipeline against the field model alone on the same trials (2-D: no inputs recorded to replay; "
+                 "the protocol with the scene's places; onsets in steps, no saccade counted at the window):",
+             _row(MODEL_COLUMNS, MODEL_WIDTHS)]
+    lines.append("-" * len(lines[-1]))
+    for r in paired:
+        m = r["model_alone"]
+        on, err = m["onset"], m["landing_error_deg"]
+        cells = (r["scenario"], str(on["pipeline"]["n"]), _median_ci(on["pipeline"]), str(on["pipeline"]["censored"]),
+                 _median_ci(on["model"]), str(on["model"]["censored"]), _median_ci(m["difference"]),
+                 _deg_ci(err["pipeline"]), _deg_ci(err["model"]))
+        lines.append(_row(cells, MODEL_WIDTHS))
+    lines += ["  P - M: median of the paired onset differences [sign-test 95% CI]; errs: landing error, degrees, "
+              "median [95% CI] (n); the model's is its target's distance from the ball"]
+    return lines
 
 
 def _median_ci(d: dict[str, Any] | None) -> str:

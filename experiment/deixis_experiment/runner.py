@@ -34,6 +34,7 @@ from deixis_runtime import Bus
 from deixis_runtime.polling import wait_for
 
 from .launcher import Launcher, wait_live
+from .model_alone import aim_errors, compare, is_2d
 from .observer import Observer, TrialRecord
 from .paired import paired_statistics
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, PAPER_ONSET_STEP, TWO_OBJECTS
@@ -47,6 +48,13 @@ STAGES = ("perception", "features", "gesture_nets")
 # by a loaded machine change the result: the frame would go on with the held value). A frame a stage missed
 # comes again before then: robot_sim resends a frame unacknowledged for lockstep_timeout_s (2 s).
 LOCKSTEP_INPUT_TIMEOUT_S = 5.0
+# whose decision a landing error measures: the paper model's 1-D angle has no distance, so robot_sim snaps it to
+# a seen object (motor.py); a 2-D model's command is a place, aimed at as it is
+LANDING_IS = {
+    "1-D": "robot_sim's snap: the eyes go to the seen object nearest the commanded image angle (within 0.35 rad), "
+           "so the error is the motor's, not the model's",
+    "2-D": "the model's own: robot_sim aims at the command's 2-D target (target_deg) with no snap",
+}
 
 
 @dataclass
@@ -67,6 +75,11 @@ class ExperimentConfig:
     settings: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
+def fields_model(cfg: ExperimentConfig, fields: dict[str, Any] | None = None) -> str:
+    """The fields model a scenario runs: a scenario's own fields settings, else --set fields.model, else cfg's."""
+    return str((fields or {}).get("model", cfg.settings.get("fields", {}).get("model", cfg.model)))
+
+
 def window_steps(cfg: ExperimentConfig, scenario: str) -> int:
     """The one censoring window of a scenario, in model steps (1 step = 1 ms of sim time): --duration-s where
     given, else the fields model's protocol t_max for the scenario, else (two_objects, which has no protocol)
@@ -77,7 +90,7 @@ def window_steps(cfg: ExperimentConfig, scenario: str) -> int:
 
     if cfg.duration_s is not None:
         return round(cfg.duration_s * 1000 / STEP_MS)
-    model = str(cfg.settings.get("fields", {}).get("model", cfg.model))
+    model = fields_model(cfg)
     try:
         return ProtocolSpec.load(model).condition(scenario).t_max
     except (KeyError, SpecError, OSError):
@@ -175,13 +188,28 @@ class Run:
         result = summarise(name, trials, wall_s, crossings, window)
         result["noise_method"] = self.noise_method
         result["replay"] = replay_check(record_dir, trials)
-        if robot_sim is None and name in PAPER_ONSET_STEP:  # a scene the field model has a protocol of
+        model = fields_model(cfg, fields)
+        flat = not is_2d(model)
+        result["model"] = model
+        result["landing_is"] = LANDING_IS["1-D" if flat else "2-D"]
+        if not flat:
+            for t, row in zip(trials, result["per_trial"], strict=True):
+                row.update(aim_errors(t))
+            result["aim_error_deg"] = describe([r["aim_error_deg"] for r in result["per_trial"]])
+            result["landed_minus_aimed_deg"] = describe([r["landed_minus_aimed_deg"] for r in result["per_trial"]])
+            result["replay"]["why_none"] = "a 2-D model records no inputs (retina_driver.py): nothing to replay"
+        if robot_sim is None and name in PAPER_ONSET_STEP and flat:  # a scene the field model has a protocol of
             self.progress(f"{name}: pairing {len(trials)} trial(s) with the field model's, replaying their inputs")
             result["paired"] = paired_statistics(name, trials, result["per_trial"], record_dir, window,
                                                  self.noise_method)
+        elif robot_sim is None and name in PAPER_ONSET_STEP:
+            self.progress(f"{name}: the field model alone on the same {len(trials)} trial(s), the scene's places")
+            result["model_alone"] = compare(model, name, trials, result["per_trial"], cfg.seed, window,
+                                            {**cfg.settings.get("fields", {}), **(fields or {})})
         if cfg.out and trials:
             shown = median_trial(trials, window)
-            result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name, trials, window))
+            result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name, trials, window,
+                                          two_d=not flat))
             result["figure_trial"] = shown.index
         return result
 
@@ -332,7 +360,10 @@ def figure_title(name: str, trial: TrialRecord, trials: list[TrialRecord], windo
 
 
 def figure(trial: TrialRecord, path: Path, name: str, trials: list[TrialRecord] | None = None,
-           window: int | None = None) -> Path:
+           window: int | None = None, two_d: bool = False) -> Path:
+    """Figure 2 of one pipeline trial from the activations the fields service published. `two_d`: a 2-D model
+    publishes each field's maximum over elevation per azimuth sample (retina_driver.activation), so the x axis
+    is the azimuth in degrees and says so; `deixis fields simulate --model retina --plot` draws the 2-D fields."""
     from deixis_fields.figure import TrialHistory, plot_history
 
     h = trial.history()
@@ -340,4 +371,7 @@ def figure(trial: TrialRecord, path: Path, name: str, trials: list[TrialRecord] 
     hist = TrialHistory(steps=h["steps"], fields=h["fields"], nodes=h["nodes"], coords=h["coords"],
                         onset=sac.onset_step if sac else -1, offset=-1,
                         landing=sac.angle_rad if sac else math.nan)
+    if two_d:
+        hist.coords = np.degrees(hist.coords)
+        hist.space_label = "azimuth (deg from the line of sight); each field's maximum over elevation"
     return plot_history(hist, path, title=figure_title(name, trial, trials or [trial], window))
