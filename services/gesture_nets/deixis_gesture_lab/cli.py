@@ -59,6 +59,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _train_args(e)
     e.set_defaults(func=_clean(_evaluate))
 
+    lim = sub.add_parser("limits", help="what limits the edge net on unseen actors: data, size, loss (train vs unseen)")
+    lim.add_argument("--data", nargs="+", required=True, help="training parts (concatenated)")
+    lim.add_argument("--unseen", nargs="+", required=True, help="parts of actors the training parts do not hold")
+    lim.add_argument("--variant", action="append", default=None, metavar="JSON",
+                     help='one variant as JSON: TrainConfig fields over the flags\' config, and optionally '
+                          '"data_share" (the first share of the training actors) and "ensemble" (nets averaged); '
+                          'repeatable (default: one variant, {})')
+    lim.add_argument("--save", default=None, help="also write the figures to this JSON file")
+    _train_args(lim)
+    lim.set_defaults(func=_clean(_limits))
+
     s = sub.add_parser("scenes", help="the edge net's per-frame error on the paper's own pointing scenarios")
     s.add_argument("--weights", action="append", default=None, metavar="NAME=DIR",
                    help="a set of weights to read the frames with (repeatable; DIR 'shipped' for the shipped "
@@ -222,6 +233,40 @@ def _evaluate(args: argparse.Namespace) -> int:
     else:
         print(table(result))
         print(f"({result['seconds']:.0f} s)")
+    return 0
+
+
+def _limits(args: argparse.Namespace) -> int:
+    from deixis_runtime.config import replace
+
+    from .limits import run_variant
+
+    _setup(True)
+    base = _train_config(args)
+    variants = [json.loads(v) for v in (args.variant or ["{}"])]
+    if not all(isinstance(v, dict) for v in variants):
+        raise ValueError("--variant takes a JSON object")
+    train_frames, _ = _load(args.data)
+    unseen, _ = _load(args.unseen)
+    shared = set(np.unique(train_frames.actor).tolist()) & set(np.unique(unseen.actor).tolist())
+    if shared:
+        raise ValueError(f"the unseen parts share actors with the training parts: {sorted(shared)[:5]}")
+    rows = []
+    for v in variants:
+        share, ensemble = float(v.pop("data_share", 1.0)), int(v.pop("ensemble", 1))
+        cfg = replace(base, **v)
+        row = run_variant(train_frames, unseen, cfg, share, ensemble)
+        rows.append(row)
+        best = row.get("ensemble_unseen") or row["nets"][0]["unseen"]
+        sys.stderr.write(f"{json.dumps(v)} share {share} ensemble {ensemble}: unseen hold median "
+                         f"{best['median_deg']:.2f} deg, train {row['nets'][0]['train']['median_deg']:.2f} "
+                         f"({row['seconds']:.0f} s)\n")
+    result = {"data": args.data, "unseen": args.unseen, "variants": rows}
+    if args.save:
+        Path(args.save).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    json.dump(result, sys.stdout, indent=2, sort_keys=True)
+    print()
     return 0
 
 
