@@ -251,20 +251,20 @@ def _limits(args: argparse.Namespace) -> int:
     shared = set(np.unique(train_frames.actor).tolist()) & set(np.unique(unseen.actor).tolist())
     if shared:
         raise ValueError(f"the unseen parts share actors with the training parts: {sorted(shared)[:5]}")
-    rows = []
+    rows: list[dict] = []
+    result = {"data": args.data, "unseen": args.unseen, "variants": rows}
     for v in variants:
+        given = dict(v)
         share, ensemble = float(v.pop("data_share", 1.0)), int(v.pop("ensemble", 1))
         cfg = replace(base, **v)
-        row = run_variant(train_frames, unseen, cfg, share, ensemble)
+        row = {"variant": given, **run_variant(train_frames, unseen, cfg, share, ensemble)}
         rows.append(row)
         best = row.get("ensemble_unseen") or row["nets"][0]["unseen"]
-        sys.stderr.write(f"{json.dumps(v)} share {share} ensemble {ensemble}: unseen hold median "
-                         f"{best['median_deg']:.2f} deg, train {row['nets'][0]['train']['median_deg']:.2f} "
-                         f"({row['seconds']:.0f} s)\n")
-    result = {"data": args.data, "unseen": args.unseen, "variants": rows}
-    if args.save:
-        Path(args.save).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+        sys.stderr.write(f"{json.dumps(given)}: unseen hold median {best['median_deg']:.2f} deg, train "
+                         f"{row['nets'][0]['train']['median_deg']:.2f} ({row['seconds']:.0f} s)\n")
+        if args.save:  # after every variant: a long run stopped early keeps what it finished
+            Path(args.save).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     json.dump(result, sys.stdout, indent=2, sort_keys=True)
     print()
     return 0
