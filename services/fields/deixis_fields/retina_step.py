@@ -106,7 +106,8 @@ def _taps(a: np.ndarray, taps: np.ndarray, out: np.ndarray, L: int, K: int,
 
     Eight outputs at a time in eight accumulators (which LLVM keeps in two vector registers): each output is
     the same products summed in the same order as a pass over all of out per tap, so the same bits, but out is
-    written once instead of read and written K times (alternated here: 1.4-2x faster per pass)."""
+    written once instead of read and written K times (the model's eight convolutions, alternated in one process
+    under load: 83 µs of CPU time against 92, 1.1x; by the wall clock 1.36x)."""
     i = 0
     while i + 8 <= L:
         c = taps[0]
