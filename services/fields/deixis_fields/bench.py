@@ -206,8 +206,8 @@ def bench(argv: list[str]) -> dict[str, Any]:
                      "batch_of_draw_bound": round(batched / batch_bound, 3),
                      "paired_single": _paired(model, 1, dtype, args.paired_steps, args.paired_rounds,
                                               requests=(25, 33), lookahead=(noise_mod.LOOKAHEAD_STEPS, 0)),
-                     "paired_batch": _paired(model, args.batch, dtype, NOISE_CHUNK_STEPS,
-                                             max(2, args.paired_rounds // 4))}
+                     "paired_batch": _paired(model, args.batch, dtype, noise_mod.block_steps(args.batch, eng.D),
+                                             max(2, args.paired_rounds // 4))}  # a window: one noise block
     for dev in args.device:
         import torch
 

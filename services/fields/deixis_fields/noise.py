@@ -81,10 +81,11 @@ class BlockNoise:
     method = ""
 
     def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
-                 lookahead: int = LOOKAHEAD_STEPS) -> None:
+                 lookahead: int | None = None) -> None:
         self.rngs, self.D, self.dtype, self.prefetch = rngs, D, dtype, prefetch
         self.C = block_steps(len(rngs), D)
-        self.lookahead = lookahead  # steps drawn ahead past a request (0: none; prefetch off: none)
+        # steps drawn ahead past a request (0: none; prefetch off: none); None: LOOKAHEAD_STEPS as it is now
+        self.lookahead = LOOKAHEAD_STEPS if lookahead is None else lookahead
         self.n_block = self.k = 0  # steps in the current block, steps of it used
         self.Z, self.raw_dtype = D, dtype
         self.amp: np.ndarray = np.zeros(D, dtype)
@@ -252,7 +253,7 @@ class ConvolvedNoise(BlockNoise):
     method = "convolved"
 
     def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
-                 lookahead: int = LOOKAHEAD_STEPS) -> None:
+                 lookahead: int | None = None) -> None:
         super().__init__(rngs, D, dtype, prefetch, lookahead)
         self.white_runs = [slice(0, D)]  # the white units as runs of adjacent ones (slices, not a fancy index)
         self.smooth: list[tuple[int, int, np.ndarray]] = []  # runs of fields: first unit, size n, taps × q
@@ -307,7 +308,7 @@ def _compiled_smooth() -> Any:
 
 
 def make_noise(method: str, rngs: list[np.random.Generator], D: int, dtype: type,
-               prefetch: bool = True, lookahead: int = LOOKAHEAD_STEPS) -> BlockNoise:
+               prefetch: bool = True, lookahead: int | None = None) -> BlockNoise:
     """The noise blocks of `method` (one of NOISE_METHODS)."""
     from .noise_spectral import SpectralNoise
 

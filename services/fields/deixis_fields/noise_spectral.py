@@ -29,7 +29,7 @@ import threading
 import numpy as np
 
 from . import kernels
-from .noise import LOOKAHEAD_STEPS, BlockNoise, Smoothed
+from .noise import BlockNoise, Smoothed
 from .spectra import irfft_into, noise_length, wrapped_spectrum
 
 NOISE_MODE_TOLERANCE = 1e-3  # share of a smoothed field's noise variance the dropped modes may carry
@@ -57,7 +57,7 @@ class SpectralNoise(BlockNoise):
     method = "spectral"
 
     def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
-                 lookahead: int = LOOKAHEAD_STEPS) -> None:
+                 lookahead: int | None = None) -> None:
         super().__init__(rngs, D, dtype, prefetch, lookahead)
         self.raw_dtype = np.float32
         self.white: list[tuple[slice, slice]] = []  # (state slice, draw slice) of white units
