@@ -33,7 +33,7 @@ from deixis_proto import ACK, ACTIVATION, GAZE, SACCADE, TRUTH, Topic, info_key
 from deixis_runtime import Bus
 from deixis_runtime.polling import wait_for
 
-from .launcher import Launcher, wait_live
+from .launcher import Launcher, ServiceFailed, wait_live
 from .model_alone import aim_errors, compare, is_2d
 from .observer import Observer, TrialRecord
 from .paired import paired_statistics
@@ -179,6 +179,10 @@ class Run:
                 log.error("%s: robot_sim did not finish its %d trials within %.0f s", name, cfg.trials, budget)
                 break
         wall_s = time.monotonic() - t0
+        dead = self.launcher.failed().get("robot_sim")
+        if dead is not None:  # it ended on an error, not after its trials: a table of none would read as a result
+            self.launcher.stop("fields")
+            raise ServiceFailed(f"robot_sim exited during {name}: {dead}")
         self._drain_in_flight()
         self.launcher.stop("robot_sim")
         self.launcher.stop("fields")
