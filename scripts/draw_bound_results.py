@@ -59,14 +59,15 @@ def _paired_rows(b: dict) -> list[str]:
         for run, key in (("single, one request a window", "paired_single"), (f"batch {b['batch']}", "paired_batch")):
             f = b[name][key]
             rows.append(f"| {name} | {run} | {f['trial_steps_per_s']:,} | {f['draw_bound_trial_steps_per_s']:,} | "
-                        f"{f['of_draw_bound']:.2f} | {f['cpu_us_per_trial_step']:.1f} / "
+                        f"{f['of_draw_bound']:.2f} | {f['noise_bound_trial_steps_per_s']:,} | "
+                        f"{f['of_noise_bound']:.2f} | {f['cpu_us_per_trial_step']:.1f} / "
                         f"{f['draws_cpu_us_per_trial_step']:.1f} = {f['of_draw_bound_cpu']:.2f} |")
         f = b[name]["paired_single"]
         for req in (25, 33):
             for tail, how in (("", "drawn ahead"), ("_drawn_within_requests", "only within requests")):
                 g = f[f"in_requests_of_{req}{tail}"]
                 rows.append(f"| {name} | single, requests of {req}, {how} | {g['trial_steps_per_s']:,} | | "
-                            f"{g['of_draw_bound']:.2f} | {g['of_draw_bound_cpu']:.2f} |")
+                            f"{g['of_draw_bound']:.2f} | | | {g['of_draw_bound_cpu']:.2f} |")
     return rows
 
 
@@ -108,7 +109,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{one['load_average_1min']}.", "", a.note, "",
         "The bound: the step's normal draws alone, as the engine makes them (each trial's own generator filling "
         "its block of steps in the engine's own buffer, one core; `bench.py` `_draws`), in the same bench run as "
-        "the rate beside it.", "",
+        "the rate beside it; in the paired table also the noise bound, the draws and their transforms (the "
+        "convolved method's smoothing, the spectral one's synthesis: a whole noise block as the thread makes it).",
+        "",
         "## Paired: the engine and its bound alternated in short windows", "",
         f"Each round times a window of the engine ({b['float64']['paired_single']['window_steps']} steps of a "
         f"single trial, {b['float64']['paired_batch']['window_steps']} of the batch) and then one block of the "
@@ -117,8 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         "view: the engine's CPU time a trial-step (both threads, what it drew ahead included) against the "
         "draws' alone. On two free cores the wall-clock share can reach at most about twice it (the draws on "
         "one thread, the rest on the other).", "",
-        "| dtype | run | engine (trial-steps/s) | draw bound | share | CPU µs a trial-step: engine / draws = share |",
-        "|---|---|---|---|---|---|", *_paired_rows(b), "",
+        "| dtype | run | engine (trial-steps/s) | draw bound | share | noise bound (draws + transforms) | share "
+        "| CPU µs a trial-step: engine / draws = share |",
+        "|---|---|---|---|---|---|---|---|", *_paired_rows(b), "",
         "## The bench's long runs (as before)", "",
         "| engine | run | rate (trial-steps/s) | draw bound (trial-steps/s) | share of the bound |",
         "|---|---|---|---|---|", *rows, "",

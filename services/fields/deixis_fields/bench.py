@@ -113,7 +113,7 @@ def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
     ref = engine(0)
     ref.noise._wait()
     best, cpu = dict.fromkeys(runs, math.inf), dict.fromkeys(runs, math.inf)
-    bound = bound_cpu = math.inf
+    bound = bound_cpu = noise_s = math.inf
     for _ in range(rounds):
         for (req, la), eng in runs.items():
             n = max(1, steps // req) * req
@@ -126,10 +126,15 @@ def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
             c0 = time.process_time()
             bound = min(bound, _draws(ref.noise))
             bound_cpu = min(bound_cpu, (time.process_time() - c0) / ref.noise.C)
+            t0 = time.perf_counter()  # the draws and their transforms (smoothing or synthesis): a whole block
+            ref.noise._fill(ref.noise.raw, ref.noise.block, ref.noise.C)
+            noise_s = min(noise_s, (time.perf_counter() - t0) / ref.noise.C)
     main = steps, lookahead[0]
     out: dict[str, Any] = {"trial_steps_per_s": round(batch / best[main]),
                            "draw_bound_trial_steps_per_s": round(batch / bound),
                            "of_draw_bound": round(bound / best[main], 3),
+                           "noise_bound_trial_steps_per_s": round(batch / noise_s),  # draws + transforms
+                           "of_noise_bound": round(noise_s / best[main], 3),
                            # the load-free view: the draws' share of the engine's CPU time (both threads); on
                            # two free cores the wall-clock share can reach at most twice this
                            "cpu_us_per_trial_step": round(cpu[main] / batch * 1e6, 2),
