@@ -125,3 +125,31 @@ def compare(model: str, scenario: str, trials: list[TrialRecord], rows: list[dic
         "per_trial": [{"trial": k, "pipeline": p, "model": m, "model_landing_error_deg": e}
                       for k, p, m, e in zip(idx, pipe, model_onsets, model_err, strict=True)],
     }
+
+
+def figure_2d(model: str, scenario: str, trial: TrialRecord, path: Any, seed: int,
+              settings: dict[str, Any] | None = None) -> Any:
+    """The shown trial's fields as azimuth x elevation images (deixis_fields.figure.plot_retina), from the field
+    model alone on that trial's noise with the scene's places. Why not the pipeline's own: over the bus a 2-D
+    model publishes each field's maximum over elevation (the 1-D activation message); the model alone on the
+    same trial is the pipeline's trial with ideal inputs (the object scenario's onsets agree to a step or two)."""
+    from deixis_fields.figure import plot_retina, record_retina_trial
+    from deixis_fields.spec import ModelSpec
+
+    from .scoring import pointed_angle
+
+    ball = ball_deg(trial)
+    if ball is None:
+        return None
+    spec = ModelSpec.load(model, variant=(settings or {}).get("variant"))
+    protocols = scene_protocols(model, scenario, ball, pointed_angle(trial))
+    hist = record_retina_trial(spec, protocols, scenario, seed, trial.index)
+    first = trial.first_saccade()
+    piped = (f"the pipeline's first saccade at step {first.onset_step} to ({first.target_deg[0]:.1f}, "
+             f"{first.target_deg[1]:.1f}) deg" if first is not None and first.target_deg is not None
+             else "the pipeline made no saccade")
+    alone = (f"alone: step {hist.onset} to ({hist.target[0]:.1f}, {hist.target[1]:.1f}) deg" if hist.onset > 0
+             else "alone: no saccade")
+    title = (f"{scenario}, trial {trial.index}: the field model alone on this trial's noise, the ball at "
+             f"({ball[0]:.1f}, {ball[1]:.1f}) deg as the pipeline saw it\n{piped}; {alone}")
+    return plot_retina(hist, path, title)

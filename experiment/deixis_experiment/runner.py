@@ -34,7 +34,7 @@ from deixis_runtime import Bus
 from deixis_runtime.polling import wait_for
 
 from .launcher import Launcher, ServiceFailed, wait_live
-from .model_alone import aim_errors, compare, is_2d
+from .model_alone import aim_errors, compare, figure_2d, is_2d
 from .observer import Observer, TrialRecord
 from .paired import paired_statistics
 from .paper import BALL_ANGLE_RAD, INCONGRUENT_POINT_RAD, PAPER_ONSET_STEP, TWO_OBJECTS
@@ -214,6 +214,10 @@ class Run:
             shown = median_trial(trials, window)
             result["figure"] = str(figure(shown, cfg.out / f"figure2_{name}.png", name, trials, window,
                                           two_d=not flat))
+            if not flat and name in PAPER_ONSET_STEP:
+                made = figure_2d(model, name, shown, cfg.out / f"figure2d_{name}.png", cfg.seed,
+                                 {**cfg.settings.get("fields", {}), **(fields or {})})
+                result["figure_2d"] = str(made) if made is not None else None
             result["figure_trial"] = shown.index
         return result
 

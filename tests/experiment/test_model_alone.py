@@ -96,3 +96,10 @@ def test_the_model_alone_runs_the_pipelines_trials_with_their_noise():
     assert out["onset"]["model"]["n"] == 2 and out["landing_error_deg"]["model"]["n"] == 2
     assert any(line.startswith("object") for line in model_alone_table([{"scenario": "object", "model_alone": out}]))
     assert not compare("retina", "two_objects", trials, rows, seed=0, window=3000)["paired"]
+
+
+def test_the_shown_trials_2d_figure_is_the_model_alone_on_its_noise(tmp_path):
+    from deixis_experiment.model_alone import figure_2d
+
+    png = figure_2d("retina", "object", _trial(0, (0.0, -16.0)), tmp_path / "f.png", seed=0)
+    assert png is not None and png.stat().st_size > 20_000
