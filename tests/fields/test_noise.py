@@ -204,7 +204,8 @@ def _no_lookahead(eng: Engine, prefetch: bool = True) -> Engine:
 @pytest.mark.parametrize("batch", [1, 3])
 def test_drawing_ahead_gives_the_same_trials_to_the_bit(method, batch):
     """The lookahead only moves when a step's noise is drawn: states and saccades are those of an engine that
-    draws within each request, or inline, for requests of any length, a live change of q included."""
+    draws within each request, or inline, for requests of any length, a live change of q and spells of drawing
+    when needed (no free core) included."""
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     seeds = [3, 4, 5][:batch]
 
@@ -220,6 +221,8 @@ def test_drawing_ahead_gives_the_same_trials_to_the_bit(method, batch):
         if i == 5:
             for e in (ahead, within, inline):
                 e.set_param("q_a", 0.7)  # the drawn-ahead steps are re-derived with the new amplitude
+        if i in (2, 6):
+            ahead.noise.serial_blocks = 2  # as after a drawn-ahead block found to run serially (no free core)
         for e in (ahead, within, inline):
             e.step(n)
         assert np.array_equal(ahead.u, within.u) and np.array_equal(ahead.u, inline.u), (i, n)

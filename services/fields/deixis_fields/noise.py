@@ -16,7 +16,9 @@ generator, whatever the blocks' lengths, so a trial's noise does not depend on t
 bit against an engine without it). The price is draws left unused when a trial stops (at most the rest of the
 current block and one block ahead: `drawn_steps`), on the thread. A live change that changes how many numbers a
 step draws (a spectral field's σ_q) rewinds the generators to the first unused step (their states are kept
-before each block drawn ahead), so it too gives what an engine that never drew ahead would.
+before each block drawn ahead), so it too gives what an engine that never drew ahead would. Where no core is
+free (a drawn-ahead block not ready and the wait as long as its drawing), blocks are drawn when needed for a
+while (SERIAL_BLOCKS), as the hand-over costs CPU that only a free core repays (BlockNoise._wait_timed).
 
 The two methods (`NOISE_METHODS`; the engine's `noise_method`):
 
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import time
 from collections.abc import Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any
@@ -45,6 +48,8 @@ MIN_BLOCK_STEPS = 8  # a big batch's blocks: at least this many steps, unless a 
 MAX_BLOCK_BYTES = 1 << 30  # one raw block of a huge batch (100,000 trials: 1 GB a step), there are four
 LOOKAHEAD_STEPS = 64  # steps drawn ahead past a request (a batch: at most a block); 0: only within the request
 PARALLEL_TRIALS = 256  # a fill of more trials than this is split over the pool's threads (all but one)
+SERIAL_BLOCKS = 16  # blocks drawn when needed after drawing ahead was found to run serially; then it is tried again
+SERIAL_WAIT_SHARE = 0.5  # ... found so: the block was not ready and the wait took this share of its drawing time
 _POOL: ThreadPoolExecutor | None = None
 
 Smoothed = list[tuple[slice, np.ndarray]]  # (field slice, its sum-normalized σ_q kernel) per smoothed field
@@ -97,6 +102,9 @@ class BlockNoise:
         # one, so it is used up before the request returns): what a rewind goes back to
         self._states: list[list[Mapping[str, Any]] | None] = [None, None]
         self.drawn_steps = 0  # steps drawn so far (every trial): the bench sets it beside the steps used
+        self._fill_s = 0.0  # the wall time of the last block drawn ahead (its slowest part)
+        self.serial_blocks = 0  # blocks still to draw when needed, not ahead (_wait_timed)
+        self.serial_switches = 0  # how often drawing ahead was found not to run beside the step
 
     @property
     def raw(self) -> np.ndarray:
@@ -190,7 +198,7 @@ class BlockNoise:
         drawn ahead is the rest of the request, or, where the request ends in this block, `lookahead` steps
         past it (min(C, lookahead)), for the next request.
         """
-        self._wait()
+        self._wait_timed()
         horizon = self.C if horizon is None else max(1, int(horizon))
         if self._ahead:
             self._cur, s, self._ahead = 1 - self._cur, self._ahead, 0
@@ -202,14 +210,38 @@ class BlockNoise:
         ahead, past = min(self.C, horizon - s), False
         if ahead <= 0 and self.lookahead > 0:
             ahead, past = min(self.C, self.lookahead), True
-        if self.prefetch and ahead > 0:
+        if self.prefetch and ahead > 0 and self.serial_blocks > 0:
+            self.serial_blocks -= 1  # no core to spare lately: the next block is drawn when it is needed, here
+        elif self.prefetch and ahead > 0:
             other = 1 - self._cur
             raw, block = self._pairs[other]
             self._states[other] = [rng.bit_generator.state for rng in self.rngs] if past else None
             self._ahead = ahead
             self.drawn_steps += ahead
-            self._futures = [_pool().submit(self._fill_trials, raw, block, ahead, lo, hi)
+            self._fill_s = 0.0
+            self._futures = [_pool().submit(self._fill_timed, raw, block, ahead, lo, hi)
                              for lo, hi in self._parts()]
+
+    def _wait_timed(self) -> None:
+        """_wait, and if the block drawn ahead was not ready and the wait took most of its drawing time (the
+        thread ran while this one waited, not beside it: no core was free), draw the next SERIAL_BLOCKS blocks
+        here when they are needed. Why: with no free core, drawing on a thread only adds its hand-over (the
+        block's numbers cross to the other core's cache: 15-20 % more CPU a step, measured under load); with
+        one, it takes the draws off the step's critical path. Only when the draws are made changes, not what
+        they are (the stream is the same)."""
+        if not self._futures:
+            return
+        ready = all(f.done() for f in self._futures)
+        t0 = time.perf_counter()
+        self._wait()
+        if not ready and time.perf_counter() - t0 >= SERIAL_WAIT_SHARE * self._fill_s:
+            self.serial_blocks = SERIAL_BLOCKS
+            self.serial_switches += 1
+
+    def _fill_timed(self, raw: np.ndarray, block: np.ndarray, s: int, first: int, stop: int) -> None:
+        t0 = time.perf_counter()
+        self._fill_trials(raw, block, s, first, stop)
+        self._fill_s = max(self._fill_s, time.perf_counter() - t0)
 
     def _parts(self) -> list[tuple[int, int]]:
         """The trials' ranges drawn by one thread each: all of them, or, for a big batch where the pool has
