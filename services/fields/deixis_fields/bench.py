@@ -140,12 +140,15 @@ def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
                            "cpu_us_per_trial_step": round(cpu[main] / batch * 1e6, 2),
                            "draws_cpu_us_per_trial_step": round(bound_cpu / batch * 1e6, 2),
                            "of_draw_bound_cpu": round(bound_cpu / cpu[main], 3),
-                           "window_steps": steps, "rounds": rounds}
+                           "window_steps": steps, "rounds": rounds,
+                           # how often drawing ahead was found to run serially (no free core; noise.py)
+                           "serial_switches": runs[main].noise.serial_switches}
     for (req, la), t in best.items():
         if req != steps:
             key = f"in_requests_of_{req}" + ("" if la else "_drawn_within_requests")
             out[key] = {"trial_steps_per_s": round(batch / t), "of_draw_bound": round(bound / t, 3),
-                        "of_draw_bound_cpu": round(bound_cpu / cpu[req, la], 3), "lookahead_steps": la}
+                        "of_draw_bound_cpu": round(bound_cpu / cpu[req, la], 3), "lookahead_steps": la,
+                        "serial_switches": runs[req, la].noise.serial_switches}
     return out
 
 
