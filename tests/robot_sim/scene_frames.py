@@ -50,6 +50,22 @@ def _varied(name: str, trial: int) -> Callable[[], Any]:
     return make
 
 
+def _file(name: str) -> Callable[[], Any]:
+    def make() -> Any:
+        from deixis_robot_sim.scenario import load_scenario
+
+        return load_scenario(Path(__file__).with_name("scenes") / f"{name}.toml")
+    return make
+
+
+def _table_reach() -> Any:
+    from deixis_robot_sim.scenario import load_scenario, pointing
+
+    paper = load_scenario("congruent")
+    return pointing(reach_from="table", onset_s=0.2, transport_s=0.5, name="congruent", actor=paper.actor,
+                    reach_px=paper.reach_px)
+
+
 def _sampled(seed: int, kind: str) -> Callable[[], Any]:
     def make() -> Any:
         from deixis_robot_sim.randomize import sample_actor, sample_gesture
@@ -71,6 +87,8 @@ CASES: dict[str, Callable[[], Any]] = {
     "object-pointed": _config(scenario="object", pointed_angle_rad=-1.2, duration_s=1.2),
     "two_objects-pointed": _config(scenario="two_objects", pointed_angle_rad=-2.8),
     **{f"{name}-varied": _varied(name, 3) for name in ("object", "congruent", "incongruent", "two_objects", "cueing")},
+    "two_objects_turn": _file("two_objects_turn"),  # recorded as two_objects with switch_from = "hold" at 1.5 s
+    "congruent-table": _table_reach,  # recorded as congruent with reach_from = "table"
     **{f"sampled-{seed}-{kind}": _sampled(seed, kind) for seed, kind in
        ((1, "point"), (2, "point"), (3, "point"), (4, "point"), (5, "rest"), (6, "none"))},
 }

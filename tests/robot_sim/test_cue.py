@@ -116,7 +116,7 @@ def test_cue_rules():
     assert motion_angle("static", LEFT) is None
     with pytest.raises(ValueError, match="cue kind"):
         Cue(kind="wave")
-    with pytest.raises(ValueError, match="target = 'direction'"):
+    with pytest.raises(ValueError, match="needs a cueing scenario"):
         load_scenario("congruent", **{"cue.kind": "dynamic"})
     scn = load_scenario("cueing", **{"cue.kind": "motion"})
     assert scn.shape == "fist" and scn.replace(**{"cue.kind": "dynamic"}).shape == "index"

@@ -11,7 +11,7 @@ import pytest
 from deixis_robot_sim.camera import image_angle
 from deixis_robot_sim.gesture import min_jerk, phase_at
 from deixis_robot_sim.randomize import sample_actor, sample_gesture
-from deixis_robot_sim.scenario import Scenario, load_scenario
+from deixis_robot_sim.scenario import Scenario, load_scenario, pointing
 from deixis_robot_sim.simulation import Simulation
 
 
@@ -28,12 +28,38 @@ def test_overrides_and_files(tmp_path):
     s = load_scenario("congruent", seed=7, onset_s=0.2, **{"actor.handedness": "left"})
     assert (s.seed, s.onset_s, s.actor.handedness) == (7, 0.2, "left")
     path = tmp_path / "mine.toml"
-    path.write_text('name = "mine"\ngesture = "point"\ntarget = "table"\npointed_angle_rad = -1.0\n'
-                    "[lighting]\nintensity = 0.5\n")
+    path.write_text('name = "mine"\n[times]\nonset_s = 0.1\ntransport_s = 0.4\n'
+                    '[[objects]]\nname = "ball"\n[[targets]]\nname = "spot"\nangle_rad = -1.0\n'
+                    '[[timeline]]\nkind = "reach"\nat = "spot"\nstart = "onset_s"\nduration = "transport_s"\n'
+                    '[[timeline]]\nkind = "hold"\n[lighting]\nintensity = 0.5\n')
     mine = load_scenario(path, transport_s=0.8)
     assert (mine.name, mine.pointed_angle_rad, mine.transport_s, mine.lighting.intensity) == (
         "mine", -1.0, 0.8, 0.5)
+    assert mine.target == "table" and mine.timeline[1].at is None and phase_at(mine, 0.5)[0] == "transport"
     assert Scenario().replace(seed=3).seed == 3
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('colour = "red"\n', "scenario: unknown key 'colour'; valid keys are"),
+        ('[[objects]]\nname = "ball"\nshine = 1\n', r"objects\[0\]: unknown key 'shine'"),
+        ('[[timeline]]\nkind = "wave"\nat = "ball"\n', r"timeline\[0\]: unknown segment kind 'wave'; the kinds are"),
+        ('[[timeline]]\nkind = "reach"\nat = "ball"\n', "a reach segment needs a duration"),
+        ('[[timeline]]\nkind = "hold"\nat = "cup"\n', "points at 'cup', which is no ball or target"),
+        ('[[timeline]]\nkind = "reach"\nat = "ball"\nduration = "go_s"\n', "'go_s' is not one of the scenario's"),
+        ("[camera]\nfov = 1\n", "scenario: unknown key 'camera'"),
+        ("[actor]\nheight_m = 1.8\n", "actor: unknown key 'height_m'"),
+        ('[[timeline]]\nkind = "hold"\nat = "ball"\n[[timeline]]\nkind = "reach"\nduration = 0.3\n',
+         "follows a segment with no duration: give it a start"),
+    ],
+)
+def test_a_scenario_file_with_an_unknown_key_or_kind_fails_in_one_line(tmp_path, text, match):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=match) as e:
+        load_scenario(path)
+    assert "\n" not in str(e.value) and str(path) in str(e.value)
 
 
 @pytest.mark.parametrize(
@@ -46,7 +72,9 @@ def test_overrides_and_files(tmp_path):
         ({"actor.handedness": "both"}, "handedness"),
         ({"transport_s": -1.0}, "transport_s"),
         ({"background.family": "marble"}, "family"),
-        ({"hand_shape": "fist"}, "hand_shape"),
+        ({"hand_shape": "claw"}, "hand_shape"),
+        ({"switch_s": 1.0}, "switch_s: no segment"),
+        ({"cue.soa_s": 0.2}, "needs a cueing scenario"),
         ({"distractor": "dog"}, "distractor"),
     ],
 )
@@ -128,11 +156,13 @@ def test_random_gestures_point_where_labelled_with_the_hand_in_the_fovea():
 
 
 def test_a_reach_from_the_table_starts_on_the_table_beside_the_fovea():
-    sim = Simulation(load_scenario("congruent", reach_from="table"))
+    sim = Simulation(pointing(reach_from="table"))
     tip = np.array(sim.truth()["fingertip_px"]) - np.array(sim.camera().centre_px)
     assert np.max(np.abs(tip)) > 70, "at rest the hand sits at or beyond the fovea's edge"
     with pytest.raises(ValueError, match="reach_from"):
-        load_scenario("congruent", reach_from="air")
+        pointing(reach_from="air")
+    with pytest.raises(ValueError, match="pose must be one of"):
+        load_scenario("congruent", **{"timeline": [{"kind": "reach", "at": "ball", "duration": 0.3, "pose": "air"}]})
 
 
 def test_negative_examples_rest_and_empty_scenes():

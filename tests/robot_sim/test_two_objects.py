@@ -4,10 +4,12 @@ Perception (two colour specs) sees both all along; the truth says which is point
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
 from deixis_perception import PerceptionParams, detect_objects
+from deixis_robot_sim.gesture import phase_at
 from deixis_robot_sim.scenario import load_scenario
 from deixis_robot_sim.simulation import Simulation
 
@@ -60,10 +62,10 @@ def test_the_hand_points_at_the_blue_ball_then_at_the_green_one(run):
 
 
 def test_the_new_reach_moves_along_the_line_to_the_second_object():
-    """switch_from "line": the fingertip's image path in the reach leg runs towards the green ball (the flow
-    network reads a direction from it); "hold": the hand turns in place, the tip barely travels."""
-    def tip_path(**over):
-        sim = Simulation(load_scenario("two_objects", **over))
+    """A retract then a reach: the fingertip's image path in the reach runs towards the green ball (the flow
+    network reads a direction from it); a `turn` segment instead: the hand turns in place, the tip barely travels."""
+    def tip_path(scenario):
+        sim = Simulation(load_scenario(scenario))
         try:
             tips = {}
             for n in range(80):
@@ -73,11 +75,11 @@ def test_the_new_reach_moves_along_the_line_to_the_second_object():
         finally:
             sim.close()
 
-    line, turn = tip_path(), tip_path(switch_from="hold")
+    line, turn = tip_path("two_objects"), tip_path(Path(__file__).with_name("scenes") / "two_objects_turn.toml")
     a, b = line[66], line[75]  # 2.2 s (the reach starts) and 2.5 s (it holds)
     heading = math.atan2(-(b[1] - a[1]), b[0] - a[0])
     assert abs(math.remainder(heading - GREEN, math.tau)) < 0.5 and math.dist(a, b) > 20.0
-    assert math.dist(turn[60], turn[69]) < math.dist(a, b)
+    assert math.dist(turn[45], turn[54]) < math.dist(a, b)  # its turn: 1.5-1.8 s
 
 
 @pytest.mark.parametrize("name, angle", [("ball", BLUE), ("green", GREEN)])
@@ -99,20 +101,20 @@ def test_a_saccade_lands_on_either_object(name, angle):
 
 
 def test_the_second_gesture_is_checked():
-    with pytest.raises(ValueError, match="second object"):
+    with pytest.raises(ValueError, match="switch_s: no segment"):
         load_scenario("congruent", switch_s=1.0)
-    with pytest.raises(ValueError, match="hold_s"):
-        load_scenario("two_objects", hold_s=0.5)
-    with pytest.raises(ValueError, match="after the first reach"):
-        load_scenario("two_objects", switch_s=0.1)
-    with pytest.raises(ValueError, match="object2_angle_rad"):
-        load_scenario("two_objects", object2_angle_rad=0.5)
+    with pytest.raises(ValueError, match="not before an earlier segment"):
+        load_scenario("two_objects", onset_s=2.5)  # the first reach after the switch
+    with pytest.raises(ValueError, match="angle_rad must lie in"):
+        load_scenario("two_objects", objects=[{"name": "ball"}, {"name": "object2", "angle_rad": 0.5}])
+    held = load_scenario("two_objects", hold_s=0.5)  # ends the last hold: 0.5 s, then back along its line
+    assert [phase_at(held, t)[0] for t in (2.6, 3.1, 3.5)] == ["hold", "retract", "rest"]
 
 
 def test_one_object_scenes_have_no_second_object():
     sim = Simulation("congruent")
     try:
-        assert sim.layout.ball2 is None and sim.layout.hold2 is None
+        assert sim.layout.ball2 is None and len(sim.layout.balls) == 1
         assert [o["name"] for o in sim.objects()] == ["ball"]
     finally:
         sim.close()
@@ -122,4 +124,4 @@ def test_the_service_takes_the_scenario_by_name():
     from deixis_robot_sim.service import RobotSimConfig
 
     scn = RobotSimConfig(scenario="two_objects").load()
-    assert scn.name == "two_objects" and scn.switch_s == 2.0 and scn.object2_angle_rad == pytest.approx(GREEN)
+    assert scn.name == "two_objects" and scn.switch_s == 2.0 and scn.part("object2").angle_rad == pytest.approx(GREEN)

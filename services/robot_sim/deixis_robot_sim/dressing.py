@@ -16,13 +16,16 @@ import mujoco
 import numpy as np
 
 from .camera import Pinhole
-from .scenario import Scenario
+from .scenario import Scenario, SceneObject
 
 TABLE_Z = 0.75
 BENT_RAD = math.radians(15.0)  # how far a `bent` index finger curls down from the back of the hand
 CAMERA = "left_eye"
 EYE_JOINTS = ("eyes_tilt", "left_eye_pan", "right_eye_pan")
 WALL_MATERIALS = {"plain": "mat_plain", "checker": "mat_checker", "gradient": "mat_gradient", "noise": "mat_noise"}
+BALL_BODIES = ("ball", "ball2")  # the scene's balls in the order of the scenario's ball objects
+MARK_BODY = "fixmark"
+UNUSED_RGB = (0.15, 0.7, 0.2)  # a ball body no object uses (hidden)
 SCENE_GROUPS = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)  # rays see the room and objects, not people
 
 
@@ -80,9 +83,9 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
         _resize(model, f"{arm}_fore", (0.032 * th, a.forearm_m / 2), (0, 0, 0))
     r = 0.0095 * th
     _resize(model, "point_palm", (a.palm_m / 2, 0.04 * th, 0.018 * th), (a.palm_m / 2, -hs * 0.03 * th, 0))
-    bend = BENT_RAD if scn.shape == "bent" else 0.0  # the index tip curls 15 degrees down
+    bend = BENT_RAD if scn.hand_shape == "bent" else 0.0  # the index tip curls 15 degrees down
     half = (a.finger_m - r) / 2
-    if scn.shape == "fist":  # the index curled in with the others: a knuckle's stub, no finger
+    if scn.hand_shape == "fist":  # the index curled in with the others: a knuckle's stub, no finger
         _resize(model, "point_index", (r, 0.006), (a.palm_m + 0.004, 0, -0.008 * th))
     else:
         _resize(model, "point_index", (r, half), (a.palm_m + half * math.cos(bend), 0, -half * math.sin(bend)))
@@ -90,7 +93,7 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
     mujoco.mju_euler2Quat(qi, np.array([0.0, math.pi / 2 + bend, 0.0]), "xyz")
     model.geom_quat[model.geom("point_index").id] = qi
     fist = model.geom("point_fist").id
-    if scn.shape == "whole":  # the other fingers extended beside the index: a whole-hand point
+    if scn.hand_shape == "whole":  # the other fingers extended beside the index: a whole-hand point
         _resize(model, "point_fist", (0.014 * th, 0.3 * a.finger_m), (a.palm_m + 0.3 * a.finger_m, -hs * 0.028 * th, 0))
         model.geom_quat[fist] = qi
     else:
@@ -102,11 +105,14 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
     qz = np.array([math.cos(-hs * 0.25), 0, 0, math.sin(-hs * 0.25)])  # tucked under the index knuckle
     mujoco.mju_mulQuat(model.geom_quat[model.geom("point_thumb").id], qz, q)
     _resize(model, "idle_palm", (a.palm_m / 2 + 0.02, 0.042 * th, 0.02 * th), (a.palm_m / 2 + 0.02, 0, 0))
-    _resize(model, "ball", (scn.ball_radius_m,), (0, 0, 0))
-    _resize(model, "ball2", (scn.object2_radius_m,), (0, 0, 0))
-    if scn.cue is not None:  # the cueing task's fixation mark (cue.py)
-        _resize(model, "fixmark", (scn.cue.fixation_radius_m,), (0, 0, 0))
-        model.geom_rgba[model.geom("fixmark").id] = (*scn.cue.fixation_rgb, 1)
+    balls = [o for o in scn.objects if o.kind == "ball"]
+    for body, o in zip(BALL_BODIES, balls + [SceneObject("unused", rgb=UNUSED_RGB)] * len(BALL_BODIES), strict=False):
+        _resize(model, body, (o.size_m,), (0, 0, 0))
+        model.geom_rgba[model.geom(body).id] = (*o.colour, 1)
+    for o in scn.objects:
+        if o.kind == "mark":  # a small floating mark: the cueing task's fixation mark (cue.py)
+            _resize(model, MARK_BODY, (o.size_m,), (0, 0, 0))
+            model.geom_rgba[model.geom(MARK_BODY).id] = (*o.colour, 1)
 
     mat = {n: model.material(n).id for n in ("mat_skin", "mat_sleeve", "mat_shirt", "mat_table")}
     model.mat_rgba[mat["mat_skin"]] = (*a.skin_rgb, 1)
@@ -116,8 +122,6 @@ def dress(model: mujoco.MjModel, scn: Scenario, rng: np.random.Generator) -> Non
     forearm_mat = mat["mat_skin"] if a.sleeve == "short" else mat["mat_sleeve"]
     for g in ("point_fore", "idle_fore"):
         model.geom_matid[model.geom(g).id] = forearm_mat
-    model.geom_rgba[model.geom("ball").id] = (*scn.ball_rgb, 1)
-    model.geom_rgba[model.geom("ball2").id] = (*scn.object2_rgb, 1)
 
     wall = model.material(WALL_MATERIALS[scn.background.family]).id
     model.geom_matid[model.geom("wall").id] = wall

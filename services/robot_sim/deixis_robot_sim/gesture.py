@@ -1,10 +1,11 @@
-"""The person's pointing gesture: its timeline, the minimum-jerk reach, and an analytic arm solve.
+"""The person's pointing gesture: its phase on the timeline, hand poses and their blend, and an analytic arm solve.
 
 Why analytic and kinematic: the gesture must be exactly repeatable and must end with the index finger on the
 line to its target (the ground truth of the training set and the congruent/incongruent cases depends on it),
-and nothing in the scene pushes the arm. So the hand's pose is planned (rest -> hold along a minimum-jerk
-profile, Flash & Hogan's smooth reach), the wrist follows from the hand, and a two-link solve with an elbow
-swivel places the elbow; MuJoCo only draws the segments (mocap bodies) where this module puts them.
+and nothing in the scene pushes the arm. So the hand's pose is planned (from pose to pose along the segments
+of timeline.py, on a minimum-jerk profile, Flash & Hogan's smooth reach), the wrist follows from the hand, and a
+two-link solve with an elbow swivel places the elbow; MuJoCo only draws the segments (mocap bodies) where this
+module puts them.
 """
 
 from __future__ import annotations
@@ -14,59 +15,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cue import cue_phase
 from .scenario import Scenario
+from .timeline import min_jerk as min_jerk  # the profile's home is timeline.py; the arm's callers find it here
+from .timeline import phase, resolve
 
 UP = np.array([0.0, 0.0, 1.0])
 
 
-def min_jerk(tau: float) -> float:
-    """The minimum-jerk position profile 10t^3 - 15t^4 + 6t^5 on [0, 1], clamped outside."""
-    t = min(1.0, max(0.0, tau))
-    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
-
-
 def phase_at(scn: Scenario, t_s: float) -> tuple[str, float]:
-    """The gesture phase at time `t_s` and the blend s in [0, 1] from the rest pose (0) to the hold pose (1)."""
-    if scn.gesture == "none":
-        return "none", 0.0
-    if scn.cue is not None:  # the cueing task: no hand before the cue nor after the target came (cue.py)
-        return cue_phase(scn.cue, scn.onset_s, scn.transport_s, t_s)
-    eps = 1e-9  # frame times are sums of 1/fps: 15 x (1/30) must count as 0.5 s
-    if scn.gesture == "rest" or t_s < scn.onset_s - eps:
-        return "rest", 0.0
-    if scn.switch_s is not None and t_s >= scn.switch_s - eps:
-        t = t_s - scn.switch_s
-        if scn.switch_from == "line" and t < scn.switch_retract_s - eps:
-            return "retract", 1.0  # pulling back between two gestures points at nothing, as a retract does
-        return ("transport", 1.0) if t < scn.switch_move_s - eps else ("hold", 1.0)
-    t = t_s - scn.onset_s
-    if t < scn.transport_s - eps:
-        return "transport", min_jerk(t / scn.transport_s)
-    t -= scn.transport_s
-    if scn.hold_s is None or t < scn.hold_s - eps:
-        return "hold", 1.0
-    t -= scn.hold_s
-    if t < scn.retract_s - eps:
-        return "retract", 1.0 - min_jerk(t / scn.retract_s)
-    return "rest", 0.0
-
-
-def switch_blend(scn: Scenario, t_s: float) -> tuple[str, float] | None:
-    """After a scenario's `switch_s`: which leg of the move and its blend in [0, 1]; None before.
-
-    `turn` blends the first hold pose into the second (switch_from "hold"); with a new reach (switch_from
-    "line"), `back` blends the first hold into the second reach's start, then `reach` that start into the
-    second hold.
-    """
-    if scn.switch_s is None or t_s < scn.switch_s - 1e-9:
-        return None
-    t = t_s - scn.switch_s
-    if scn.switch_from == "hold":
-        return "turn", min_jerk(t / scn.transport_s)
-    if t < scn.switch_retract_s:
-        return "back", min_jerk(t / scn.switch_retract_s)
-    return "reach", min_jerk((t - scn.switch_retract_s) / scn.transport_s)
+    """The gesture phase at time `t_s` and the current segment's blend from its start pose (0) to its end (1)."""
+    _, name, s = phase(resolve(scn.timeline, scn.times), t_s)
+    return name, s
 
 
 def unit(v: np.ndarray) -> np.ndarray:

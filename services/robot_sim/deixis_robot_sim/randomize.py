@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .scenario import BACKGROUNDS, Actor, Background, Lighting, Scenario
+from .scenario import BACKGROUNDS, Actor, Background, Lighting, Scenario, pointing
 
 BALL_HUES = (0.5, 0.75)  # cyan to violet: the ball's blue lives here, so sleeves and clutter stay out
 LIGHTING = ("any", "dim", "bright")
@@ -137,7 +137,7 @@ def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain"
         clutter=int(rng.integers(0, 4)),
     )
     seed = int(rng.integers(0, 2**31 - 1))
-    return Scenario(
+    return pointing(
         name=f"{actor.actor_id}-{kind}-{seed}",
         seed=seed,
         duration_s=round(duration if kind == "point" else float(rng.uniform(0.8, 1.6)), 4),

@@ -34,7 +34,7 @@ import numpy as np
 from .camera import Pinhole, angle_between_deg, image_angle
 from .dressing import CAMERA, EYE_JOINTS, SCENE_GROUPS, camera_of, dress, load_model
 from .dressing import rest_camera as _rest_camera
-from .gesture import blend, phase_at, switch_blend
+from .gesture import blend
 from .layout import clutter_positions, plan
 from .motor import (
     Aim,
@@ -48,6 +48,7 @@ from .motor import (
 )
 from .poser import Poser
 from .scenario import Scenario, load_scenario
+from .timeline import phase
 
 MAX_SIZE = (1280, 960)
 
@@ -132,23 +133,24 @@ class Simulation:
         return round(self._t * 1e6)
 
     def _pose_person(self) -> None:
-        _, s = phase_at(self.scenario, self._t)
-        pose = blend(self.layout.rest, self.layout.hold, s)
-        leg = switch_blend(self.scenario, self._t)
+        """The hand along the current segment of the timeline (before the first: where the first starts), the
+        objects in view at this time."""
         lay = self.layout
-        if leg is not None and lay.hold2 is not None:
-            name, s2 = leg
-            legs = {"turn": (lay.hold, lay.hold2), "back": (lay.hold, lay.start2), "reach": (lay.start2, lay.hold2)}
-            a, b = legs[name]
-            assert a is not None and b is not None  # start2 is set for switch_from "line", the one with back / reach
-            pose = blend(a, b, s2)
-        self._poser.person(self.data, self.layout, pose, self._t)
+        self._segment, self._phase, s = phase(lay.timeline, self._t)
+        pose = lay.before
+        if self._segment is not None:
+            a, b = lay.legs[self._segment]
+            pose = blend(a, b, s)
+        self._poser.objects(self.data, lay, self._t)
+        self._poser.person(self.data, lay, None if self._phase == "none" else pose, self._t)
+
+    def phase(self) -> str:
+        """The gesture phase now: none (nobody, or the arm away), rest, transport, hold or retract."""
+        return self._phase
 
     def pointed_target(self) -> np.ndarray | None:
-        """The world point the hand points at now: the first target, the second object after `switch_s`."""
-        if switch_blend(self.scenario, self._t) is not None and self.layout.ball2 is not None:
-            return self.layout.ball2
-        return self.layout.target
+        """The world point the hand points at now: the current segment's target (before the first, the first's)."""
+        return self.layout.aimed(self._segment)
 
     # --- camera --------------------------------------------------------------------------------------------
     def camera(self) -> Pinhole:
@@ -233,9 +235,9 @@ class Simulation:
         cam = self.camera()
         c = cam.centre_px
         ball_px = cam.project(self.layout.ball) or c
-        phase, _ = phase_at(self.scenario, self._t)
+        phase = self._phase
         tip_px = pointed = None
-        if self.scenario.gesture != "none" and phase != "none":  # "none" of a pointing gesture: no hand in view
+        if phase != "none":  # nobody, or the pointing arm away: no hand in view
             tip = cam.project(self.fingertip())
             tip_px = (float(tip[0]), float(tip[1])) if tip else None
             aimed = self.pointed_target()
@@ -269,7 +271,7 @@ class Simulation:
         out: dict[str, Any] = {"actor_id": a.actor_id, "handedness": a.handedness, "seed": self.seed,
                                "frame": self.frame, "sim_time_s": self._t}
         for name, p in points.items():
-            px = cam.project(p) if self.scenario.gesture != "none" else None
+            px = cam.project(p) if self.scenario.timeline else None
             out[f"{name}_world"] = tuple(float(x) for x in p)
             out[f"{name}_px"] = (float(px[0]), float(px[1])) if px else None
         return out
@@ -327,12 +329,9 @@ class Simulation:
         current centre, the gaze's angle to it, and whether the hand points at it now (`pointed`)."""
         cam = self.camera()
         aimed = self.pointed_target()
-        phase, _ = phase_at(self.scenario, self._t)
-        pointing = phase in ("transport", "hold")
+        pointing = self._phase in ("transport", "hold")
         out = []
-        for name, p in (("ball", self.layout.ball), ("object2", self.layout.ball2)):
-            if p is None:
-                continue
+        for name, p in self.layout.balls:
             px = cam.project(p) or cam.centre_px
             out.append({"name": name, "px": (float(px[0]), float(px[1])), "angle_rad": image_angle(cam.centre_px, px),
                         "gaze_deg": angle_between_deg(cam.gaze, p - cam.pos),
