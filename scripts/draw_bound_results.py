@@ -66,6 +66,8 @@ def _paired_rows(b: dict) -> list[str]:
         for req in (25, 33):
             for tail, how in (("", "drawn ahead"), ("_drawn_within_requests", "only within requests")):
                 g = f[f"in_requests_of_{req}{tail}"]
+                if g["lookahead_steps"]:
+                    how += f" (drawn when needed {g.get('serial_switches', 0)} times: no free core)"
                 rows.append(f"| {name} | single, requests of {req}, {how} | {g['trial_steps_per_s']:,} | | "
                             f"{g['of_draw_bound']:.2f} | | | {g['of_draw_bound_cpu']:.2f} |")
     return rows
