@@ -52,6 +52,7 @@ not offered for a 2-D model (the recorded form is the 1-D one): a record_path is
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -74,6 +75,8 @@ from .trial import TrialSetup
 DEFAULT_CENTRE_PX = ((320 - 1) / 2.0, (CAMERA_HEIGHT_PX - 1) / 2.0)
 RAY_STEP_PX = 40.0  # the step along a pointed image direction whose ends give the ray's direction in degrees
 REMAP = ("p", "ptr")
+
+log = logging.getLogger(__name__)
 
 
 def is_2d(setup: TrialSetup) -> bool:
@@ -202,7 +205,24 @@ class RetinaDriver(FrameDriver):
             else:
                 self._take_inputs(p)
             out.model_step = self.trial.step
+            if log.isEnabledFor(logging.DEBUG):
+                self._trace(p.stamp, out)
             return out
+
+    def _trace(self, stamp: Stamp, out: RetinaOutput) -> None:
+        """One DEBUG line a frame (why: the live loop's failures are read from what the model saw and did, frame
+        by frame): the step, the inputs, the nodes' outputs and where the attention field peaks."""
+        eng = self.engine
+        a = eng.U[0, eng.fields.index("a")]
+        iy, ix = np.unravel_index(int(np.argmax(a)), a.shape)
+        nodes = " ".join(f"{k}={1.0 / (1.0 + math.exp(-eng.betaN[i] * eng.V[0, i])):.2f}"
+                         for i, k in enumerate(eng.nodes))
+        ins = " ".join(f"{s.input}({s.position:.1f},{s.y:.1f}"
+                       + (f",{math.degrees(s.direction):.0f}d" if s.input in ("edge", "flow") else "") + ")"
+                       for s in self.stimuli)
+        log.debug("trace trial %d seq %d t %.3f step %d %s a_max %.2f at (%.0f, %.0f) cmd %s | %s", self.trial_no,
+                  stamp.seq, stamp.sim_time_s, self.trial.step, nodes, float(a.max()), eng.grid.xs[ix],
+                  eng.grid.ys[iy], [c.target_deg for c in out.commands], ins)
 
     def _take_inputs(self, p: _Pending) -> None:
         """The frame's objects and pointing as stimuli (a missing message keeps its part as it was)."""
