@@ -62,7 +62,7 @@ def plan_eye_clip(rng: np.random.Generator, actor: Any, family: str, kind: str) 
     changes: dict[str, Any] = {"duration_s": round(t_s + AFTER_S, 4), "hold_s": None}
     if kind == "ball":
         changes |= {"ball_visible": True, "ball_angle_rad": round(angle, 4), "ball_distance_px": SACCADE_PX}
-    return EyePlan(dataclasses.replace(scn, **changes), t_s, angle, VIEW_CODE[kind])
+    return EyePlan(scn.replace(**changes), t_s, angle, VIEW_CODE[kind])
 
 
 def render_eye_clip(plan: EyePlan, clip: Any, cfg: Any, rng: np.random.Generator, family: int) -> Frames:

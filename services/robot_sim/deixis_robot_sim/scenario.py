@@ -326,6 +326,10 @@ class Scenario:
         return self.ball.distance_px
 
     @property
+    def ball_visible(self) -> bool:
+        return self.ball.visible
+
+    @property
     def gesture(self) -> str:
         """`none` (nobody), `rest` (a hand that never points) or `point`."""
         return _gesture([dataclasses.asdict(s) for s in self.timeline])
@@ -445,7 +449,8 @@ def apply(data: dict[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
     * `target`: `table` / `direction` makes the first gesture point at such a target (named `pointed`, at
       `pointed_angle_rad`) instead of an object, `ball` at the ball;
     * the times (`onset_s`, `transport_s`, ... and every name in the scenario's `times`) set that named time;
-      `hold_s` also ends the last hold that lasts to the end: hold_s, then back over `retract_s` and rest;
+      `hold_s` also ends the last hold that lasts to the end: hold_s, then back over `retract_s` and rest
+      (`hold_s` None: the hold that lasted `hold_s` lasts to the end, and what followed it goes);
     * `cue.kind`: a cueing scenario's timeline becomes that cue's (cue.py); `cue.soa_s` sets its `soa_s`.
     """
     out = _merge(data, {k: v for k, v in changes.items() if k not in KNOBS and k not in data.get("times", {})})
@@ -483,14 +488,18 @@ def apply(data: dict[str, Any], changes: Mapping[str, Any]) -> dict[str, Any]:
                                  f"(set target = 'table' or 'direction' too)")
             spot[name] = knobs[key]
     for key, value in knobs.items():
-        if key in TIME_KNOBS or key in times:
+        if key != "hold_s" and (key in TIME_KNOBS or key in times):
             times[key] = value
             if key not in DEFAULT_TIMES and key not in _uses(timeline, objects):
                 raise ValueError(f"{key}: no segment or object of this scenario uses it (its times: "
                                  f"{', '.join(sorted(_uses(timeline, objects))) or 'none'})")
-    if "hold_s" in knobs and knobs["hold_s"] is not None:
-        times["hold_s"] = knobs["hold_s"]
-        timeline = _end_hold(timeline, times)
+    if "hold_s" in knobs:
+        if knobs["hold_s"] is None:
+            times.pop("hold_s", None)
+            timeline = _open_hold(timeline)
+        else:
+            times["hold_s"] = knobs["hold_s"]
+            timeline = _end_hold(timeline, times)
     if knobs.get("cue.soa_s") is not None:
         _need_cue(times, "cue.soa_s")
         times["soa_s"] = knobs["cue.soa_s"]
@@ -576,6 +585,14 @@ def _end_hold(timeline: list[dict[str, Any]], times: dict[str, Any]) -> list[dic
     return [*timeline[:last], {**hold, "duration": "hold_s"},
             {"kind": "retract", "at": hold.get("at"), "duration": "retract_s", "pose": pose},
             {"kind": "rest", "at": hold.get("at"), "pose": pose}]
+
+
+def _open_hold(timeline: Rows) -> Rows:
+    """The hold that lasted `hold_s` held to the end instead (the segments after it go)."""
+    for i, s in enumerate(timeline):
+        if s.get("kind") == "hold" and s.get("duration") == "hold_s":
+            return [*timeline[:i], {k: v for k, v in s.items() if k != "duration"}]
+    return timeline
 
 
 def _drop_none(d: Any) -> Any:
