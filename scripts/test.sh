@@ -6,4 +6,11 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 .venv/bin/ruff check .
 .venv/bin/mypy  # the packages pyproject.toml's [tool.mypy] names
-exec .venv/bin/pytest "$@"
+# The default tier runs on two workers (pytest-xdist), one test file per worker at a time (a file's shared
+# fixtures, e.g. one `deixis up` for its fault drills, stay in one process): its system tests spend much of their
+# time waiting on processes and the bus, so two files at once fill the two cores. A tier named by -m (slow,
+# compose) runs serially: its timing goals and its one Docker engine are not to be shared. `-n 0` runs serially.
+case " $* " in
+  *" -m "*|*" -m="*) exec .venv/bin/pytest "$@" ;;
+  *) exec .venv/bin/pytest -n 2 --dist loadfile "$@" ;;
+esac
