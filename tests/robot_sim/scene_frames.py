@@ -66,6 +66,16 @@ def _table_reach() -> Any:
                     reach_px=paper.reach_px)
 
 
+def _held_open() -> Any:
+    """A sampled gesture that retracts, made to hold to the end (as the gesture lab's eye clips do)."""
+    from deixis_robot_sim.randomize import sample_actor, sample_gesture
+
+    rng = np.random.default_rng(0)
+    scn = sample_gesture(rng, sample_actor(rng, "h"), "plain", kind="point")
+    assert scn.hold_s is not None
+    return scn.replace(hold_s=None, duration_s=round(scn.duration_s + 0.5, 4), ball_visible=True)
+
+
 def _sampled(seed: int, kind: str) -> Callable[[], Any]:
     def make() -> Any:
         from deixis_robot_sim.randomize import sample_actor, sample_gesture
@@ -89,6 +99,7 @@ CASES: dict[str, Callable[[], Any]] = {
     **{f"{name}-varied": _varied(name, 3) for name in ("object", "congruent", "incongruent", "two_objects", "cueing")},
     "two_objects_turn": _file("two_objects_turn"),  # recorded as two_objects with switch_from = "hold" at 1.5 s
     "congruent-table": _table_reach,  # recorded as congruent with reach_from = "table"
+    "sampled-held-open": _held_open,  # recorded with dataclasses.replace(scn, hold_s=None, ...)
     **{f"sampled-{seed}-{kind}": _sampled(seed, kind) for seed, kind in
        ((1, "point"), (2, "point"), (3, "point"), (4, "point"), (5, "rest"), (6, "none"))},
 }
