@@ -145,7 +145,8 @@ def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
                            "serial_switches": runs[main].noise.serial_switches}
     for (req, la), t in best.items():
         if req != steps:
-            key = f"in_requests_of_{req}" + ("" if la else "_drawn_within_requests")
+            key = f"in_requests_of_{req}" + ("" if la == lookahead[0] else f"_lookahead_{la}" if la else
+                                               "_drawn_within_requests")
             out[key] = {"trial_steps_per_s": round(batch / t), "of_draw_bound": round(bound / t, 3),
                         "of_draw_bound_cpu": round(bound_cpu / cpu[req, la], 3), "lookahead_steps": la,
                         "serial_switches": runs[req, la].noise.serial_switches}
