@@ -104,34 +104,19 @@ def _taps(a: np.ndarray, taps: np.ndarray, out: np.ndarray, L: int, K: int,
           stride: int) -> None:  # pragma: no cover - compiled
     """out[i] = Σ_k taps[k]·a[i + k·stride] for i < L, k ascending (one pass of a separable convolution).
 
-    Eight outputs at a time in eight accumulators (which LLVM keeps in two vector registers): each output is
-    the same products summed in the same order as a pass over all of out per tap, so the same bits, but out is
-    written once instead of read and written K times (the model's eight convolutions, alternated in one process
-    under load: 83 µs of CPU time against 92, 1.1x; by the wall clock 1.36x)."""
-    i = 0
-    while i + 8 <= L:
-        c = taps[0]
-        s0, s1, s2, s3 = c * a[i], c * a[i + 1], c * a[i + 2], c * a[i + 3]
-        s4, s5, s6, s7 = c * a[i + 4], c * a[i + 5], c * a[i + 6], c * a[i + 7]
-        for k in range(1, K):
-            c, o = taps[k], i + k * stride
-            s0 += c * a[o]
-            s1 += c * a[o + 1]
-            s2 += c * a[o + 2]
-            s3 += c * a[o + 3]
-            s4 += c * a[o + 4]
-            s5 += c * a[o + 5]
-            s6 += c * a[o + 6]
-            s7 += c * a[o + 7]
-        out[i], out[i + 1], out[i + 2], out[i + 3] = s0, s1, s2, s3
-        out[i + 4], out[i + 5], out[i + 6], out[i + 7] = s4, s5, s6, s7
-        i += 8
-    while i < L:
-        s = taps[0] * a[i]
-        for k in range(1, K):
-            s += taps[k] * a[i + k * stride]
-        out[i] = s
-        i += 1
+    Tap by tap over the whole row, each tap's input a view of `a` that starts at its offset, so the inner loop
+    indexes both arrays by the range's own variable: numba then knows the index is not negative (no wraparound
+    select per access) and LLVM vectorizes the loop. Indexed as a[i + k·stride] it stayed scalar (the model's
+    four pass shapes: 14.6 µs of CPU against 58.7, alternated in one process; the same bits)."""
+    c, o = taps[0], out[:L]
+    a0 = a[:L]
+    for i in range(L):
+        o[i] = c * a0[i]
+    for k in range(1, K):
+        c = taps[k]
+        ak = a[k * stride:k * stride + L]
+        for i in range(L):
+            o[i] += c * ak[i]
 
 
 def scratch(ny: int, nx: int, smax: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
