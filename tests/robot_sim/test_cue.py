@@ -121,3 +121,14 @@ def test_cue_rules():
     scn = load_scenario("cueing", **{"cue.kind": "motion"})
     assert scn.shape == "fist" and scn.replace(**{"cue.kind": "dynamic"}).shape == "index"
     assert phase_at(scn, 0.49)[0] == "none" and phase_at(scn, 0.5)[0] == "transport" and phase_at(scn, 0.6)[0] == "none"
+
+
+@pytest.mark.parametrize("kind", ["none", "dynamic", "static", "motion", "against"])
+def test_each_cue_is_a_timeline_that_reads_back_as_that_cue(kind):
+    scn = load_scenario("cueing", soa_s=0.3, **{"cue.kind": kind})
+    assert scn.cue == Cue(kind, 0.3)
+    assert scn.timeline[0].kind == "away" and scn.timeline[-1].kind == "away"
+    assert scn.timeline[-1].start == ("onset_s + soa_s" if kind != "none" else 0.0)  # the hand goes with the cue
+    assert scn.ball.appear == "onset_s + soa_s"
+    assert phase_at(scn, 0.79)[0] == ("none" if kind == "none" else "hold" if kind == "static" else "transport")
+    assert phase_at(scn, 0.81)[0] == "none"

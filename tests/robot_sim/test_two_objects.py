@@ -42,8 +42,8 @@ def test_perception_sees_both_objects_in_every_frame(run):
 
 
 def test_the_hand_points_at_the_blue_ball_then_at_the_green_one(run):
-    """The shipped switch is a new gesture (switch_from "line"): a pull-back that points at nothing, then a
-    reach along the line to the green ball, held from 2.5 s."""
+    """The shipped switch is a new gesture (a retract to the start of a reach to the green ball): a pull-back
+    that points at nothing, then a reach along the line to the green ball, held from 2.5 s."""
     phases = set()
     for n, _, truth, pointed in run:
         t = n / FPS

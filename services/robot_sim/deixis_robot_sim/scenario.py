@@ -233,7 +233,7 @@ class Scenario:
     name: str = "custom"
     seed: int = 0
     duration_s: float = 2.0
-    times: Mapping[str, float] = field(default_factory=dict)
+    times: Mapping[str, float] = field(default_factory=dict, hash=False)
     objects: tuple[SceneObject, ...] = (SceneObject("ball"),)
     targets: tuple[Target, ...] = ()
     timeline: tuple[Segment, ...] = ()
