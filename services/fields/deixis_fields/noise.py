@@ -226,7 +226,7 @@ class BlockNoise:
         """_wait, and if the block drawn ahead was not ready and the wait took most of its drawing time (the
         thread ran while this one waited, not beside it: no core was free), draw the next SERIAL_BLOCKS blocks
         here when they are needed. Why: with no free core, drawing on a thread only adds its hand-over (the
-        block's numbers cross to the other core's cache: 15-20 % more CPU a step, measured under load); with
+        thread's wake-ups and the block crossing to the other core: 10-20 % more CPU a step, measured under load); with
         one, it takes the draws off the step's critical path. Only when the draws are made changes, not what
         they are (the stream is the same)."""
         if not self._futures:
