@@ -50,6 +50,7 @@ def test_overrides_and_files(tmp_path):
         ('[[timeline]]\nkind = "reach"\nat = "ball"\nduration = "go_s"\n', "'go_s' is not one of the scenario's"),
         ("[camera]\nfov = 1\n", "scenario: unknown key 'camera'"),
         ("[actor]\nheight_m = 1.8\n", "actor: unknown key 'height_m'"),
+        ('[[objects]]\nname = "m"\nkind = "mark"\nat = "m"\n', "one or 2 balls"),
         ('[[timeline]]\nkind = "hold"\nat = "ball"\n[[timeline]]\nkind = "reach"\nduration = 0.3\n',
          "follows a segment with no duration: give it a start"),
     ],

@@ -277,8 +277,9 @@ class Scenario:
         names = [o.name for o in self.objects] + [t.name for t in self.targets]
         if len(set(names)) != len(names):
             raise ValueError(f"object and target names must be unique, got {names}")
-        if sum(o.kind == "ball" for o in self.objects) > MAX_BALLS or sum(o.kind == "mark" for o in self.objects) > 1:
-            raise ValueError(f"a scene holds at most {MAX_BALLS} balls and one mark")
+        balls = sum(o.kind == "ball" for o in self.objects)
+        if not 1 <= balls <= MAX_BALLS or sum(o.kind == "mark" for o in self.objects) > 1:
+            raise ValueError(f"a scene holds one or {MAX_BALLS} balls (the first is SceneTruth's) and at most one mark")
         aims = {o.name for o in self.objects if o.kind == "ball"} | {t.name for t in self.targets}
         for i, s in enumerate(self.timeline):
             if s.at is not None and s.at not in aims:
