@@ -115,7 +115,9 @@ def main() -> None:
         "from the fovea's centre at −2π/3 (congruent) or −π/6 (incongruent), with the paper protocol's timing "
         "(retina.protocol.toml). The new parts' numbers (p, ptr, their projections into a) are the calibrated ones; "
         "the calibration moved one, c_ra (ptr → a) from 4 to 7 (at 4 the congruent 10th percentile was 299 and "
-        "the incongruent 90th 721, 60 trials).",
+        "the incongruent 90th 721, 60 trials); p's lateral interaction is the paper model's (a surround, c_pp_inh 10 "
+        "at 2.5 times the excitation's width, and c_pp_gi 0.02), so that every seen object keeps a peak (a remapped "
+        "peak then survives a saccade's blind time beside another object's: scripts/retina_two_objects.py).",
         "",
         f"    deixis fields simulate --model retina --protocol NAME --trials {args.trials} --seed {args.seed} --json",
         "",

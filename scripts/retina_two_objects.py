@@ -8,6 +8,8 @@ as retina_driver.py makes them (each object a 2-D Gaussian where it is seen from
 angle a ray from the head's straight-ahead point, the motion drive while the flow network reports a direction);
 at a saccade command p and ptr are remapped by its vector and every input is off until the eyes land `lag` s
 after the command (the driver's suppression until landing), where they land on the motor field's own target.
+Scored as the live bench (scoring.on_pointed_frames): the frames from the first on the first object to the end,
+the retract (nothing pointed at) left out, frames in flight at the old gaze.
 The timeline is the one a lock-step run of robot_sim's `two_objects` gave through the real front end (the fields'
 DEBUG trace): the flow network from 0.1 to 0.3 s, the edge network from 0.167 s, both in the direction of the first
 ball; nothing from 2.0 s (the hand pulls back); flow from 2.3 to 2.45 s and edge from 2.4 s to the end towards
@@ -43,6 +45,7 @@ SECOND = polar_to_degrees(-math.pi / 4, 80.0)  # the green one
 FRAME_S = 1 / 30
 ON_DEG = 5.0  # the live bench's "on the object" (scoring.ON_BALL_DEG)
 SWITCH_S, HOLD2_S = 2.0, 2.5  # the hand turns at 2.0 s, holds the second object from 2.5 s (the scenario file)
+RETRACT_S = 0.2  # while the hand pulls back nothing is pointed at (robot_sim's truth: phase "retract")
 
 
 def pointing(t: float) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
@@ -75,7 +78,9 @@ def trial(model: ModelSpec, seed: int, k: int, lag_s: float, duration_s: float =
     gaze, flight_until, pending = (0.0, 0.0), None, (0.0, 0.0)
     bg = [Stimulus("gaze_drive", 0.0, 4.0)]
     commands: list[dict[str, Any]] = []
-    frames: list[tuple[float, float, float]] = []  # t, error to the pointed object, error to the first
+    # t, gaze error to the object pointed at now (None: none; the eyes' frames in flight count, at the old gaze,
+    # as the live bench counts every frame), to the first object
+    frames: list[tuple[float, float | None, float]] = []
     rows = []
     for n in range(round(duration_s / FRAME_S) + 1):
         t = n * FRAME_S
@@ -89,15 +94,14 @@ def trial(model: ModelSpec, seed: int, k: int, lag_s: float, duration_s: float =
             commands.append({"t_s": t, "onset_step": e.onset, "target_deg": v})
             pending, flight_until = v, t + lag_s
         eng.set_stimuli(bg + ([] if flight_until is not None else stimuli(gaze, t, c_motion)))
-        pointed = FIRST if t < SWITCH_S else SECOND
-        if flight_until is None:
-            frames.append((t, math.dist(gaze, pointed), math.dist(gaze, FIRST)))
+        pointed = FIRST if t < SWITCH_S else None if t < SWITCH_S + RETRACT_S else SECOND
+        frames.append((t, math.dist(gaze, pointed) if pointed else None, math.dist(gaze, FIRST)))
         if trace:
             v = 1 / (1 + np.exp(-eng.betaN * eng.V[0]))
             rows.append({"t": round(t, 3), **{k2: round(float(x), 2) for k2, x in zip(eng.nodes, v, strict=True)},
                          "gaze": [round(gaze[0], 1), round(gaze[1], 1)], "moving": flight_until is not None})
     first = next((i for i, f in enumerate(frames) if f[2] <= ON_DEG), None)
-    after = frames[first:] if first is not None else []
+    after = [f for f in frames[first:] if f[1] is not None] if first is not None else []
     left = next((f[0] for f in after if f[0] < SWITCH_S and f[2] > ON_DEG), None)
     out = {"trial": k, "lag_s": lag_s, "commands": commands,
            "on_pointed": [sum(f[1] <= ON_DEG for f in after), len(after)],
