@@ -54,7 +54,8 @@ def test_simulate_rejects_bad_arguments_clearly(capsys, argv, msg):
     assert msg in capsys.readouterr().err
 
 
-def test_bench_reports_its_figures():
+@pytest.mark.slow  # the whole bench (~10 s: every figure's warm-up); its parts run in the default tier
+def test_bench_reports_its_figures():  # (test_bench_paired.py, test_bench_device.py)
     out = bench(["--steps", "20", "--batch", "8", "--batch-steps", "16", "--repeats", "1"])
     assert out["float64"]["single_steps_per_s"] > 0 and out["float32"]["batch_trial_steps_per_s"] > 0
     assert out["bounds"]["rng_bound_trial_steps_per_s"] > 0 and out["state_size_D"] == 1207
