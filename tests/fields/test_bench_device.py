@@ -7,7 +7,7 @@ takes (engine, timing, the host's noise fill by the pool's threads) is run here 
 import pytest
 import torch
 
-from deixis_fields.bench import bench
+from deixis_lab.fields.bench import bench
 
 
 def test_the_device_batches_report_each_batch_beside_the_host_noise_fill():

@@ -7,8 +7,8 @@ noise drawn ahead and only within requests, and the CPU-time view beside the wal
 
 import numpy as np
 
-from deixis_fields.bench import _paired
 from deixis_fields.spec import ModelSpec
+from deixis_lab.fields.bench import _paired
 
 
 def test_paired_figures_set_each_rate_beside_its_bound():

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from deixis_fields.bench import bench
+from deixis_lab.fields.bench import bench
 from deixis_runtime.cli import main
 
 

@@ -28,13 +28,13 @@ from typing import Any
 
 import numpy as np
 
-from . import dynamics
-from . import noise as noise_mod
-from .engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
-from .protocol import ProtocolSpec, Stimulus
-from .spec import ModelSpec
-from .torch_engine import torch_device
-from .trial import make_engine
+from deixis_fields import dynamics
+from deixis_fields import noise as noise_mod
+from deixis_fields.engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
+from deixis_fields.protocol import ProtocolSpec, Stimulus
+from deixis_fields.spec import ModelSpec
+from deixis_fields.torch_engine import torch_device
+from deixis_fields.trial import make_engine
 
 GOAL_SINGLE = 25_000
 GOAL_BATCH = 250_000
@@ -189,8 +189,8 @@ def bench(argv: list[str]) -> dict[str, Any]:
     model = ModelSpec.load(args.model)
     if device_batches:
         return _device_batches(model, args.device, device_batches, args.batch_steps)
-    if model.data["space"].get("samples_y"):  # a 2-D model: its own engine's figures (retina_bench.py)
-        from .retina_bench import bench_retina
+    if model.data["space"].get("samples_y"):  # a 2-D model: its own engine's figures (deixis_lab.fields.retina_bench)
+        from deixis_lab.fields.retina_bench import bench_retina
 
         return bench_retina(model, args)
     eng = Engine(model, [0])
