@@ -1,7 +1,7 @@
 """`deixis experiment --model retina --json` (and scripts/retina_landing.py --json) into a results file.
 
     python scripts/retina_experiment_results.py --experiment retina.json --landing landing.json \\
-        --git-state state.txt --load-start "14.4" --command "deixis experiment --model retina ..." \\
+        --git-state state.txt --load-start 14.4 --load-end 20.1 --command "deixis experiment --model retina ..." \\
         --out docs/results/retina-experiment.md
 
 Why a generator: the figures must be the run's own, with the commit and machine that made them. What it writes:
@@ -92,16 +92,29 @@ def cause_rows(landing: dict[str, Any]) -> list[str]:
     return out
 
 
+def noise_share(landing: dict[str, Any]) -> str:
+    """One clause per ball: the median target error as shipped and with each field's noise off, from the rows."""
+    parts = []
+    for ball in dict.fromkeys(r["protocol"] for r in landing["rows"]):
+        med = {r["setting"]: r["error_deg"]["median"] for r in landing["rows"] if r["protocol"] == ball}
+        off = ", ".join(f"{k} {v:.2f}°" for k, v in med.items() if k != "as shipped")
+        parts.append(f"{ball}: {med.get('as shipped', math.nan):.2f}° as shipped, {off}")
+    return "; ".join(parts) + (" (medians; q_a is the attention field's noise, IOWA's 0.9, q_s the motor field's: "
+                               "a field's noise moves its peak by a fraction of a sample, and a sample is 2°)")
+
+
 def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, machine: str, command: str,
-           load_start: str | None) -> str:
+           load: tuple[str | None, str | None] = (None, None)) -> str:
     sc = summary["scenarios"]
     n = sorted({r["trials"] for r in sc})
-    load = f"1-minute load {load_start} at the start, " if load_start else ""
+    loads = " and ".join(f"{v} at the {k}" for k, v in zip(("start", "end"), load, strict=True) if v)
+    loads = f"1-minute load {loads}; " if loads else ""
     out = [
         "# The paper's scenarios through the whole pipeline with the 2-D retina model",
         "",
         f"Written by `scripts/retina_experiment_results.py` from `{command}` ({', '.join(map(str, n))} trials a "
-        f"scenario, seed {summary['seed']}, {summary['wall_s']:.0f} s wall; {load}{machine}). {git}. Every "
+        f"scenario, seed {summary['seed']}, {summary['wall_s']:.0f} s wall; {loads}{machine}). {git}"
+        f"{' (both runs: this one and the landing study below)' if landing is not None else ''}. Every "
         "service its own process on a Zenoh router, each scenario in lock-step (robot_sim renders frame N+1 only "
         "after the fields integrated frame N), so trial k integrates the noise `default_rng([seed, k])` and the "
         "field model alone on trial k is the pipeline's trial k with the protocol's ideal inputs "
@@ -140,11 +153,10 @@ def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, ma
             f"`python scripts/retina_landing.py --trials {landing['trials']} --json` (seed {landing['seed']}): the "
             "field model alone, the ball straight below the gaze (`below`, the paper model's blind direction) and "
             "at the paper's place (`object`), with the model's parameters as shipped and with each field's noise "
-            "set to 0 (`--set`-style overrides; the model file is untouched). The pipeline adds almost nothing "
-            "(landed − aimed above, and the same trials' field model alone); the read-out neither (the target is "
-            "the centroid of the motor field's output; tests/fields/test_figure_retina.py). What scatters is "
-            "the model's aim: the attention field's noise (q_a, IOWA's 0.9) displaces the attention peak, and the "
-            "motor peak with it, by about a sample, and a sample here is 2°.",
+            "set to 0 (`--set`-style overrides; the model file is untouched). What the pipeline adds is the "
+            "tables' landed − aimed and the gap to the same trials' field model alone; the read-out adds nothing "
+            "(the target is the centroid of the motor field's output; tests/fields/test_figure_retina.py). What "
+            "scatters is the model's aim, and which noise scatters it the rows say: " + noise_share(landing) + ".",
             "",
             *cause_rows(landing),
         ]
@@ -161,13 +173,14 @@ def main(argv: list[str] | None = None) -> int:
     a.add_argument("--git-state", type=Path, default=None,
                    help="commit and `git status --porcelain` saved when the run started")
     a.add_argument("--load-start", default=None, help="the 1-minute load average when the run started")
+    a.add_argument("--load-end", default=None, help="and when it ended")
     a.add_argument("--command", default="deixis experiment --model retina --json", help="the command that ran")
     a.add_argument("--out", type=Path, default=Path("docs/results/retina-experiment.md"))
     args = a.parse_args(argv)
     summary = json.loads(args.experiment.read_text())
     landing = json.loads(args.landing.read_text()) if args.landing else None
     args.out.write_text(render(summary, landing, paired_results._git(args.git_state), paired_results._machine(),
-                               args.command, args.load_start))
+                               args.command, (args.load_start, args.load_end)))
     return 0
 
 
