@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 
 from .camera import Pinhole
-from .scenario import Scenario, SceneObject
+from .parts import SceneObject
+from .scenario import Scenario
 
 TABLE_Z = 0.75
 BENT_RAD = math.radians(15.0)  # how far a `bent` index finger curls down from the back of the hand

@@ -15,7 +15,8 @@ import numpy as np
 from .camera import Pinhole, px_at_angle
 from .dressing import BENT_RAD, TABLE_Z
 from .gesture import HandPose, reachable_shoulder, unit
-from .scenario import Scenario, Target
+from .parts import Target
+from .scenario import Scenario
 from .timeline import Resolved, resolve
 
 TABLE_X, TABLE_HALF_Y = (0.13, 0.93), 0.70  # the table top's extent (assets/scene.xml)

@@ -16,7 +16,8 @@ import numpy as np
 from .dressing import BALL_BODIES, MARK_BODY
 from .gesture import HandPose, elbow, hand_frame, segment_frame
 from .layout import Layout
-from .scenario import Scenario, SceneObject
+from .parts import SceneObject
+from .scenario import Scenario
 from .timeline import shown
 
 HIDDEN = np.array([0.0, 0.0, -5.0])
