@@ -25,6 +25,7 @@ import argparse
 import json
 import logging
 import math
+import os
 import platform
 import subprocess
 import sys
@@ -118,16 +119,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lags", default="0.1,0.2,0.3,0.4", help="seconds from a command to the eyes' landing")
     ap.add_argument("--trials", type=int, default=10, help="trials per lag")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--model", default="retina", help="a model name or file (e.g. an earlier retina.toml)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="a model parameter")
     ap.add_argument("--trace", action="store_true", help="the nodes frame by frame (trial 0 of each lag)")
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
-    model = ModelSpec.load("retina")
+    model = ModelSpec.load(a.model)
     for kv in a.set:
         name, value = kv.split("=", 1)
         model.set_param(name, float(value))
-    t0 = time.monotonic()
+    t0, load0 = time.monotonic(), os.getloadavg()[0]
     lags = {}
     for lag in [float(x) for x in a.lags.split(",")]:
         rows = [trial(model, a.seed, k, lag, trace=a.trace and k == 0) for k in range(a.trials)]
@@ -144,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
                  lags[f"{lag:g}"]["left_first_early"], lags[f"{lag:g}"]["saccades_per_trial"])
     commit = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
     out = {"commit": commit, "machine": f"{platform.processor() or platform.machine()}, Python "
-           f"{platform.python_version()}", "seed": a.seed, "set": a.set, "wall_s": time.monotonic() - t0,
+           f"{platform.python_version()}", "seed": a.seed, "model": a.model, "set": a.set,
+           "load_avg_1m": [load0, os.getloadavg()[0]], "wall_s": time.monotonic() - t0,
            "lags": lags}
     if a.json:
         json.dump(out, sys.stdout)

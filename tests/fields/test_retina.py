@@ -68,6 +68,20 @@ def test_a_foveated_object_drives_the_fixation_node_and_is_no_target():
     assert x_out > 0.9, f"the fixation node's output is {x_out:.2f}: the foveated object does not drive it"
 
 
+def test_two_seen_objects_each_keep_a_peak_through_a_blind_time():
+    """Perception does not select: both objects hold a peak while seen, and both still hold one after 300 ms
+    with the inputs off (a saccade's blind time until the eyes land), so the one then in the fovea is there."""
+    second = polar_to_degrees(-math.pi / 4, 80.0)
+    eng = _run(_model(quiet=True), [Stimulus("object", BALL[0], 1.0, y=BALL[1]),
+                                    Stimulus("object", second[0], 1.0, y=second[1])], 200, first=False)
+    eng.set_stimuli([Stimulus("gaze_drive", 0.0, 4.0)])
+    eng.step(300)
+    p, g = eng.activations()["p"], eng.grid
+    for x, y in (BALL, second):
+        cx, cy = g.index(x, y)
+        assert p[round(cy), round(cx)] > 5, (x, y, p[round(cy), round(cx)])
+
+
 def test_the_foveal_patterns_are_disks_of_eccentricity():
     grid = Grid.of(_model().model().space)
     mask = grid.foveal_mask(1.75)
