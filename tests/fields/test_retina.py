@@ -69,17 +69,18 @@ def test_a_foveated_object_drives_the_fixation_node_and_is_no_target():
 
 
 def test_two_seen_objects_each_keep_a_peak_through_a_blind_time():
-    """Perception does not select: both objects hold a peak while seen, and both still hold one after 300 ms
-    with the inputs off (a saccade's blind time until the eyes land), so the one then in the fovea is there."""
+    """Perception does not select: both objects hold a peak while seen, and both still hold one after 1 s with
+    the inputs off (longer than any saccade's blind time until the eyes land), so the one then in the fovea is
+    there. With a global term alone (no surround) one of the two died by then."""
     second = polar_to_degrees(-math.pi / 4, 80.0)
     eng = _run(_model(quiet=True), [Stimulus("object", BALL[0], 1.0, y=BALL[1]),
                                     Stimulus("object", second[0], 1.0, y=second[1])], 200, first=False)
     eng.set_stimuli([Stimulus("gaze_drive", 0.0, 4.0)])
-    eng.step(300)
+    eng.step(1000)
     p, g = eng.activations()["p"], eng.grid
     for x, y in (BALL, second):
         cx, cy = g.index(x, y)
-        assert p[round(cy), round(cx)] > 5, (x, y, p[round(cy), round(cx)])
+        assert p[round(cy), round(cx)] > 1, (x, y, p[round(cy), round(cx)])
 
 
 def test_the_foveal_patterns_are_disks_of_eccentricity():
