@@ -3,7 +3,7 @@
     python scripts/calibration_cma_results.py --out docs/results/calibration-cma.md --note "..." \\
         "(1+1)-ES=es.jsonl" "CMA-ES=cma.jsonl"
 
-Each log is `python -m deixis_fields.calibration --log FILE` (one JSON line per scored candidate, the start
+Each log is `python -m deixis_lab.fields.calibration --log FILE` (one JSON line per scored candidate, the start
 first). Rows: the best loss so far after a number of evaluations; then, per log, the evaluations it took to
 reach the loss that every log reached (the worst of their final bests), its final best and that candidate's
 scenario medians. The commit and machine are this checkout's and this machine's unless --commit says otherwise.
@@ -33,10 +33,10 @@ def _best_so_far(lines: list[dict]) -> list[float]:
 
 def _validate(runs: dict[str, list[dict]], trials: int, seed: int, ray: str | None) -> dict[str, str]:
     """Each fit's best candidate scored on fresh noise (another seed, more trials): loss and medians."""
-    from deixis_fields.calibration import evaluate_many, loss
     from deixis_fields.executor import Executor
     from deixis_fields.protocol import ProtocolSpec
     from deixis_fields.spec import ModelSpec
+    from deixis_lab.fields.calibration import evaluate_many, loss
 
     models = []
     for lines in runs.values():

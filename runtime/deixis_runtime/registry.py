@@ -9,8 +9,10 @@ SERVICES = "deixis.services"
 OPTIONAL_SERVICES = "deixis.optional_services"
 BENCHES = "deixis.benches"
 COMMANDS = "deixis.commands"
+FIELDS_COMMANDS = "deixis.fields_commands"  # sub-commands of `deixis fields` from elsewhere: the lab's studies
 # what one entry of a group is called in a message (a group's name less its last letter gave "benche")
-KINDS = {SERVICES: "service", OPTIONAL_SERVICES: "service", BENCHES: "bench", COMMANDS: "command"}
+KINDS = {SERVICES: "service", OPTIONAL_SERVICES: "service", BENCHES: "bench", COMMANDS: "command",
+         FIELDS_COMMANDS: "fields command"}
 
 
 def names(group: str) -> list[str]:

@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from deixis_fields.calibration import TARGETS, evaluate, loss
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
 from deixis_fields.summary import median_ci
 from deixis_fields.trial import TrialSetup, run_condition
+from deixis_lab.fields.calibration import TARGETS, evaluate, loss
 
 
 def test_quick_order_and_loss_on_a_few_trials():

@@ -19,8 +19,8 @@ from deixis_fields.executor import (
 )
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
-from deixis_fields.sweep import sweep
 from deixis_fields.trial import TrialSetup, run_condition
+from deixis_lab.fields.sweep import sweep
 
 OBJECTS, POINTINGS = [-2 * np.pi / 3], [None, -np.pi / 6]
 
@@ -122,7 +122,7 @@ def test_chunk_keys_name_the_trials(setup):
 def test_a_sweep_on_a_local_ray_is_the_sweep(setup, tmp_path):
     pytest.importorskip("ray", reason="ray: the lab extra (scripts/setup.sh installs it)")
     plain = sweep(setup, OBJECTS, POINTINGS, 5)
-    from deixis_fields.calibration import evaluate, evaluate_many
+    from deixis_lab.fields.calibration import evaluate, evaluate_many
 
     b = ModelSpec.load("paper")
     b.set_param("c_pa", 3.5)

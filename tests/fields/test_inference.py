@@ -9,8 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields import inference
-from deixis_fields.inference import (
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import ModelSpec
+from deixis_fields.trial import TrialSetup, run_condition
+from deixis_lab.fields import inference
+from deixis_lab.fields.inference import (
     FREE,
     SCENARIOS,
     Simulator,
@@ -22,9 +25,6 @@ from deixis_fields.inference import (
     simulate,
     single_features,
 )
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
-from deixis_fields.trial import TrialSetup, run_condition
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import math
 
-from deixis_fields.place_sweep import _position, image_places
 from deixis_fields.retina import image_to_degrees
 from deixis_fields.spec import ModelSpec
+from deixis_lab.fields.place_sweep import _position, image_places
 
 
 def test_the_places_cover_the_image_with_the_centre_column_and_no_place_on_the_midline():

@@ -12,8 +12,8 @@ from ray_nodes import RayNodes, available
 
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
-from deixis_fields.sweep import sweep, to_json
 from deixis_fields.trial import TrialSetup
+from deixis_lab.fields.sweep import sweep, to_json
 
 pytestmark = [pytest.mark.slow, pytest.mark.system]
 

@@ -8,8 +8,8 @@ import pytest
 
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec, SpecError
-from deixis_fields.sweep import cell_name, parse_positions, sweep, sweep_protocols
 from deixis_fields.trial import TrialSetup, run_condition
+from deixis_lab.fields.sweep import cell_name, parse_positions, sweep, sweep_protocols
 from deixis_runtime.cli import main
 
 BALL, ELSEWHERE = -2 * math.pi / 3, -math.pi / 6
@@ -90,7 +90,7 @@ def test_the_sweep_reads_angles_as_every_cli_does():
     """One angle syntax for every CLI (deixis_runtime.angles): `-2pi/3` and `-2*pi/3` alike, `none` kept."""
     import math
 
-    from deixis_fields.sweep import parse_positions
+    from deixis_lab.fields.sweep import parse_positions
     from deixis_runtime.angles import parse_angle
 
     got = parse_positions("-2pi/3, -2*pi/3, none, -0.5", "--objects", -math.pi, 0.0, parse_angle)

@@ -10,8 +10,8 @@ from deixis_fields.driver import FrameDriver, FrameRules
 from deixis_fields.engine import STEP_MS, Engine
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
-from deixis_fields.sweep import cell_name, sweep, sweep_protocols
 from deixis_fields.trial import LiveTrial, TrialSetup, run_condition
+from deixis_lab.fields.sweep import cell_name, sweep, sweep_protocols
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,5 @@
-"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs), sweep the positions, and
-the live params.
+"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs), the cueing task, and the
+live params; the lab adds its studies (`sweep`, `infer`: lab/deixis_lab/fields/cli.py) where it is installed.
 
     deixis fields simulate --model iowa --age 7 --protocol none --trials 200
     deixis fields simulate --model paper --protocol incongruent --trials 300 --seed 1 --json
@@ -7,8 +7,6 @@ the live params.
     deixis fields simulate --model retina --protocol below --plot below.png --plot-steps 200,onset,offset
     deixis fields simulate --model paper --protocol object --trials 10000 --batch 10000 --device cuda
     deixis fields simulate --model paper --inputs recorded.json --seed 3
-    deixis fields sweep --objects='-5*pi/6,-2*pi/3,-pi/3' --pointing='none,-2*pi/3,-pi/6' --trials 100 --plot s.png
-    deixis fields sweep --trials 100 --ray --chunk 50 --stream sweep.jsonl    # on a local Ray; rerun: resumes
     deixis fields simulate --protocol object --trials 2000 --ray 10.0.0.1:6379  # on the cluster `ray start` made
     deixis fields cueing --age 7 --trials 100 --seed 0 --plot cueing.png
     deixis fields cueing --model cueing --age 7 --trials 32 --json   # the memory-trace model
@@ -151,67 +149,6 @@ def _write_plot(command: str, path: str, draw: Callable[[], object]) -> int:
     return 0
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import format_grid, parse_positions, plot_grid, sweep, sweep_protocols, to_json
-    from .trial import TrialSetup
-
-    if args.grid_px:  # the object over a grid of image places, one model or several (place_sweep.py)
-        from .place_sweep import sweep_places_command
-
-        return sweep_places_command(args)
-    try:
-        model, protocols = _model(args)
-        space = model.resolve()["space"]
-        from deixis_runtime.angles import parse_angle  # the one angle syntax of every CLI
-
-        objects = parse_positions(args.objects, "--objects", space["min"], space["max"], parse_angle)
-        pointings = parse_positions(args.pointing, "--pointing", space["min"], space["max"], parse_angle)
-        sweep_protocols(protocols, args.template, objects, pointings)  # a bad template fails before any trial
-        _check_run(args)
-    except SpecError as exc:
-        sys.stderr.write(f"deixis fields sweep: {exc}\n")
-        return 2
-    from tqdm import tqdm
-
-    total = args.trials * len(objects) * len(pointings)
-    with tqdm(total=total, unit="trial", file=sys.stderr, disable=args.no_progress or None) as bar:
-        setup = TrialSetup(model, protocols, args.seed, batch=args.batch, device=args.device)
-        ran = None
-        if args.ray is None and args.stream is None:
-            cells = sweep(setup, objects, pointings, args.trials, args.template, bar.update)
-        else:
-            from .executor import RayUnreachable, StreamMismatch
-
-            try:
-                with _executor(args) as ex:
-                    cells = sweep(setup, objects, pointings, args.trials, args.template, bar.update, ex,
-                                  args.chunk, args.stream)
-                    ran = ex.describe()
-            except StreamMismatch as exc:
-                sys.stderr.write(f"deixis fields sweep: --stream {exc}\n")
-                return 2
-            except RayUnreachable as exc:
-                sys.stderr.write(f"deixis fields sweep: --ray {exc}\n")
-                return 3
-    out: dict[str, Any] = {"model": model.name, "template": args.template, "trials": args.trials,
-                           "seed": args.seed, "noise_method": setup.noise_method, "objects": objects,
-                           "pointing": pointings, "cells": to_json(cells)}
-    if ran is not None:
-        out["executor"] = ran
-    if args.plot:
-        out["plot"] = str(args.plot)
-    if args.json:
-        print(json.dumps(out), flush=True)
-    else:
-        print(f"{model.name} sweep from {args.template!r}: {args.trials} trials a cell, seed {args.seed}\n"
-              + format_grid(cells, objects, pointings), flush=True)
-    if args.plot:
-        return _write_plot("sweep", args.plot, lambda: plot_grid(
-            cells, objects, pointings, args.plot,
-            f"{model.name}, template {args.template}: {args.trials} trials a cell, seed {args.seed}"))
-    return 0
-
-
 def cmd_cueing(args: argparse.Namespace) -> int:
     from .cueing import HANDS, format_table, plot_cueing, run_cueing, to_json
     from .engine import default_noise_method
@@ -328,7 +265,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: Any) -> None:
-    """Add `deixis fields simulate | sweep | cueing | params get | params set NAME VALUE`."""
+    """Add `deixis fields simulate | cueing | params get | params set NAME VALUE`, then the lab's (sweep, infer)."""
     p = subparsers.add_parser("fields", help="the dynamic field model: simulate trials, sweep positions, "
                                              "live parameters")
     sub = p.add_subparsers(dest="fields_command", required=True)
@@ -349,22 +286,6 @@ def register(subparsers: Any) -> None:
                    help="2-D models: the model steps --plot shows, comma-separated, with the words onset (the "
                         "fields the saccade's target was read from) and offset; default 100,300,onset,offset")
     s.set_defaults(func=_simulate_entry)
-    w = sub.add_parser("sweep", help="move the object and the pointed place over a grid; onsets and landings")
-    w.add_argument("--objects", default="-5*pi/6,-2*pi/3,-pi/3,-pi/6",
-                   help="object positions, comma-separated (rad for `paper`; expressions of pi; none: no object); "
-                        "write --objects=-2*pi/3,... (with '=': a value that starts with '-')")
-    w.add_argument("--pointing", default="none,-5*pi/6,-2*pi/3,-pi/2,-pi/3,-pi/6",
-                   help="pointed places, comma-separated (none: nobody points); --pointing=none,-pi/6,...")
-    w.add_argument("--template", default="congruent", metavar="NAME",
-                   help="protocol whose object and edge/flow stimuli are moved (their timing is kept; default "
-                        "congruent, of the paper model's: " + _shipped_protocols("paper") + ")")
-    _trial_args(w, trials=100)
-    _executor_args(w)
-    w.add_argument("--plot", default=None, help="draw the two grids (onset median, share to the object) as PNG")
-    w.add_argument("--grid-px", type=int, default=0, metavar="PX",
-                   help="instead: the object alone at every PX px over the 320x240 image, for each model of "
-                        "--model (comma-separated, e.g. paper,retina); saccade share and latency per place")
-    w.set_defaults(func=_sweep_entry)
     c = sub.add_parser("cueing", help="the infant pointing-cueing task (Rohlfing et al. 2012): latency, share and "
                                       "cueing effect per cue kind, SOA and congruence")
     _trial_args(c, trials=100)
@@ -373,9 +294,6 @@ def register(subparsers: Any) -> None:
                                                   "stays: it holds its pose (the paper's scenarios)")
     c.add_argument("--plot", default=None, help="draw latency, share and effect per cue kind and SOA as PNG")
     c.set_defaults(func=_cueing_entry)
-    from .inference import add_parser as _add_infer  # `infer`: sbi on the paper model (the lab extra)
-
-    _add_infer(sub)
     pp = sub.add_parser("params", help="get or set the running fields service's parameters over the bus")
     psub = pp.add_subparsers(dest="params_command", required=True)
     pg = psub.add_parser("get", help="print every parameter and whether it may change live")
@@ -388,6 +306,10 @@ def register(subparsers: Any) -> None:
         q.add_argument("--timeout-s", type=float, default=3.0,
                        help="how long to wait for the router and the service's answer (default 3)")
     pp.set_defaults(func=cmd_params)
+    from deixis_runtime import registry  # the lab's studies: sweep, infer (lab/pyproject.toml), where installed
+
+    for name in registry.names(registry.FIELDS_COMMANDS):
+        registry.load(registry.FIELDS_COMMANDS, name)(sub)
 
 
 def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
@@ -434,11 +356,6 @@ def _shipped_protocols(only: str | None = None) -> str:
             names = "?"
         parts.append(names if only else f"{name}: {names}")
     return "; ".join(parts)
-
-
-def _sweep_entry(args: argparse.Namespace) -> int:
-    args.seed = 0 if args.seed is None else args.seed
-    return cmd_sweep(args)
 
 
 def _cueing_entry(args: argparse.Namespace) -> int:

@@ -54,8 +54,8 @@ from typing import Any
 
 import numpy as np
 
-from .protocol import ProtocolSpec
-from .spec import ModelSpec
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import ModelSpec
 
 # the engine, the trials and sbi are imported where used: `deixis` registers this command at every start
 
@@ -82,7 +82,7 @@ def draw_theta(box: dict[str, tuple[float, float]], seed: int, i: int) -> np.nda
 
 def single_features(onsets: np.ndarray, window: int) -> np.ndarray:
     """Log onsets, a no-saccade trial (-1) censored at the window."""
-    from .summary import censored_onsets
+    from deixis_fields.summary import censored_onsets
 
     values, _ = censored_onsets(onsets, window)
     return np.log(values)
@@ -90,7 +90,7 @@ def single_features(onsets: np.ndarray, window: int) -> np.ndarray:
 
 def distribution_features(onsets: list[np.ndarray], window: int) -> np.ndarray:
     """Per scenario: log median, log(1 + IQR) over every trial (censored at the window) and saccade share."""
-    from .summary import censored_onsets
+    from deixis_fields.summary import censored_onsets
 
     out = []
     for o in onsets:
@@ -104,7 +104,7 @@ class Simulator:
     """The paper's three scenarios at given values of the free parameters, on one reused engine."""
 
     def __init__(self, model: ModelSpec, protocols: ProtocolSpec, seed: int) -> None:
-        from .engine import Engine
+        from deixis_fields.engine import Engine
 
         self.model, self.protocols, self.seed = copy.deepcopy(model), protocols, seed
         self.engine = Engine(self.model, [seed], [0], protocols.saccade(), True)
@@ -139,7 +139,7 @@ class Simulator:
 
     def distribution(self, params: dict[str, float], i: int, trials: int) -> np.ndarray:
         """x of simulation i over `trials` trials a scenario (the batched run, trials of their own)."""
-        from .trial import TrialSetup, run_condition
+        from deixis_fields.trial import TrialSetup, run_condition
 
         self.set(params)
         setup = TrialSetup(self.model, self.protocols, self.seed, batch=trials)

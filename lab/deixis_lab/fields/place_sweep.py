@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from .protocol import ProtocolSpec
-from .retina import image_to_degrees
-from .spec import ModelSpec
-from .trial import TrialSetup, run_condition
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.retina import image_to_degrees
+from deixis_fields.spec import ModelSpec
+from deixis_fields.trial import TrialSetup, run_condition
 
 WIDTH_PX, HEIGHT_PX = 320, 240  # robot_sim's camera (the paper's image size)
 
@@ -153,7 +153,7 @@ def sweep_places_command(args: Any) -> int:
     import json
     import sys
 
-    from .spec import SpecError
+    from deixis_fields.spec import SpecError
 
     if args.grid_px < 10:
         sys.stderr.write("deixis fields sweep: --grid-px must be >= 10\n")

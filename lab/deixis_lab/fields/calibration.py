@@ -13,8 +13,8 @@ A generation's candidates run at once on an executor (executor.py: `--ray` for a
 for a cluster), in chunks of trials; `--stream FILE` keeps every finished chunk, keyed by its candidate's
 parameters, so a fit rerun with the same settings and file replays what it had done and goes on from there.
 
-    python -m deixis_fields.calibration --evaluations 60 --trials 80 --log calib.jsonl --ray
-    python -m deixis_fields.calibration --method es --iterations 60 --trials 80 --log calib-es.jsonl
+    python -m deixis_lab.fields.calibration --evaluations 60 --trials 80 --log calib.jsonl --ray
+    python -m deixis_lab.fields.calibration --method es --iterations 60 --trials 80 --log calib-es.jsonl
 """
 
 from __future__ import annotations
@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from .executor import Executor, merge_trials, run_header, run_trials, trial_tasks
-from .protocol import ProtocolSpec
-from .spec import ModelSpec
-from .trial import BatchResult, TrialSetup, run_condition
+from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import ModelSpec
+from deixis_fields.trial import BatchResult, TrialSetup, run_condition
 
 log = logging.getLogger(__name__)
 
@@ -234,7 +234,7 @@ def search_cma(model: ModelSpec, protocols: ProtocolSpec, evaluations: int, tria
 
 def report(model: ModelSpec, protocols: ProtocolSpec, trials: int, seed: int) -> dict[str, dict]:
     """Validation on fresh noise: per scenario, onset median with its 95% CI, quartiles, shares won."""
-    from .summary import summarize
+    from deixis_fields.summary import summarize
 
     out = {}
     for name in (*TARGETS, "pointing_only"):

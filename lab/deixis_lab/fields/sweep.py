@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from .executor import Executor, merge_trials, run_header, run_trials, trial_tasks
-from .protocol import ProtocolSpec
-from .spec import SpecError, evaluate
-from .summary import median_ci
-from .trial import TrialSetup, run_condition
+from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import SpecError, evaluate
+from deixis_fields.summary import median_ci
+from deixis_fields.trial import TrialSetup, run_condition
 
 POINTING_INPUTS = ("edge", "flow")
 CORNER = "object \\ pointing"
