@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import sys
 from collections.abc import Callable
@@ -309,7 +310,10 @@ def register(subparsers: Any) -> None:
     from deixis_runtime import registry  # the lab's studies: sweep, infer (lab/pyproject.toml), where installed
 
     for name in registry.names(registry.FIELDS_COMMANDS):
-        registry.load(registry.FIELDS_COMMANDS, name)(sub)
+        try:
+            registry.load(registry.FIELDS_COMMANDS, name)(sub)
+        except Exception as e:  # a broken lab must not take `deixis fields simulate` down with it
+            logging.getLogger("deixis").warning("fields sub-commands %r unavailable: %s: %s", name, type(e).__name__, e)
 
 
 def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
