@@ -11,11 +11,12 @@ Where the landing error comes from (docs/results/retina-experiment.md): not the 
 within 0.1 degrees of the model's target (the geometry and robot_sim's aim), the target is the centroid of the
 motor field's output where its peak is (a centroid of the output above 0.5 alone moves it by under 0.25 degrees:
 no sub-sample read-out error), and the pipeline's trial k aims where the field model alone aims on trial k's
-noise. The model's aim scatters: the attention field's noise (IOWA's
-q_a = 0.9) displaces its peak, and the motor field's with it, by about a sample, 2 degrees on this grid (the
-engine alone, 40 trials straight below the gaze: median 2.2 degrees; with q_a = 0, 0.3). So the issue's
-<= 2 degrees is held as an expected failure until the model's parameters meet it (its owner's calibration),
-and the pipeline's own share is held to half a degree.
+noise. The model's aim scatters: the motor peak follows the attention peak, which the attention field's noise
+(IOWA's q_a = 0.9) moves within the input the perception peak gives it, so the scatter is as wide as that
+peak lets it be. With p's lateral interaction the paper model's (a surround, so every object keeps a narrow
+peak) the engine alone lands a median 1.1 degrees from the ball straight below the gaze (90 % within 2.2; 0.3
+with q_a = 0); with the wider peak p had before, 2.1. This trial lands 1.3 degrees off, so the issue's bound,
+2 degrees, holds here, and the pipeline's own share is held to half a degree.
 """
 
 from __future__ import annotations
@@ -54,14 +55,6 @@ def test_the_first_saccade_goes_to_the_ball_straight_below_the_gaze(below):
     assert first is not None and first.target_deg is not None, "no 2-D command"
     az, el = first.target_deg
     assert abs(az) < 4.0 and -22.0 < el < -12.0, first  # below the line of sight, 17 degrees out
-    assert trial["landing_error_deg"] is not None, trial
-
-
-@pytest.mark.xfail(reason="the model's own aim scatters by about a sample (2 deg): the attention field's noise "
-                          "displaces its peak (the module docstring); the pipeline adds < 0.1 deg", strict=False)
-def test_the_first_saccade_lands_within_2_degrees_of_the_ball(below):
-    result, _ = below
-    trial = result["per_trial"][0]
     assert trial["landing_error_deg"] is not None and trial["landing_error_deg"] <= 2.0, trial
 
 
