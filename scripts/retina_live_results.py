@@ -1,12 +1,14 @@
 """`deixis bench live --json --models paper,retina --phases scenario,two_objects,places` runs into a results file.
 
     python scripts/retina_live_results.py "first=run1.json" "second=run2.json" --out docs/results/retina-live.md \\
-        --note "..."
+        --note "..." --alone "before=alone-before.json" --alone "now=alone-now.json"
 
 Every figure of the live goals for the 2-D model beside the paper model's, from one run: congruent (share of
 frames on the ball after the first fixation, final gaze error, saccades per trial), the ball at each place
 (share on it), two_objects (share on the object pointed at now, second gesture followed), each with the
-machine's 1-minute load average at the start and end of its window, the run's commit and the machine.
+machine's 1-minute load average at the start and end of its window, the run's commit and the machine. `--alone`:
+`scripts/retina_two_objects.py --json` runs (the model alone on the two-object timeline, a landing lag put back),
+the evidence for the mechanism that a loaded live run cannot give.
 """
 
 from __future__ import annotations
@@ -87,6 +89,9 @@ def main(argv: list[str] | None = None) -> int:
                                                                   "output")
     ap.add_argument("--out", required=True, help="the results file to write")
     ap.add_argument("--note", default="", help="a paragraph on how the run was made")
+    ap.add_argument("--alone", action="append", default=[], metavar="LABEL=FILE",
+                    help="a labelled `scripts/retina_two_objects.py --json` output (the model alone)")
+    ap.add_argument("--alone-note", default="", help="a paragraph on the model-alone runs")
     a = ap.parse_args(argv)
     runs = {label: json.loads(Path(path).read_text()) for label, _, path in (r.partition("=") for r in a.runs)}
     cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
@@ -121,9 +126,33 @@ def main(argv: list[str] | None = None) -> int:
         "the left and the right edge, the paper's place (-2pi/3, 80 px) and its mirror image, and places between; "
         "robot_sim started afresh at each, the other services kept running.", "",
         *places, "", *summary, "",
+        *alone_section([(label, json.loads(Path(path).read_text()))
+                        for label, _, path in (r.partition("=") for r in a.alone)], a.alone_note),
     ])
     Path(a.out).write_text(text)
     return 0
+
+
+def alone_section(runs: list[tuple[str, dict[str, Any]]], note: str) -> list[str]:
+    """The model alone on the two-object timeline: per model file and landing lag, the trials that left the first
+    ball before the hand turned, the share on the object pointed at now, the second gesture followed."""
+    if not runs:
+        return []
+    rows = ["| run | model file | commit | landing lag | trials | left the pointed ball early | on the object pointed "
+            "at now | second gesture followed | saccades/trial | second saccade (median s) | load |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, d in runs:
+        lo = d.get("load_avg_1m") or [None, None]
+        for lag, r in d["lags"].items():
+            second = sorted(c["t_s"] for t in r["per_trial"] for c in t["commands"][1:2])
+            med = f"{second[len(second) // 2]:.2f}" if second else "–"
+            rows.append(f"| {label} | {d.get('model', 'retina')} | {d.get('commit', '?')} | {lag} s | {r['trials']} | "
+                        f"{r['left_first_early']} | {pct(r['on_pointed_share'])} | {r['followed']} of {r['trials']} | "
+                        f"{r['saccades_per_trial']:.2f} | {med} | "
+                        f"{'–' if lo[0] is None else f'{lo[0]:.0f}–{lo[1]:.0f}'} |")
+    return ["## The model alone on the two-object timeline", "",
+            "    python scripts/retina_two_objects.py --model FILE --lags 0.1,0.4 --trials 12 --json", "",
+            note, "", *rows, ""]
 
 
 def run_summary(label: str, name: str, run: dict[str, Any], data: dict[str, Any]) -> list[str]:
