@@ -67,8 +67,10 @@ def sigmoid(u: np.ndarray, beta: float, f: np.ndarray) -> None:  # pragma: no co
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _separable(src: np.ndarray, taps: np.ndarray, S: int, pads: np.ndarray, tmps: np.ndarray, H: np.ndarray,
-               a: np.ndarray, out: np.ndarray, add: bool) -> None:  # pragma: no cover - compiled
-    """out (+)= (taps ⊗ taps) ∗ src, zero-padded: a pass along x, then one along y, each as one long loop.
+               a: np.ndarray) -> None:  # pragma: no cover - compiled
+    """a[:ny·nx] = (taps ⊗ taps) ∗ src, zero-padded: a pass along x, then one along y, each as one long loop; the
+    caller adds it or puts it where it goes (why not a flag here: a constant flag is a numba literal, and each
+    literal value compiled the whole function again, seconds of a cold start).
 
     Why long loops: over a 33-sample row a vectorized loop is mostly its set-up (a 891 × 13 pass took 13 µs
     row by row, 3 µs as one loop). So the x pass runs over the rows laid end to end with 2·S zeros between
@@ -80,17 +82,10 @@ def _separable(src: np.ndarray, taps: np.ndarray, S: int, pads: np.ndarray, tmps
     pad, tmp = pads[S], tmps[S]
     for y in range(ny):
         _put(pad[y * P + S:y * P + S + nx], src[y])
-    _taps(pad, taps, H, ny * P - 2 * S, K, 1)
+    _taps(pad, taps, H, ny * P - 2 * S, K, S - S + 1)  # stride 1 as an int64, not a literal: one compile of _taps
     for y in range(ny):
         _put(tmp[(S + y) * nx:(S + y + 1) * nx], H[y * P:y * P + nx])
-    n = ny * nx
-    _taps(tmp, taps, a, n, K, nx)
-    o = out.ravel()
-    if add:
-        for i in range(n):
-            o[i] += a[i]
-    else:
-        _put(o, a[:n])
+    _taps(tmp, taps, a, ny * nx, K, nx)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -135,7 +130,8 @@ def smooth(raw: np.ndarray, F: int, ny: int, nx: int, nz_S: np.ndarray, nz_taps:
         rj = raw[j]
         for f in range(F):
             seg = rj[f * n:(f + 1) * n]
-            _separable(seg.reshape(ny, nx), nz_taps[f], nz_S[f], pads, tmps, H, a, seg.reshape(ny, nx), False)
+            _separable(seg.reshape(ny, nx), nz_taps[f], nz_S[f], pads, tmps, H, a)
+            _put(seg, a[:n])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -250,7 +246,10 @@ def run(U, V, in_sacc, done, acc, t0, m, raw, decF, betaF, ampF, decN, betaN, am
                         for i in range(bf.size):
                             bf[i] += c * src[i]
                     first_src = False
-                _separable(buf, g_taps[gi], g_S[gi], pads, tmps, H, row, inpF[g_tgt[gi]], True)
+                _separable(buf, g_taps[gi], g_S[gi], pads, tmps, H, row)
+                o = inpF[g_tgt[gi]].ravel()
+                for i in range(o.size):
+                    o[i] += row[i]
             rb = raw[b, j]
             for f in range(F):
                 z = rb[f * ny * nx:(f + 1) * ny * nx]
