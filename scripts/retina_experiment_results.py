@@ -1,6 +1,7 @@
-"""`deixis experiment --model retina --json` (and scripts/retina_landing.py --json) into a results file.
+"""`deixis experiment --model retina --json` (and the two studies' --json) into a results file.
 
     python scripts/retina_experiment_results.py --experiment retina.json --landing landing.json \\
+        --motion motion.json \\
         --git-state state.txt --load-start 14.4 --load-end 20.1 --command "deixis experiment --model retina ..." \\
         --out docs/results/retina-experiment.md
 
@@ -9,7 +10,8 @@ the paper's three scenarios through the whole pipeline with the 2-D model (react
 single runs and beside the field model alone on the same trials), where the first saccade landed (the model's
 own error: robot_sim aims at the 2-D target with no snap), split into the model's aim and robot_sim's
 execution, saccades per trial, every figure with its n, median and 95 % CI, the trials without a saccade
-counted; then where the landing error comes from (the field model alone with each noise source off).
+counted; then where the landing error comes from (the field model alone with each noise source off) and
+what the live motion drive does to the pointing scenarios (the field model alone with and without it).
 """
 
 from __future__ import annotations
@@ -103,8 +105,19 @@ def noise_share(landing: dict[str, Any]) -> str:
                                "a field's noise moves its peak by a fraction of a sample, and a sample is 2°)")
 
 
+def motion_rows(motion: dict[str, Any]) -> list[str]:
+    out = ["| scenario | motion_drive into g while the hand moves | onset, median [95 % CI] | without a saccade | "
+           f"first saccades to the ball (within {motion['ball_tol_deg']:g}°) |", "|---|---|---|---|---|"]
+    for r in motion["rows"]:
+        o = r["onset"]
+        out.append(f"| {r['scenario']} | {'off (the protocol)' if not r['motion_drive'] else r['motion_drive']} | "
+                   f"{_ci(o, key='median_ci95')} | {o['censored']} of {o['n']} | {r['to_ball']} of {r['saccades']} |")
+    return out
+
+
 def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, machine: str, command: str,
-           load: tuple[str | None, str | None] = (None, None)) -> str:
+           load: tuple[str | None, str | None] = (None, None), motion: dict[str, Any] | None = None,
+           figure: str | None = None) -> str:
     sc = summary["scenarios"]
     n = sorted({r["trials"] for r in sc})
     loads = " and ".join(f"{v} at the {k}" for k, v in zip(("start", "end"), load, strict=True) if v)
@@ -114,7 +127,7 @@ def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, ma
         "",
         f"Written by `scripts/retina_experiment_results.py` from `{command}` ({', '.join(map(str, n))} trials a "
         f"scenario, seed {summary['seed']}, {summary['wall_s']:.0f} s wall; {loads}{machine}). {git}"
-        f"{' (both runs: this one and the landing study below)' if landing is not None else ''}. Every "
+        f"{' (every run here: this one and the studies below)' if landing or motion else ''}. Every "
         "service its own process on a Zenoh router, each scenario in lock-step (robot_sim renders frame N+1 only "
         "after the fields integrated frame N), so trial k integrates the noise `default_rng([seed, k])` and the "
         "field model alone on trial k is the pipeline's trial k with the protocol's ideal inputs "
@@ -160,9 +173,32 @@ def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, ma
             "",
             *cause_rows(landing),
         ]
+    if motion is not None:
+        pipe = {r["scenario"]: r["onset"] for r in sc}
+        said = "; ".join(f"{k} {_ci(v)}" for k, v in pipe.items() if k in {r["scenario"] for r in motion["rows"]})
+        out += [
+            "",
+            "## The pointing scenarios and the live motion drive",
+            "",
+            f"`python scripts/retina_motion_drive.py --trials {motion['trials']} --json` (seed {motion['seed']}): the "
+            "field model alone on each pointing scenario's protocol as it is, and with the model's `motion_drive` "
+            "input (a level into the gaze-change node g, at c_motion_g) on while the protocol's flow input is on "
+            "(the hand moving, steps 101-300), as the live driver (retina_driver.py) puts it on for every frame "
+            "on which the flow network reports a direction. The protocols the scenarios were calibrated on have "
+            "no such stimulus, so the field model alone in the tables above runs without it, and the pipeline "
+            f"with it (the pipeline's onsets above: {said}). Trial k has the same noise in every row.",
+            "",
+            *motion_rows(motion),
+        ]
+    if figure:
+        out += ["", f"![the ball straight below the gaze, the field model alone, trial 0]({figure})", "",
+                f"`deixis fields simulate --model retina --protocol below --trials 1 --plot {figure}` (same "
+                "commit): the ball straight below the gaze, each field as an azimuth × elevation image at steps "
+                "100 and 300, at the onset (the fields the target, the red cross, was read from) and at the "
+                "offset; the white ring is the object's input, the dashed circle the fovea."]
     out += ["", "Figures of one trial (not committed; the run's `--out`): `figure2_<scenario>.png`, each field's "
-                "maximum over elevation per azimuth sample over time, and `deixis fields simulate --model retina "
-                "--protocol below --plot below.png` for the fields as azimuth × elevation images.", ""]
+                "maximum over elevation per azimuth sample over time (what crosses the bus), and "
+                "`figure2d_<scenario>.png`, the same trial's fields as images from the field model alone.", ""]
     return "\n".join(out)
 
 
@@ -170,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     a = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     a.add_argument("--experiment", type=Path, required=True, help="`deixis experiment --model retina --json` output")
     a.add_argument("--landing", type=Path, default=None, help="`scripts/retina_landing.py --json` output")
+    a.add_argument("--figure", default=None, help="a PNG beside the results file to show (its relative link)")
+    a.add_argument("--motion", type=Path, default=None, help="`scripts/retina_motion_drive.py --json` output")
     a.add_argument("--git-state", type=Path, default=None,
                    help="commit and `git status --porcelain` saved when the run started")
     a.add_argument("--load-start", default=None, help="the 1-minute load average when the run started")
@@ -179,8 +217,9 @@ def main(argv: list[str] | None = None) -> int:
     args = a.parse_args(argv)
     summary = json.loads(args.experiment.read_text())
     landing = json.loads(args.landing.read_text()) if args.landing else None
+    motion = json.loads(args.motion.read_text()) if args.motion else None
     args.out.write_text(render(summary, landing, paired_results._git(args.git_state), paired_results._machine(),
-                               args.command, (args.load_start, args.load_end)))
+                               args.command, (args.load_start, args.load_end), motion, args.figure))
     return 0
 
 
