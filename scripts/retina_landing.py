@@ -3,7 +3,7 @@
     python scripts/retina_landing.py --trials 40 --json > landing.json
 
 Why a script and not a flag of `deixis fields simulate`: this is a study of one question (why the retina
-model's first saccade lands about 2 degrees from the ball) and its answer, one run of the engine per noise
+model's first saccade lands a degree or two from the ball) and its answer, one run of the engine per noise
 setting; its output goes into docs/results/retina-experiment.md through scripts/retina_experiment_results.py.
 Per protocol (the ball straight below the gaze, `below`; the paper's place, `object`) and setting (as shipped,
 and each of the attention field's noise q_a and the motor field's q_s set to 0 by the model's --set, so the
