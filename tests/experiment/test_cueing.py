@@ -87,3 +87,22 @@ def test_the_readout_counts_what_the_networks_said_before_and_during_the_cue():
     assert got["cue"] == {"frames": 3, "edge": 3, "flow": 2, "edge_on_cued_side": 2, "flow_on_motion_side": 1}
     text = readout_table([{"kind": "against", "soa_ms": 100, "gesture_nets": got}])
     assert "against" in text and "100 % (  2 of   3)" in text
+
+
+def test_the_cueing_task_runs_the_cueing_model_unless_told_otherwise():
+    """`deixis experiment --task cueing`: the fields run models/cueing.toml on the paper's live protocol file;
+    --model or --set fields.model names another; --age is the fields' variant."""
+    import argparse
+
+    from deixis_experiment.cueing import FIELDS
+    from deixis_experiment.cueing_cli import _config
+
+    def cfg(**kw):
+        base = {"set": [], "age": None, "model": None, "out": None, "trials": 4, "seed": 0, "viewer": "off"}
+        return _config(argparse.Namespace(**{**base, **kw}))
+
+    assert FIELDS == {"model": "cueing", "protocol_file": "paper"}
+    assert cfg().settings["fields"] == FIELDS
+    assert cfg(age="7").settings["fields"] == {**FIELDS, "variant": "7"}
+    assert cfg(model="paper").settings["fields"]["model"] == "paper"
+    assert cfg(set=["fields.model=iowa"]).settings["fields"]["model"] == "iowa"
