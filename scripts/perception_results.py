@@ -37,10 +37,10 @@ import cv2
 import numpy as np
 
 from deixis_camera.source import VideoSource
+from deixis_gesture_lab.randomize import sample_actor
 from deixis_perception import HUE_CLASSES, PerceptionParams, detect_objects
 from deixis_perception.detector import clean
 from deixis_perception.hues import hue_classes, judge_blobs
-from deixis_robot_sim.randomize import sample_actor
 from deixis_robot_sim.scenario import Scenario, load_scenario
 from deixis_robot_sim.simulation import Simulation
 

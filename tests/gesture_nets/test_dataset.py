@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from deixis_gesture_lab.dataset import DatasetConfig, kept_frames, plan_clips
-from deixis_robot_sim.randomize import sample_actor, sample_gesture
+from deixis_gesture_lab.randomize import sample_actor, sample_gesture
 
 
 def test_a_dataset_built_in_parts_equals_one_built_at_once() -> None:

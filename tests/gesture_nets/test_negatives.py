@@ -7,7 +7,7 @@ import numpy as np
 from deixis_gesture_lab.dataset import Clip, DatasetConfig, render_clip
 from deixis_gesture_lab.frames import VIEW_CODE
 from deixis_gesture_lab.negatives import SACCADE_PX, plan_eye_clip
-from deixis_robot_sim.randomize import sample_actor
+from deixis_gesture_lab.randomize import sample_actor
 from deixis_robot_sim.simulation import Simulation
 
 

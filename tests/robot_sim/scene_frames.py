@@ -68,7 +68,7 @@ def _table_reach() -> Any:
 
 def _held_open() -> Any:
     """A sampled gesture that retracts, made to hold to the end (as the gesture lab's eye clips do)."""
-    from deixis_robot_sim.randomize import sample_actor, sample_gesture
+    from deixis_gesture_lab.randomize import sample_actor, sample_gesture
 
     rng = np.random.default_rng(0)
     scn = sample_gesture(rng, sample_actor(rng, "h"), "plain", kind="point")
@@ -78,7 +78,7 @@ def _held_open() -> Any:
 
 def _sampled(seed: int, kind: str) -> Callable[[], Any]:
     def make() -> Any:
-        from deixis_robot_sim.randomize import sample_actor, sample_gesture
+        from deixis_gesture_lab.randomize import sample_actor, sample_gesture
 
         rng = np.random.default_rng(seed)
         return sample_gesture(rng, sample_actor(rng, f"a{seed}"), "checker", kind=kind)

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from deixis_gesture_lab.randomize import sample_actor, sample_gesture
 from deixis_robot_sim.camera import image_angle
 from deixis_robot_sim.gesture import min_jerk, phase_at
-from deixis_robot_sim.randomize import sample_actor, sample_gesture
 from deixis_robot_sim.scenario import Scenario, load_scenario, pointing
 from deixis_robot_sim.simulation import Simulation
 

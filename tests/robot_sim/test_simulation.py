@@ -237,7 +237,7 @@ def test_labels_and_eye_jitter_are_seeded():
 
 
 def test_load_reuses_the_model_without_leaking_one_scenario_into_the_next():
-    from deixis_robot_sim.randomize import sample_actor, sample_gesture
+    from deixis_gesture_lab.randomize import sample_actor, sample_gesture
 
     rng = np.random.default_rng(4)
     scns = [sample_gesture(rng, sample_actor(rng, f"a{i}"), family=f) for i, f in enumerate(("checker", "noise"))]

@@ -10,7 +10,7 @@ from pathlib import Path
 from deixis_runtime import registry
 
 ROOT = Path(__file__).resolve().parents[2]
-LAB_PACKAGES = ("deixis_lab",)
+LAB_PACKAGES = ("deixis_lab", "deixis_gesture_lab")
 
 
 def _product_folders() -> list[Path]:
@@ -47,7 +47,9 @@ def test_the_product_lists_no_lab_folder_and_the_image_copies_none():
     assert not any(c == "lab" or c.startswith("lab/") for c in copies), copies
 
 
-def test_the_lab_benches_plug_into_deixis_bench():
-    lab = tomllib.loads((ROOT / "lab" / "pyproject.toml").read_text())["project"]["entry-points"]["deixis.benches"]
-    assert set(lab) <= set(registry.names(registry.BENCHES)), "lab not installed (scripts/setup.sh installs it)"
-    assert all(target.startswith(LAB_PACKAGES) for target in lab.values()), lab
+def test_the_lab_plugs_into_the_product_commands():
+    groups = tomllib.loads((ROOT / "lab" / "pyproject.toml").read_text())["project"]["entry-points"]
+    assert set(groups) == {registry.BENCHES, registry.COMMANDS, registry.FIELDS_COMMANDS}, set(groups)
+    for group, entries in groups.items():
+        assert set(entries) <= set(registry.names(group)), "lab not installed (scripts/setup.sh installs it)"
+        assert all(target.startswith(LAB_PACKAGES) for target in entries.values()), entries

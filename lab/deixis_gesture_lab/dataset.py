@@ -3,7 +3,7 @@
 Why it is built this way: one feature code path. Every frame goes through `deixis_features.edge_features` and
 a `FlowTracker`, the very functions the features service runs live, at the live camera's frame rate (the flow
 search radius is in pixels per frame, so a dataset at another rate would teach another motion scale). Actors,
-angles and backgrounds come from `deixis_robot_sim.randomize`, which places the hand first and the target where
+angles and backgrounds come from `deixis_gesture_lab.randomize`, which places the hand first and the target where
 the finger points, so labels are uniform and the hand stays in the fovea. `rest` and `none` clips (the hand at rest,
 nobody) are the negatives that teach silence, and so are the eye-turned clips of `negatives` (after a saccade,
 the ball fixated), the frames the closed loop sees once the robot has looked away from the hand. Every random
@@ -134,7 +134,7 @@ def render_clip(clip: Clip, cfg: DatasetConfig) -> Frames:
     Features come from the features core (the live service's functions, through `Recorder`); labels from the
     scene's truth. Eye-turned clips (`saccade`, `ball`) are rendered by `negatives.render_eye_clip`.
     """
-    from deixis_robot_sim.randomize import sample_actor, sample_gesture
+    from deixis_gesture_lab.randomize import sample_actor, sample_gesture
     from deixis_robot_sim.simulation import Simulation
 
     actor = sample_actor(np.random.default_rng([cfg.seed, clip.actor, 0]), f"actor{clip.actor}")

@@ -10,7 +10,7 @@ a place where nothing is. These clips teach silence there: a saccade, through th
 gesture" whatever the person does (points and holds, rests, or is absent). `ball` clips put the ball on the
 semicircle at the saccade's angle, so the eyes land on it (nobody, or the hand at rest).
 
-Every draw comes from the clip's own seed; the person comes from `deixis_robot_sim.randomize` as for every
+Every draw comes from the clip's own seed; the person comes from `deixis_gesture_lab.randomize` as for every
 other clip, so the eye-turned frames share the actors, lighting and backgrounds of the pointing frames.
 """
 
@@ -48,7 +48,7 @@ def plan_eye_clip(rng: np.random.Generator, actor: Any, family: str, kind: str) 
     A pointing person is caught in the hold (the saccade comes 0-0.3 s after the reach ends, and the hold
     lasts to the end of the clip), as when the robot looks at the ball the person points at.
     """
-    from deixis_robot_sim.randomize import sample_gesture
+    from deixis_gesture_lab.randomize import sample_gesture
 
     if kind not in EYE_KINDS:
         raise ValueError(f"kind must be one of {EYE_KINDS}, got {kind!r}")

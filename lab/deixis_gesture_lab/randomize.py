@@ -25,7 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .scenario import BACKGROUNDS, Actor, Background, Lighting, Scenario, pointing
+from deixis_robot_sim.scenario import BACKGROUNDS, Actor, Background, Lighting, Scenario, pointing
 
 BALL_HUES = (0.5, 0.75)  # cyan to violet: the ball's blue lives here, so sleeves and clutter stay out
 LIGHTING = ("any", "dim", "bright")
