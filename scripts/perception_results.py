@@ -23,8 +23,6 @@ import argparse
 import dataclasses
 import datetime
 import math
-import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -38,6 +36,7 @@ import numpy as np
 
 from deixis_camera.source import VideoSource
 from deixis_gesture_lab.randomize import sample_actor
+from deixis_lab.provenance import machine
 from deixis_perception import HUE_CLASSES, PerceptionParams, detect_objects
 from deixis_perception.detector import clean
 from deixis_perception.hues import hue_classes, judge_blobs
@@ -120,19 +119,6 @@ def trial(scn: Scenario, seed: int, params: PerceptionParams, label: str,
     finally:
         sim.close()
     return tally, truths
-
-
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (f"{platform.system()} {platform.release()}, {cpu}, {os.cpu_count()} cores, "
-            f"Python {platform.python_version()}")
 
 
 def commit() -> str:

@@ -17,11 +17,10 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
-import platform
-import subprocess
 from pathlib import Path
 from typing import Any
+
+from deixis_lab import provenance
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "results" / "pipeline-paired.md"
@@ -62,25 +61,6 @@ def _mostly(p: dict[str, Any]) -> str:
     if not why.get("median"):
         return "– (every part's median is 0)"
     return name if shown else f"{name} (no paired difference shown: its CI holds 0)"
-
-
-def _machine() -> str:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor() or "unknown CPU") \
-        if Path("/proc/cpuinfo").exists() else platform.processor()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return f"{platform.system()} {platform.machine()}, {cpu}, {os.cpu_count()} cores (load {load:.1f} at writing)"
-
-
-def _git(state: Path | None) -> str:
-    if state is not None:
-        lines = state.read_text().splitlines()
-        dirty = [ln.strip() for ln in lines[1:] if ln.strip()]
-        text = f"commit {lines[0][:12]}"
-        return text + (f", with uncommitted changes in the tree it ran on ({len(dirty)} files: "
-                       f"{', '.join(d.split()[-1] for d in dirty)})" if dirty else ", clean tree")
-    head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, cwd=ROOT)
-    return f"commit {head.stdout.strip()} (at writing; the run's own state was not given)"
 
 
 def render(summary: dict[str, Any], git: str, machine: str, command: str) -> str:
@@ -209,6 +189,14 @@ def main(argv: list[str] | None = None) -> int:
                             + (" --vary-scene" + ("" if vary == 1 else f" {vary:g}") if vary else "") + " --out RUN")
     a.out.write_text(render(summary, git, _machine(), command))
     return 0
+
+
+def _machine() -> str:
+    return provenance.machine(load=True)
+
+
+def _git(state: Path | None) -> str:
+    return provenance.commit(state, name_under="")
 
 
 if __name__ == "__main__":

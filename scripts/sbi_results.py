@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling generato
 
 import pipeline_paired_results as paired_results  # type: ignore[import-not-found]  # noqa: E402
 
+from deixis_lab import provenance  # noqa: E402
+
 OUT = ROOT / "docs" / "results" / "sbi-paper-model.md"
 WHAT = {"c_pa": "perception → attention gain", "tau_r": "pointing field's time constant",
         "a_pointing": "each pointing Gaussian's strength", "c_ra_exc": "pointing → attention excitation",
@@ -36,20 +37,6 @@ WHAT = {"c_pa": "perception → attention gain", "tau_r": "pointing field's time
 
 def _machine() -> str:
     return paired_results._machine()  # one machine line for every results file
-
-
-def _git(state: Path | None) -> str:
-    """The commit a run ran at and its tree's uncommitted files: those of the fields package by name (they could
-    change its numbers), the others counted."""
-    if state is not None:
-        lines = state.read_text().splitlines()
-        dirty = [ln.strip().split()[-1] for ln in lines[1:] if ln.strip()]
-        text = f"commit {lines[0][:12]}"
-        fields = [d for d in dirty if d.startswith("services/fields/")]
-        return text + (f", with uncommitted changes in the tree it ran on ({len(dirty)} files, of the fields "
-                       f"package: {', '.join(fields) or 'none'})" if dirty else ", clean tree")
-    head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, cwd=ROOT)
-    return f"commit {head.stdout.strip()} (at writing; the run's own state was not given)"
 
 
 def _seconds(r: dict[str, Any]) -> str:
@@ -169,6 +156,12 @@ def main() -> None:
     notes = args.notes.read_text() if args.notes else ""
     args.out.write_text(render(runs, git, _machine(), notes))
     print(args.out)
+
+
+def _git(state: Path | None) -> str:
+    """The commit a run ran at; of its tree's uncommitted files those of the fields package by name (they could
+    change its numbers)."""
+    return provenance.commit(state, name_under="services/fields/")
 
 
 if __name__ == "__main__":

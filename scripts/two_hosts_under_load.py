@@ -19,13 +19,13 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from deixis_lab import provenance
 
 ROOT = Path(__file__).resolve().parents[1]
 WATCH = str(ROOT / "scripts" / "two_hosts_watch.py")
@@ -42,19 +42,6 @@ def _harness():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
-
-
-def _commit() -> str:
-    r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
-                           text=True, cwd=ROOT).stdout.strip()
-    return r.stdout.strip() + ("+dirty" if dirty else "")
-
-
-def _machine() -> str:
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
 def _load() -> list[float]:
@@ -244,6 +231,14 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--note", default="")
     a = p.parse_args(argv)
     return run(a) if a.cmd == "run" else write(a)
+
+
+def _commit() -> str:
+    return provenance.commit()
+
+
+def _machine() -> str:
+    return provenance.machine()
 
 
 if __name__ == "__main__":
