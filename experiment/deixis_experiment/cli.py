@@ -106,10 +106,10 @@ def _viewer_url(bus: Bus) -> str:
 
 def cmd_experiment(args: argparse.Namespace) -> int:
     setup_logging(args.log_level, "experiment")
-    if args.task == "cueing":
-        from .cueing_cli import cmd_cueing
+    if args.task != "paper":  # a task the lab adds (lab/pyproject.toml's deixis.experiment_tasks): cueing
+        from deixis_runtime import registry
 
-        return cmd_cueing(args)
+        return int(registry.load(registry.EXPERIMENT_TASKS, args.task)(args))
     scenarios = tuple(s for s in args.scenarios.split(",") if s)
     known = (*SCENARIOS, TWO_OBJECTS)
     unknown = [s for s in scenarios if s not in known]
@@ -215,7 +215,9 @@ def progress_line(quiet: bool, t0: float) -> Callable[[str], None]:
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser("experiment", help="the paper's three scenarios through the whole pipeline")
-    p.add_argument("--task", choices=("paper", "cueing"), default="paper",
+    from deixis_runtime import registry
+
+    p.add_argument("--task", choices=("paper", *registry.names(registry.EXPERIMENT_TASKS)), default="paper",
                    help="paper: the --scenarios below; cueing: the infant pointing-cueing task (the paper's proposed "
                         "test), every cue kind, SOA and congruence, --trials a cell (default 4 for it)")
     p.add_argument("--age", default=None, help="cueing: the paper model's age in months (fields variant; "

@@ -10,9 +10,10 @@ OPTIONAL_SERVICES = "deixis.optional_services"
 BENCHES = "deixis.benches"
 COMMANDS = "deixis.commands"
 FIELDS_COMMANDS = "deixis.fields_commands"  # sub-commands of `deixis fields` from elsewhere: the lab's studies
+EXPERIMENT_TASKS = "deixis.experiment_tasks"  # `deixis experiment --task NAME` besides paper: the lab's cueing
 # what one entry of a group is called in a message (a group's name less its last letter gave "benche")
 KINDS = {SERVICES: "service", OPTIONAL_SERVICES: "service", BENCHES: "bench", COMMANDS: "command",
-         FIELDS_COMMANDS: "fields command"}
+         FIELDS_COMMANDS: "fields command", EXPERIMENT_TASKS: "experiment task"}
 
 
 def names(group: str) -> list[str]:

@@ -1,4 +1,4 @@
-"""The pipeline cueing task's bookkeeping (deixis_experiment.cueing): conditions, the target's onset step, scoring."""
+"""The pipeline cueing task's bookkeeping (deixis_lab.cueing.pipeline): conditions, the target's onset step, scoring."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_experiment.cueing import (
+from deixis_lab.cueing.pipeline import (
     Condition,
     Readout,
     conditions,
@@ -94,8 +94,8 @@ def test_the_cueing_task_runs_the_cueing_model_unless_told_otherwise():
     --model or --set fields.model names another; --age is the fields' variant."""
     import argparse
 
-    from deixis_experiment.cueing import FIELDS
-    from deixis_experiment.cueing_cli import _config
+    from deixis_lab.cueing.cli import _config
+    from deixis_lab.cueing.pipeline import FIELDS
 
     def cfg(**kw):
         base = {"set": [], "age": None, "model": None, "out": None, "trials": 4, "seed": 0, "viewer": "off"}

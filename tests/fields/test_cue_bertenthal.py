@@ -1,6 +1,6 @@
 """cueing.bertenthal: the model's effects set beside Bertenthal, Boyer & Harding's (2014) age x SOA pattern."""
 
-from deixis_fields.cueing import BERTENTHAL_2014, CueEffect, bertenthal
+from deixis_lab.cueing.study import BERTENTHAL_2014, CueEffect, bertenthal
 
 
 def test_the_prediction_reads_a_cue_where_the_paired_effects_ci_lies_above_zero():

@@ -5,10 +5,10 @@ import math
 
 import pytest
 
-from deixis_fields.cueing import HANDS, KINDS, MIRRORED, SOAS, pattern, protocol_name, run_cueing, with_mirrors
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.record import InputRecord, start
 from deixis_fields.spec import ModelSpec, SpecError
+from deixis_lab.cueing.study import HANDS, KINDS, MIRRORED, SOAS, pattern, protocol_name, run_cueing, with_mirrors
 from deixis_runtime.cli import main
 
 IOWA_KEYS = ("c_aa_exc", "c_aa_inh", "c_aa_gi", "c_ss_exc", "c_ss_gi", "c_sa", "c_rs", "c_sr_gi", "c_ar_gi",

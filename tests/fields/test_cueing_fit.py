@@ -5,10 +5,11 @@ import math
 
 import pytest
 
-from deixis_fields.cueing import CueCell, CueEffect
 from deixis_fields.spec import ModelSpec
-from deixis_lab.fields import calibration, cueing_fit
-from deixis_lab.fields.cueing_fit import ONLY, Objective
+from deixis_lab.cueing import fit as cueing_fit
+from deixis_lab.cueing.fit import ONLY, Objective
+from deixis_lab.cueing.study import CueCell, CueEffect
+from deixis_lab.fields import calibration
 
 SCORES = {"scenario_loss": 0.25, "cue_loss": 1.5, "latency_loss": 0.5, "structure_loss": 0.0}
 

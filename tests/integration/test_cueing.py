@@ -13,9 +13,9 @@ import math
 
 import pytest
 
-from deixis_experiment.cueing import FIELDS, PERCEPTION, run_task, tabulate
 from deixis_experiment.launcher import ThreadLauncher
 from deixis_experiment.runner import ExperimentConfig, Run
+from deixis_lab.cueing.pipeline import FIELDS, PERCEPTION, run_task, tabulate
 from deixis_runtime.testing import loopback
 
 KINDS, SOAS = ("dynamic",), (100,)

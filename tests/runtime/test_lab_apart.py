@@ -49,7 +49,8 @@ def test_the_product_lists_no_lab_folder_and_the_image_copies_none():
 
 def test_the_lab_plugs_into_the_product_commands():
     groups = tomllib.loads((ROOT / "lab" / "pyproject.toml").read_text())["project"]["entry-points"]
-    assert set(groups) == {registry.BENCHES, registry.COMMANDS, registry.FIELDS_COMMANDS}, set(groups)
+    assert set(groups) == {registry.BENCHES, registry.COMMANDS, registry.FIELDS_COMMANDS, registry.EXPERIMENT_TASKS}, \
+        set(groups)
     for group, entries in groups.items():
         assert set(entries) <= set(registry.names(group)), "lab not installed (scripts/setup.sh installs it)"
         assert all(target.startswith(LAB_PACKAGES) for target in entries.values()), entries

@@ -1,5 +1,6 @@
-"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs), the cueing task, and the
-live params; the lab adds its studies (`sweep`, `infer`: lab/deixis_lab/fields/cli.py) where it is installed.
+"""`deixis fields ...`: simulate a protocol over many trials (or replay recorded inputs) and the live params; the
+lab adds its studies (`sweep`, `infer`: lab/deixis_lab/fields/cli.py; `cueing`: lab/deixis_lab/cueing/cli.py)
+where it is installed.
 
     deixis fields simulate --model iowa --age 7 --protocol none --trials 200
     deixis fields simulate --model paper --protocol incongruent --trials 300 --seed 1 --json
@@ -150,37 +151,6 @@ def _write_plot(command: str, path: str, draw: Callable[[], object]) -> int:
     return 0
 
 
-def cmd_cueing(args: argparse.Namespace) -> int:
-    from .cueing import HANDS, format_table, plot_cueing, run_cueing, to_json
-    from .engine import default_noise_method
-
-    try:
-        model, protocols = _model(args)
-        if args.hand not in HANDS:
-            raise SpecError(f"--hand must be one of {', '.join(HANDS)}, got {args.hand!r}")
-        _check_run(args)
-    except SpecError as exc:
-        sys.stderr.write(f"deixis fields cueing: {exc}\n")
-        return 2
-    from tqdm import tqdm
-
-    cells_per_kind = 9  # none: 2 SOAs; every other kind: 2 SOAs x 2 congruences -> 2 + 4 * 4 = 18 cells
-    with tqdm(total=args.trials * 2 * cells_per_kind, unit="trial", file=sys.stderr,
-              disable=args.no_progress or None) as bar:
-        cells, effects = run_cueing(model, protocols, args.trials, args.seed, hand=args.hand, batch=args.batch,
-                                    device=args.device, progress=bar.update)
-    age = model.variant or "default"
-    out = {"model": model.name, "age": age, "hand": args.hand, "trials": args.trials, "seed": args.seed,
-           "noise_method": default_noise_method(model), **to_json(cells, effects)}
-    title = (f"{model.name}, {age} months, the hand {args.hand}: {args.trials} trials a cell, seed {args.seed}")
-    if args.plot:
-        out["plot"] = str(args.plot)
-    print(json.dumps(out) if args.json else f"{title}\n{format_table(cells, effects)}", flush=True)
-    if args.plot:
-        return _write_plot("cueing", args.plot, lambda: plot_cueing(cells, effects, args.plot, title))
-    return 0
-
-
 def _executor(args: argparse.Namespace) -> Any:
     """The executor.py Executor that --ray names (none: here)."""
     from .executor import Executor
@@ -266,7 +236,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: Any) -> None:
-    """Add `deixis fields simulate | cueing | params get | params set NAME VALUE`, then the lab's (sweep, infer)."""
+    """Add `deixis fields simulate | params get | params set NAME VALUE`, then the lab's (sweep, infer, cueing)."""
     p = subparsers.add_parser("fields", help="the dynamic field model: simulate trials, sweep positions, "
                                              "live parameters")
     sub = p.add_subparsers(dest="fields_command", required=True)
@@ -287,14 +257,6 @@ def register(subparsers: Any) -> None:
                    help="2-D models: the model steps --plot shows, comma-separated, with the words onset (the "
                         "fields the saccade's target was read from) and offset; default 100,300,onset,offset")
     s.set_defaults(func=_simulate_entry)
-    c = sub.add_parser("cueing", help="the infant pointing-cueing task (Rohlfing et al. 2012): latency, share and "
-                                      "cueing effect per cue kind, SOA and congruence")
-    _trial_args(c, trials=100)
-    c.set_defaults(protocol_file=None)
-    c.add_argument("--hand", default="goes", help="goes: the hand goes as the target comes (the infants' technique); "
-                                                  "stays: it holds its pose (the paper's scenarios)")
-    c.add_argument("--plot", default=None, help="draw latency, share and effect per cue kind and SOA as PNG")
-    c.set_defaults(func=_cueing_entry)
     pp = sub.add_parser("params", help="get or set the running fields service's parameters over the bus")
     psub = pp.add_subparsers(dest="params_command", required=True)
     pg = psub.add_parser("get", help="print every parameter and whether it may change live")
@@ -307,7 +269,7 @@ def register(subparsers: Any) -> None:
         q.add_argument("--timeout-s", type=float, default=3.0,
                        help="how long to wait for the router and the service's answer (default 3)")
     pp.set_defaults(func=cmd_params)
-    from deixis_runtime import registry  # the lab's studies: sweep, infer (lab/pyproject.toml), where installed
+    from deixis_runtime import registry  # the lab's studies: sweep, infer, cueing (lab/pyproject.toml), if installed
 
     for name in registry.names(registry.FIELDS_COMMANDS):
         try:
@@ -360,15 +322,6 @@ def _shipped_protocols(only: str | None = None) -> str:
             names = "?"
         parts.append(names if only else f"{name}: {names}")
     return "; ".join(parts)
-
-
-def _cueing_entry(args: argparse.Namespace) -> int:
-    args.seed = 0 if args.seed is None else args.seed
-    if args.protocol_file is None:
-        from .spec import MODELS_DIR
-
-        args.protocol_file = str(MODELS_DIR / "cueing.protocol.toml")
-    return cmd_cueing(args)
 
 
 def _simulate_entry(args: argparse.Namespace) -> int:

@@ -17,7 +17,7 @@ which motor control then snaps onto, so the eyes land on the ball), where the fi
 for its landing within 0.2 rad (11.5 degrees): the fields' own landings scatter about 0.2 rad around a ball the
 robot's eyes do reach. One before the target came is an anticipation. A trial lasts the protocols' 2 s after
 the target (ended 0.4 s after its first saccade). The cells, effects and table are the field model's own code
-(deixis_fields.cueing).
+(deixis_lab.cueing.study).
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.cueing import (
+from deixis_experiment.runner import Run
+from deixis_lab.cueing.study import (
     KINDS,
     MIRRORED,
     SOAS,
@@ -40,8 +41,6 @@ from deixis_fields.cueing import (
 )
 from deixis_proto import POINTING, PointingEstimate
 from deixis_robot_sim.cue import FIXATION_OBJECT, mirror, motion_angle
-
-from .runner import Run
 
 LEFT = -5 * math.pi / 6
 CUE_ONSET_S = 0.5  # the cueing scenario's onset_s: 500 ms of fixation
@@ -200,9 +199,9 @@ def run_task(run: Run, trials: int, seed: int, kinds: tuple[str, ...] = KINDS, s
 def field_model(trials: int, seed: int, age: str | None, kinds: tuple[str, ...] = KINDS,
                 soas: tuple[int, ...] = SOAS, model_name: str = MODEL) -> tuple[list[CueCell], list[CueEffect]]:
     """The field model's own table for the same cells, trials and seeds (its protocols, idealised inputs)."""
-    from deixis_fields.cueing import run_cueing
     from deixis_fields.protocol import ProtocolSpec
     from deixis_fields.spec import ModelSpec
+    from deixis_lab.cueing.study import run_cueing
 
     model = ModelSpec.load(model_name, variant=age or None)
     return run_cueing(model, ProtocolSpec.load("cueing"), trials, seed, kinds=kinds, soas=soas)

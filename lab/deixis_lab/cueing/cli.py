@@ -1,10 +1,12 @@
-"""`deixis experiment --task cueing`: the pointing-cueing task through the pipeline, beside the field model.
+"""`deixis experiment --task cueing` and `deixis fields cueing`: the pointing-cueing task through the pipeline,
+beside the field model, and on the field model alone.
 
-The shell of cueing.py: it starts the services (one process each, a real router), runs every condition in
-lock-step (the fields run models/cueing.toml, the model fitted to this task, unless --model says otherwise), and
-prints the field model's table twice: from the pipeline's trials, and from the field model's
-own protocols for the same cells, trials and seeds (cheap: a few seconds), so a gap between the two rows of a
-cell is what the robot's front end (rendering, perception, features, gesture networks) did to the cue.
+The shell of pipeline.py and study.py. `--task cueing` starts the services (one process each, a real router),
+runs every condition in lock-step (the fields run models/cueing.toml, the model fitted to this task, unless
+--model says otherwise), and prints the field model's table twice: from the pipeline's trials, and from the
+field model's own protocols for the same cells, trials and seeds (cheap: a few seconds), so a gap between the
+two rows of a cell is what the robot's front end (rendering, perception, features, gesture networks) did to the
+cue.
 """
 
 from __future__ import annotations
@@ -17,13 +19,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from deixis_fields.cueing import format_table, to_json
+from deixis_experiment.cli import parse_settings, progress_line
+from deixis_experiment.launcher import ServiceFailed, processes
+from deixis_experiment.report import to_jsonable
+from deixis_experiment.runner import ExperimentConfig, Run
+from deixis_fields import cli as fcli
+from deixis_fields.spec import SpecError
 
-from .cli import parse_settings, progress_line
-from .cueing import FIELDS, MODEL, PERCEPTION, field_model, readout_table, run_task, tabulate
-from .launcher import ServiceFailed, processes
-from .report import to_jsonable
-from .runner import ExperimentConfig, Run
+from .pipeline import FIELDS, MODEL, PERCEPTION, field_model, readout_table, run_task, tabulate
+from .study import format_table, to_json
 
 log = logging.getLogger("deixis.experiment")
 DEFAULT_TRIALS = 4  # a cell: 2 cued left, 2 mirrored; 72 trials in all (the machine's cores are shared)
@@ -96,4 +100,57 @@ def cmd_cueing(args: argparse.Namespace) -> int:
     print("\nthe field model alone, its protocols (idealised inputs), the same cells, trials and noise")
     print(format_table(ref_cells, ref_effects))
     print(f"\nwall time {wall:.0f} s" + (f"; results in {cfg.out}/cueing.json" if cfg.out else ""))
+    return 0
+
+
+def register_fields(sub: Any) -> None:
+    """Add `cueing` to `deixis fields`' sub-commands: the task on the field model alone (no pipeline)."""
+    c = sub.add_parser("cueing", help="the infant pointing-cueing task (Rohlfing et al. 2012): latency, share and "
+                                      "cueing effect per cue kind, SOA and congruence")
+    fcli._trial_args(c, trials=100)
+    c.set_defaults(protocol_file=None)
+    c.add_argument("--hand", default="goes", help="goes: the hand goes as the target comes (the infants' technique); "
+                                                  "stays: it holds its pose (the paper's scenarios)")
+    c.add_argument("--plot", default=None, help="draw latency, share and effect per cue kind and SOA as PNG")
+    c.set_defaults(func=_fields_cueing_entry)
+
+
+def _fields_cueing_entry(args: argparse.Namespace) -> int:
+    args.seed = 0 if args.seed is None else args.seed
+    if args.protocol_file is None:
+        from deixis_fields.spec import MODELS_DIR
+
+        args.protocol_file = str(MODELS_DIR / "cueing.protocol.toml")
+    return cmd_fields_cueing(args)
+
+
+def cmd_fields_cueing(args: argparse.Namespace) -> int:
+    from deixis_fields.engine import default_noise_method
+
+    from .study import HANDS, plot_cueing, run_cueing
+
+    try:
+        model, protocols = fcli._model(args)
+        if args.hand not in HANDS:
+            raise SpecError(f"--hand must be one of {', '.join(HANDS)}, got {args.hand!r}")
+        fcli._check_run(args)
+    except SpecError as exc:
+        sys.stderr.write(f"deixis fields cueing: {exc}\n")
+        return 2
+    from tqdm import tqdm
+
+    cells_per_kind = 9  # none: 2 SOAs; every other kind: 2 SOAs x 2 congruences -> 2 + 4 * 4 = 18 cells
+    with tqdm(total=args.trials * 2 * cells_per_kind, unit="trial", file=sys.stderr,
+              disable=args.no_progress or None) as bar:
+        cells, effects = run_cueing(model, protocols, args.trials, args.seed, hand=args.hand, batch=args.batch,
+                                    device=args.device, progress=bar.update)
+    age = model.variant or "default"
+    out = {"model": model.name, "age": age, "hand": args.hand, "trials": args.trials, "seed": args.seed,
+           "noise_method": default_noise_method(model), **to_json(cells, effects)}
+    title = (f"{model.name}, {age} months, the hand {args.hand}: {args.trials} trials a cell, seed {args.seed}")
+    if args.plot:
+        out["plot"] = str(args.plot)
+    print(json.dumps(out) if args.json else f"{title}\n{format_table(cells, effects)}", flush=True)
+    if args.plot:
+        return fcli._write_plot("cueing", args.plot, lambda: plot_cueing(cells, effects, args.plot, title))
     return 0

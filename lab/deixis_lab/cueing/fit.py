@@ -23,9 +23,9 @@ constraint or both (the default), every candidate still scored on all: a fit to 
 other. The fit is small on purpose (the machine's CPUs are shared): a few generations of a few candidates,
 a dozen trials a cell; its result is a candidate, its figures re-measured on fresh trials afterwards.
 
-    python -m deixis_lab.fields.cueing_fit --generations 5 --popsize 6 --trials 12 --log fit.jsonl
-    python -m deixis_lab.fields.cueing_fit --report --trials 40 --set c_mem=4
-    python -m deixis_lab.fields.cueing_fit --sensitivity --trials 20
+    python -m deixis_lab.cueing.fit --generations 5 --popsize 6 --trials 12 --log fit.jsonl
+    python -m deixis_lab.cueing.fit --report --trials 40 --set c_mem=4
+    python -m deixis_lab.cueing.fit --sensitivity --trials 20
 """
 
 from __future__ import annotations
@@ -41,10 +41,10 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.cueing import CueCell, CueEffect, run_cueing
 from deixis_fields.engine import Engine
 from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.spec import ModelSpec
+from deixis_lab.cueing.study import CueCell, CueEffect, run_cueing
 from deixis_lab.fields import calibration
 
 log = logging.getLogger("deixis.fields.cueing_fit")

@@ -21,10 +21,10 @@ from typing import Any
 
 import numpy as np
 
-from .protocol import ProtocolSpec
-from .spec import ModelSpec, SpecError
-from .summary import median_ci, proportion_ci
-from .trial import TrialSetup, run_condition
+from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.summary import median_ci, proportion_ci
+from deixis_fields.trial import TrialSetup, run_condition
 
 KINDS = ("none", "dynamic", "static", "motion", "against")
 SOAS = (100, 500)
