@@ -1,7 +1,7 @@
 """The cueing study of models/cueing.toml (memory trace, sub-threshold pointing inputs, joint CMA-ES fit),
 written from the commands' --json output into docs/results/cueing-memory.md. Run by hand after them:
 
-    python -m deixis_fields.cueing_fit --generations 4 --popsize 6 --trials 12 --log fit.jsonl > fit.json
+    python -m deixis_lab.cueing.fit --generations 4 --popsize 6 --trials 12 --log fit.jsonl > fit.json
     deixis fields cueing --model cueing --age 5 --hand goes --trials 40 --seed 0 --json > c5_goes.json
     deixis fields simulate --model cueing --protocol-file services/fields/deixis_fields/models/paper.protocol.toml \\
         --protocol object --trials 100 --seed 0 --json > s_object.json
@@ -155,8 +155,8 @@ def pipeline_section(runs: list[dict[str, Any]], git: str) -> list[str]:
 
 def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[str, Any]],
            scenarios: list[dict[str, Any]], git: str, machine: str, note: str,
-           pipeline: list[dict[str, Any]] | None = None, pipeline_git: str = "") -> str:
-    from deixis_fields.cueing import BERTENTHAL_2014, CueEffect, bertenthal
+           pipeline: list[dict[str, Any]] | None = None, pipeline_git: str = "", pipeline_note: str = "") -> str:
+    from deixis_lab.cueing.study import BERTENTHAL_2014, CueEffect, bertenthal
 
     trials = sorted({r["trials"] for r in runs})
     seeds = sorted({r["seed"] for r in runs})
@@ -173,7 +173,7 @@ def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[
         "it holds none) fed back into `ptr` as a preshape (`c_mem`). The held-input transforms (`--gate-edge-ms`,",
         "`--trace-ms`) play no part: where the hand goes, the cue outlasts it only through the trace.",
         "",
-        "## The fit (`python -m deixis_fields.cueing_fit`, CMA-ES)",
+        "## The fit (`python -m deixis_lab.cueing.fit`, CMA-ES)",
         "",
         f"{len(fit_rows)} candidates: the start, then {gens} generations of CMA-ES, each candidate on "
         f"{fit.get('trials', '?')} trials a scenario and a cueing cell (seed {fit.get('seed', '?')}: the same noise "
@@ -245,9 +245,11 @@ def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[
     published = ", ".join(f"{a} mo SOA {s}: " + ("cues" if v else "no cue") for (a, s), v in BERTENTHAL_2014.items())
     out += ["", f"`dynamic` agrees with the published pattern in {sum(r['agrees'] for r in n_dyn)} of "
             f"{len(n_dyn)} (age, SOA) cells (published: {published})."]
-    out += ["", *pipeline_section(pipeline or [], pipeline_git)]
     if note:
         out += ["", note]
+    out += ["", *pipeline_section(pipeline or [], pipeline_git)]
+    if pipeline_note:
+        out += ["", pipeline_note]
     return "\n".join(out).rstrip("\n").replace("\n\n\n", "\n\n") + "\n"
 
 
@@ -262,6 +264,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pipeline", nargs="*", default=[], type=Path,
                     help="`deixis experiment --task cueing --json` outputs (the task through the whole pipeline)")
     ap.add_argument("--pipeline-git-state", type=Path, default=None, help="the pipeline runs' commit and tree")
+    ap.add_argument("--pipeline-note-file", type=Path, default=None, help="what the pipeline runs show, markdown")
     ap.add_argument("--git-state", type=Path, default=None)
     ap.add_argument("--note-file", type=Path, default=None, help="a closing section (what the run shows), markdown")
     ap.add_argument("--out", type=Path, default=OUT)
@@ -274,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         args.note_file = d / "note.md" if (d / "note.md").exists() else None
         args.pipeline = sorted(d.glob("pipeline_a*.json"))
         args.pipeline_git_state = d / "pipeline_git.txt" if (d / "pipeline_git.txt").exists() else None
+        args.pipeline_note_file = d / "pipeline_note.md" if (d / "pipeline_note.md").exists() else None
     if args.fit is None or args.fit_log is None or not args.cueing:
         ap.error("--fit, --fit-log and --cueing are needed (or --from-dir)")
     fit = json.loads(args.fit.read_text())
@@ -283,7 +287,9 @@ def main(argv: list[str] | None = None) -> int:
     note = args.note_file.read_text().strip() if args.note_file else ""
     pipeline = [json.loads(p.read_text()) for p in args.pipeline]
     pipeline_git = _git(args.pipeline_git_state) if pipeline else ""
-    args.out.write_text(render(fit, rows, runs, scen, _git(args.git_state), _machine(), note, pipeline, pipeline_git))
+    pipeline_note = args.pipeline_note_file.read_text().strip() if args.pipeline_note_file else ""
+    args.out.write_text(render(fit, rows, runs, scen, _git(args.git_state), _machine(), note, pipeline, pipeline_git,
+                               pipeline_note))
     print(args.out)
     return 0
 
