@@ -27,7 +27,17 @@ def run_scenario(scenario: str) -> tuple[dict, dict, int]:
             with running(RobotSimService, net.bus("robot_sim"), scenario=scenario, max_frames=FRAMES, trials=1,
                          frame_rate_hz=30.0):
                 truth.wait(FRAMES, timeout_s=30)
-                wait_for(lambda: len(rec.messages) >= len(edges.messages) > 0, 10, what="an answer per frame")
+            # robot_sim has stopped; features may still be on its last frame (it skips to the newest, so the
+            # count of edges is not known ahead): settled once no new edges came between two polls and
+            # gesture_nets answered every one
+            seen = [-1]
+
+            def settled() -> bool:
+                n, last = len(edges.messages), seen[0]
+                seen[0] = n
+                return n == last and len(rec.messages) >= n > 0
+
+            wait_for(settled, 20, interval_s=0.5, what="an answer per frame, the stages idle")
     by_seq = {m.stamp.seq: m for m in rec.messages}
     assert len(by_seq) == len(rec.messages)  # never two answers to one frame
     return by_seq, {m.stamp.seq: m for m in truth.messages}, len(edges.messages)
