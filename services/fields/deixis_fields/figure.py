@@ -153,17 +153,21 @@ def draw_history(hist: TrialHistory, title: str = "") -> Any:
     return fig
 
 
-def plot_history(hist: TrialHistory, path: str | Path, title: str = "") -> Path:
-    """draw_history, written to `path` (PNG)."""
+def _save(fig: Any, path: str | Path) -> Path:
+    """A figure written to `path` (PNG) and closed, written or not."""
     import matplotlib.pyplot as plt
 
-    fig = draw_history(hist, title)
     path = Path(path)
     try:
         fig.savefig(path, dpi=110)
     finally:
         plt.close(fig)
     return path
+
+
+def plot_history(hist: TrialHistory, path: str | Path, title: str = "") -> Path:
+    """draw_history, written to `path` (PNG)."""
+    return _save(draw_history(hist, title), path)
 
 
 # ---------------------------------------------------------------------------------------------- 2-D models
@@ -334,12 +338,4 @@ def draw_retina(hist: RetinaHistory, title: str = "") -> Any:
 
 def plot_retina(hist: RetinaHistory, path: str | Path, title: str = "") -> Path:
     """draw_retina, written to `path` (PNG)."""
-    import matplotlib.pyplot as plt
-
-    fig = draw_retina(hist, title)
-    path = Path(path)
-    try:
-        fig.savefig(path, dpi=110)
-    finally:
-        plt.close(fig)
-    return path
+    return _save(draw_retina(hist, title), path)
