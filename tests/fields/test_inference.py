@@ -1,4 +1,4 @@
-"""The simulation-based inference of the paper model's parameters (deixis_fields/inference.py): the prior's box,
+"""The simulation-based inference of the paper model's parameters (lab/deixis_lab/fields/inference.py): the prior's box,
 censoring, the simulator's trials against run_condition's, the cache's resume, contraction; the real NPE on a
 tiny budget in the slow tier."""
 
