@@ -19,6 +19,8 @@ import platform
 import subprocess
 from pathlib import Path
 
+from deixis_lab import provenance
+
 CHECKPOINTS = (1, 5, 10, 15, 20, 25, 30, 35, 40, 45, 50, 60, 80, 100)
 THRESHOLDS = (0.5, 0.3, 0.2, 0.1, 0.07, 0.05, 0.03, 0.02, 0.01)
 
@@ -70,8 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     target = max(c[-1] for c in curves.values())
     commit = a.commit or subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                                         text=True).stdout.strip()
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = provenance.cpu()
     longest = max(len(c) for c in curves.values())
     points = [n for n in CHECKPOINTS if n <= longest] + ([longest] if longest not in CHECKPOINTS else [])
     head = "| evaluations | " + " | ".join(runs) + " |"

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from deixis_lab import provenance
+
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "results" / "determinism.md"
 VARIANTS = {
@@ -83,8 +85,7 @@ def main() -> int:
                     f"{'same' if full_events else 'DIFFER'} | {diff:.2g} |")
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = provenance.cpu()
     flags = Path("/proc/cpuinfo").read_text()
     isa = "AVX-512" if " avx512f" in flags else "AVX2" if " avx2" in flags else "SSE"
     text = "\n".join([

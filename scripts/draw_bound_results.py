@@ -22,6 +22,8 @@ import subprocess
 import time
 from pathlib import Path
 
+from deixis_lab import provenance
+
 
 def _batch_one(trials: int, rounds: int) -> dict:
     from deixis_fields import noise
@@ -86,8 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     b = json.loads(Path(a.bench).read_text())
     one = json.loads(Path(a.batch_one).read_text()) if a.batch_one else _batch_one(a.trials, a.rounds)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = provenance.cpu()
     rows = []
     for name in ("float64", "float32"):
         f = b[name]

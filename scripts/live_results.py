@@ -16,6 +16,8 @@ import os
 import platform
 from pathlib import Path
 
+from deixis_lab import provenance
+
 
 def _row(label: str, commit: str, phase: str, ph: dict) -> str:
     seen, answered = ph.get("trials_seen_by_stage", {}), ph.get("frames_answered_by_stage", {})
@@ -42,8 +44,7 @@ def main(argv: list[str] | None = None) -> int:
         for phase, ph in data["phases"].items():
             if ph.get("run", True):
                 rows.append(_row(label, commit or data.get("commit", "?"), phase, ph))
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = provenance.cpu()
     text = "\n".join([
         f"# {a.title}", "",
         f"Written by `scripts/live_results.py` from `deixis bench live --json` runs on {cpu}, {os.cpu_count()} "

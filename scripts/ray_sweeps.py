@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from deixis_lab import provenance
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "support"))
 
@@ -90,8 +92,7 @@ def measure(a: argparse.Namespace) -> int:
         "runs"]["local, no Ray"]["cells"] if a.reference else None
     for r in runs.values():
         r["equals_local"] = None if ref is None else r["cells"] == ref
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = provenance.cpu()
     result = {"commit": commit, "machine": f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}",
               "trials": a.trials, "cells": len(runs["1 node x 1 CPU"]["cells"]), "chunk": a.chunk, "seed": a.seed,
               "order": "2 nodes, then 1" if a.two_first else "1 node, then 2", "runs": runs,

@@ -20,6 +20,8 @@ import platform
 from pathlib import Path
 from typing import Any
 
+from deixis_lab import provenance
+
 GOALS = {"congruent_on_ball": 0.95, "final_error_deg": 2.0, "saccades_per_trial": 1.1, "place_on_ball": 0.90,
          "two_objects_on_pointed": 0.85, "second_gesture_followed": 0.95}
 
@@ -94,8 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--alone-note", default="", help="a paragraph on the model-alone runs")
     a = ap.parse_args(argv)
     runs = {label: json.loads(Path(path).read_text()) for label, _, path in (r.partition("=") for r in a.runs)}
-    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")), platform.processor())
+    cpu = provenance.cpu()
     goals = ["| run | model | figure | measured | goal | met | trials | load (1 min, start–end) |",
              "|---|---|---|---|---|---|---|---|"]
     places = ["| run | model | ball (right, down px from the centre) | trials | reached | on the ball | ≥ 90 % | "
