@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from deixis_fields.figure import save_figure
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec, SpecError
 from deixis_fields.summary import median_ci, proportion_ci
@@ -297,6 +298,4 @@ def plot_cueing(cells: list[CueCell], effects: list[CueEffect], path: str, title
     axes[0].legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return str(path)
+    return str(save_figure(fig, path))

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from deixis_fields.figure import save_figure
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.retina import image_to_degrees
 from deixis_fields.spec import ModelSpec
@@ -142,10 +143,7 @@ def plot_places(results: dict[str, list[PlaceCell | None]], places: list[tuple[f
             fig.colorbar(im, ax=ax, pad=0.02)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def sweep_places_command(args: Any) -> int:

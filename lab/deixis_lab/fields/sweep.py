@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
+from deixis_fields.figure import save_figure
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import SpecError, evaluate
 from deixis_fields.summary import median_ci
@@ -214,7 +215,4 @@ def plot_grid(cells: list[Cell], objects: list[float | None], pointings: list[fl
         fig.colorbar(im, ax=ax, pad=0.02)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

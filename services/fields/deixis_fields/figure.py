@@ -153,8 +153,8 @@ def draw_history(hist: TrialHistory, title: str = "") -> Any:
     return fig
 
 
-def _save(fig: Any, path: str | Path) -> Path:
-    """A figure written to `path` (PNG) and closed, written or not."""
+def save_figure(fig: Any, path: str | Path) -> Path:
+    """A figure written to `path` (PNG, 110 dpi) and closed, written or not: every field plot's last step."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
@@ -167,7 +167,7 @@ def _save(fig: Any, path: str | Path) -> Path:
 
 def plot_history(hist: TrialHistory, path: str | Path, title: str = "") -> Path:
     """draw_history, written to `path` (PNG)."""
-    return _save(draw_history(hist, title), path)
+    return save_figure(draw_history(hist, title), path)
 
 
 # ---------------------------------------------------------------------------------------------- 2-D models
@@ -338,4 +338,4 @@ def draw_retina(hist: RetinaHistory, title: str = "") -> Any:
 
 def plot_retina(hist: RetinaHistory, path: str | Path, title: str = "") -> Path:
     """draw_retina, written to `path` (PNG)."""
-    return _save(draw_retina(hist, title), path)
+    return save_figure(draw_retina(hist, title), path)
