@@ -333,11 +333,8 @@ def parser(with_plugins: bool = True) -> argparse.ArgumentParser:
                    help="this help; with NAME, that bench's options")
     b.set_defaults(func=_cmd_bench, passthrough=True, bench_parser=b)
 
-    for name in registry.names(registry.COMMANDS) if with_plugins else ():
-        try:
-            registry.load(registry.COMMANDS, name)(sub)
-        except Exception as e:  # one broken sub-command must not take the whole CLI down
-            logging.getLogger("deixis").warning("sub-command %r unavailable: %s: %s", name, type(e).__name__, e)
+    if with_plugins:
+        registry.register_all(registry.COMMANDS, sub)
     return p
 
 

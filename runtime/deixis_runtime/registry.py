@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -36,3 +37,14 @@ def service_names(include_optional: bool = False) -> list[str]:
 def load_service(name: str) -> Any:
     group = OPTIONAL_SERVICES if name in names(OPTIONAL_SERVICES) else SERVICES
     return load(group, name)
+
+
+def register_all(group: str, subparsers: Any) -> None:
+    """Every entry of a group of `register(subparsers)` functions called on `subparsers`; one that fails to load
+    or register is a warning, so a broken plug-in (a lab command) does not take the whole command down."""
+    for name in names(group):
+        try:
+            load(group, name)(subparsers)
+        except Exception as e:
+            logging.getLogger("deixis").warning("%s %r unavailable: %s: %s", KINDS.get(group, group), name,
+                                                type(e).__name__, e)

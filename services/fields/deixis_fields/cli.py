@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import math
 import sys
 from collections.abc import Callable
@@ -271,11 +270,7 @@ def register(subparsers: Any) -> None:
     pp.set_defaults(func=cmd_params)
     from deixis_runtime import registry  # the lab's studies: sweep, infer, cueing (lab/pyproject.toml), if installed
 
-    for name in registry.names(registry.FIELDS_COMMANDS):
-        try:
-            registry.load(registry.FIELDS_COMMANDS, name)(sub)
-        except Exception as e:  # a broken lab must not take `deixis fields simulate` down with it
-            logging.getLogger("deixis").warning("fields sub-commands %r unavailable: %s: %s", name, type(e).__name__, e)
+    registry.register_all(registry.FIELDS_COMMANDS, sub)
 
 
 def _trial_args(p: argparse.ArgumentParser, trials: int) -> None:
