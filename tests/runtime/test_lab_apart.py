@@ -11,11 +11,8 @@ from deixis_runtime import registry
 
 ROOT = Path(__file__).resolve().parents[2]
 LAB_PACKAGES = ("deixis_lab", "deixis_gesture_lab")
-
-
-def _product_folders() -> list[Path]:
-    where = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["where"]
-    return [ROOT / w for w in where]
+# the folders the product's distribution finds its packages in
+WHERE = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["where"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -30,7 +27,7 @@ def _imports(path: Path) -> set[str]:
 
 def test_no_product_module_imports_the_lab():
     offenders = []
-    for folder in _product_folders():
+    for folder in (ROOT / w for w in WHERE):
         assert folder.is_dir(), folder
         for path in folder.rglob("*.py"):
             bad = sorted(m for m in _imports(path) if m.split(".")[0] in LAB_PACKAGES)
@@ -40,8 +37,7 @@ def test_no_product_module_imports_the_lab():
 
 
 def test_the_product_lists_no_lab_folder_and_the_image_copies_none():
-    where = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["where"]
-    assert not any(w == "lab" or w.startswith("lab/") for w in where), where
+    assert not any(w == "lab" or w.startswith("lab/") for w in WHERE), WHERE
     copies = [line.split()[1] for line in (ROOT / "Dockerfile").read_text().splitlines()
               if line.startswith("COPY ") and "--from" not in line]
     assert not any(c == "lab" or c.startswith("lab/") for c in copies), copies
