@@ -117,3 +117,20 @@ def test_the_model_s_cueing_pattern_on_a_few_trials_is_not_the_infants():
     assert checks["dynamic_cues"] and not checks["static_does_not"] and not checks["against_does_not"]
     (goes,) = run_cueing(model, protocols, 16, 0, hand="goes", kinds=("dynamic",), soas=(100,))[1]
     assert goes.ci95[0] < 0 < goes.ci95[1] and abs(goes.median) < by["dynamic"].median / 3
+
+
+def test_a_cueing_design_in_chunks_on_an_executor_is_the_design_and_a_rerun_resumes(tmp_path):
+    from deixis_fields.executor import Executor
+
+    model, grid = ModelSpec.load("paper", variant="7"), ProtocolSpec.load("cueing")
+    kw = dict(kinds=("none", "dynamic"), soas=(100,))
+    plain = run_cueing(model, grid, 3, 2, **kw)
+    stream = tmp_path / "c.jsonl"
+    with Executor() as ex:
+        assert run_cueing(model, grid, 3, 2, **kw, executor=ex, chunk=1, stream=stream) == plain
+    # 3 cells x (2 + 1 trials as chunks of 1) + the header; a rerun takes every chunk from the file
+    assert len(stream.read_text().splitlines()) == 1 + 3 * 3
+    seen: list[int] = []
+    with Executor() as ex:
+        assert run_cueing(model, grid, 3, 2, **kw, executor=ex, chunk=1, stream=stream, progress=seen.append) == plain
+    assert sum(seen) == 9 and ex.placed == {}

@@ -130,6 +130,12 @@ def test_a_sweep_on_a_local_ray_is_the_sweep(setup, tmp_path):
         assert ex.cpus() == 2
         assert sweep(setup, OBJECTS, POINTINGS, 5, executor=ex, chunk=2, stream=tmp_path / "s.jsonl") == plain
         scored = evaluate_many([setup.model, b], setup.protocols, 2, 100, ex, chunk=1)  # a fit's generation
+        from deixis_fields.protocol import ProtocolSpec
+        from deixis_lab.cueing.study import run_cueing
+
+        cue = ModelSpec.load("paper", variant="7"), ProtocolSpec.load("cueing")
+        kw = dict(kinds=("none", "static"), soas=(500,))
+        assert run_cueing(*cue, 3, 1, **kw, executor=ex, chunk=2) == run_cueing(*cue, 3, 1, **kw)
     assert scored == [evaluate(m, setup.protocols, 2, 100) for m in (setup.model, b)]
     assert len(read_stream(tmp_path / "s.jsonl", run_header(
         setup, what="sweep", template="congruent", objects=OBJECTS, pointing=POINTINGS, trials=5, chunk=2))) == 6

@@ -108,6 +108,7 @@ def register_fields(sub: Any) -> None:
     c = sub.add_parser("cueing", help="the infant pointing-cueing task (Rohlfing et al. 2012): latency, share and "
                                       "cueing effect per cue kind, SOA and congruence")
     fcli._trial_args(c, trials=100)
+    fcli._executor_args(c)
     c.set_defaults(protocol_file=None)
     c.add_argument("--hand", default="goes", help="goes: the hand goes as the target comes (the infants' technique); "
                                                   "stays: it holds its pose (the paper's scenarios)")
@@ -140,13 +141,31 @@ def cmd_fields_cueing(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     cells_per_kind = 9  # none: 2 SOAs; every other kind: 2 SOAs x 2 congruences -> 2 + 4 * 4 = 18 cells
+    ran = None
     with tqdm(total=args.trials * 2 * cells_per_kind, unit="trial", file=sys.stderr,
               disable=args.no_progress or None) as bar:
-        cells, effects = run_cueing(model, protocols, args.trials, args.seed, hand=args.hand, batch=args.batch,
-                                    device=args.device, progress=bar.update)
+        run = dict(hand=args.hand, batch=args.batch, device=args.device, progress=bar.update)
+        if args.ray is None and args.stream is None:
+            cells, effects = run_cueing(model, protocols, args.trials, args.seed, **run)
+        else:
+            from deixis_fields.executor import RayUnreachable, StreamMismatch
+
+            try:
+                with fcli._executor(args) as ex:
+                    cells, effects = run_cueing(model, protocols, args.trials, args.seed, **run, executor=ex,
+                                                chunk=args.chunk, stream=args.stream)
+                    ran = ex.describe()
+            except StreamMismatch as exc:
+                sys.stderr.write(f"deixis fields cueing: --stream {exc}\n")
+                return 2
+            except RayUnreachable as exc:
+                sys.stderr.write(f"deixis fields cueing: --ray {exc}\n")
+                return 3
     age = model.variant or "default"
     out = {"model": model.name, "age": age, "hand": args.hand, "trials": args.trials, "seed": args.seed,
            "noise_method": default_noise_method(model), **to_json(cells, effects)}
+    if ran is not None:
+        out["executor"] = ran
     title = (f"{model.name}, {age} months, the hand {args.hand}: {args.trials} trials a cell, seed {args.seed}")
     if args.plot:
         out["plot"] = str(args.plot)

@@ -17,15 +17,17 @@ import copy
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
 from deixis_fields.figure import save_figure
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec, SpecError
 from deixis_fields.summary import median_ci, proportion_ci
-from deixis_fields.trial import TrialSetup, run_condition
+from deixis_fields.trial import BatchResult, TrialSetup, run_condition
 
 KINDS = ("none", "dynamic", "static", "motion", "against")
 SOAS = (100, 500)
@@ -91,17 +93,23 @@ class CueEffect:
     difference_of_medians: float
 
 
-def _latencies(model: ModelSpec, grid: ProtocolSpec, name: str, trials: int, seed: int, batch: int, device: str,
-               progress: Callable[[int], Any] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per trial (cued left, then cued right): latency to the target (NaN: none), saccade after / before it."""
-    lat, after, before = [], [], []
+def _halves(grid: ProtocolSpec, name: str, trials: int, seed: int) -> list[tuple[str, int, int]]:
+    """A cell's two halves as (condition, trials, seed): cued left with seed 2·seed, mirrored with 2·seed + 1."""
+    out = []
     for side, (suffix, n) in enumerate((("", (trials + 1) // 2), (MIRRORED, trials // 2))):
-        if not n:
-            continue
-        cond = grid.condition(name + suffix)
+        if n:
+            out.append((name + suffix, n, 2 * seed + side))
+    return out
+
+
+def _scored(grid: ProtocolSpec, results: list[tuple[str, BatchResult]]
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per trial of a cell's halves (cued left, then cued right): latency to the target (NaN: none), saccade
+    after / before it."""
+    lat, after, before = [], [], []
+    for cond_name, res in results:
+        cond = grid.condition(cond_name)
         t_target, tol = cond.scoring.rt_origin_step, cond.scoring.tolerance
-        res = run_condition(TrialSetup(model, grid, 2 * seed + side, batch=batch, device=device), name + suffix, n,
-                            progress)
         late = res.onset >= t_target
         hit = late & (np.abs(res.landing - cond.scoring.target) <= tol)
         lat.append(np.where(hit, res.onset - t_target, np.nan))
@@ -121,27 +129,51 @@ def _cell(kind: str, soa: int, congruent: bool | None, lat: np.ndarray, after: n
 
 def run_cueing(model: ModelSpec, protocols: ProtocolSpec, trials: int, seed: int, hand: str = "goes",
                kinds: tuple[str, ...] = KINDS, soas: tuple[int, ...] = SOAS, batch: int = 500,
-               device: str = "numpy", progress: Callable[[int], Any] | None = None
+               device: str = "numpy", progress: Callable[[int], Any] | None = None,
+               executor: Executor | None = None, chunk: int | None = None, stream: Path | None = None
                ) -> tuple[list[CueCell], list[CueEffect]]:
     """Every (cue kind, SOA, congruence) cell, `trials` trials each; the cueing effect of every cue and SOA.
 
     The cued-left half of a cell uses noise `default_rng([2·seed, k])`, the cued-right half `[2·seed + 1, k]`,
-    the same in every cell (common random numbers).
+    the same in every cell (common random numbers). With an `executor` (executor.py: here, a local Ray or a
+    cluster) every half-cell runs as chunks of `chunk` trials (default `batch`), all cells at once; `stream`
+    keeps each finished chunk (a rerun resumes). The trials, and so the table, are the same either way.
     """
     space = model.resolve()["space"]
     grid = with_mirrors(protocols, space["min"], space["max"])
+    plan = [(kind, soa, congruent, protocol_name(kind, soa, congruent, hand))
+            for kind in kinds for soa in soas for congruent in ((True,) if kind == "none" else (True, False))]
+    halves = {name: _halves(grid, name, trials, seed) for *_, name in plan}
+    setups = {s: TrialSetup(model, grid, s, batch=batch, device=device) for h in halves.values() for _, _, s in h}
+    ran = (_on_executor(grid, halves, setups, executor, chunk or batch, stream, progress, trials=trials)
+           if executor is not None else
+           {c: run_condition(setups[s], c, n, progress) for h in halves.values() for c, n, s in h})
     cells, effects = [], []
-    for kind in kinds:
-        for soa in soas:
-            runs = {}
-            for congruent in ((True,) if kind == "none" else (True, False)):
-                name = protocol_name(kind, soa, congruent, hand)
-                lat, after, before = _latencies(model, grid, name, trials, seed, batch, device, progress)
-                runs[congruent] = lat
-                cells.append(_cell(kind, soa, None if kind == "none" else congruent, lat, after, before))
-            if kind != "none":
-                effects.append(_effect(kind, soa, runs[True], runs[False]))
+    runs: dict[bool, np.ndarray] = {}
+    for kind, soa, congruent, name in plan:
+        lat, after, before = _scored(grid, [(c, ran[c]) for c, _, _ in halves[name]])
+        runs[congruent] = lat
+        cells.append(_cell(kind, soa, None if kind == "none" else congruent, lat, after, before))
+        if kind != "none" and not congruent:
+            effects.append(_effect(kind, soa, runs[True], runs[False]))
     return cells, effects
+
+
+def _on_executor(grid: ProtocolSpec, halves: dict[str, list[tuple[str, int, int]]], setups: dict[int, TrialSetup],
+                 executor: Executor, chunk: int, stream: Path | None, progress: Callable[[int], Any] | None,
+                 **what: Any) -> dict[str, BatchResult]:
+    """Every half-cell's trials as chunks on `executor`, in one map; each half-cell's merged BatchResult."""
+    jobs = [(c, n, s) for h in halves.values() for c, n, s in h]
+    tasks = [trial_tasks(setups[s], c, n, chunk, key=f"{c}|{s}") for c, n, s in jobs]
+    first = next(iter(setups.values()))
+    header = run_header(first, what="cueing", chunk=chunk, **what)
+    header["seed"] = sorted(setups)  # the halves' seeds, 2·seed and 2·seed + 1
+    flat = executor.map(run_trials, [t for ts in tasks for t in ts], stream, header, progress)
+    out, at = {}, 0
+    for (c, _, s), ts in zip(jobs, tasks, strict=True):
+        out[c] = merge_trials(setups[s], c, flat[at:at + len(ts)])
+        at += len(ts)
+    return out
 
 
 def _effect(kind: str, soa: int, congruent: np.ndarray, incongruent: np.ndarray) -> CueEffect:
