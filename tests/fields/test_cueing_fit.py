@@ -87,3 +87,31 @@ def test_the_objective_scores_a_tiny_real_run():
     assert set(s["target_alone"]) == {"100", "500"} and set(s["peaks"]) == {"edge", "flow", "against", "both"}
     assert s["structure_loss"] == 0.0  # the shipped model's edge and flow are sub-threshold alone, not together
     assert all(k in s for k in calibration.TARGETS)
+
+
+def test_the_fit_on_an_executor_scores_the_same_candidates_and_a_rerun_resumes_from_its_stream(monkeypatch, tmp_path):
+    from deixis_fields.executor import Executor
+
+    calls: list[float] = []
+
+    def counted(self, model):
+        calls.append(model.params()["c_pa"])
+        return _fake_scores(self, model)
+
+    monkeypatch.setattr(Objective, "scores", counted)
+
+    def fit(log, executor=None, stream=None):
+        model = ModelSpec.load("cueing")
+        best = cueing_fit.search(model, Objective(2, 100), 2, 3, log, executor=executor, stream=stream)
+        return best, [{k: v for k, v in json.loads(line).items() if k != "wall_s"}
+                      for line in log.read_text().splitlines()]
+
+    plain = fit(tmp_path / "a.jsonl")
+    stream = tmp_path / "s.jsonl"
+    with Executor() as ex:
+        assert fit(tmp_path / "b.jsonl", ex, stream) == plain
+    n = len(calls)
+    assert n == 2 * len(plain[1]) and len(stream.read_text().splitlines()) == 1 + len(plain[1])
+    with Executor() as ex:  # the same fit again: every generation's candidates come from the stream
+        assert fit(tmp_path / "c.jsonl", ex, stream) == plain
+    assert len(calls) == n

@@ -31,6 +31,7 @@ a dozen trials a cell; its result is a candidate, its figures re-measured on fre
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import logging
 import math
@@ -42,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from deixis_fields.engine import Engine
+from deixis_fields.executor import Executor, RayUnreachable, StreamMismatch, Task
 from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.spec import ModelSpec
 from deixis_lab.cueing.study import CueCell, CueEffect, run_cueing
@@ -166,12 +168,21 @@ class Objective:
             return float(cueing)
         return float(s["scenario_loss"] + self.weight * cueing)
 
+    def settings(self) -> dict[str, Any]:
+        """What makes an equal Objective (`Objective(**settings)`): a task's way to build one on another node."""
+        return {"trials": self.trials, "seed": self.seed, "weight": self.weight, "age": self.age, "hand": self.hand,
+                "only": self.only, "model": self.model_name}
+
+    def take(self, scores: dict[str, Any], params: dict[str, float]) -> float:
+        """The loss of a candidate's `scores` (its FREE values `params`), kept as `best` when it is the lowest."""
+        value = self.value(scores)
+        if self.best is None or value < self.best[0]:
+            self.best = (value, scores, {k: params[k] for k in FREE if k in params})
+        return value
+
     def __call__(self, model: ModelSpec) -> tuple[float, dict[str, Any]]:
         s = self.scores(model)
-        value = self.value(s)
-        if self.best is None or value < self.best[0]:
-            self.best = (value, s, {k: model.params()[k] for k in FREE})
-        return value, s
+        return self.take(s, model.params()), s
 
 
 def _clean(v: Any) -> Any:
@@ -184,33 +195,62 @@ def _clean(v: Any) -> Any:
     return v
 
 
+def score_candidate(objective: dict[str, Any], variant: str | None, overrides: dict[str, float]) -> dict[str, Any]:
+    """A Task's function (executor.py): the scores of the model file `objective["model"]` at `variant` with
+    `overrides`, by an Objective made of `objective` (its settings); JSON values (NaN as null)."""
+    model = ModelSpec.load(objective["model"], variant=variant)
+    for k, v in overrides.items():
+        model.set_param(k, v)
+    return _clean(Objective(**objective).scores(model))
+
+
 def search(model: ModelSpec, objective: Objective, generations: int, popsize: int, log_path: Path,
-           sigma0: float = 0.25, rng_seed: int = 1, free: dict[str, tuple[float, float]] | None = None
-           ) -> dict[str, float]:
+           sigma0: float = 0.25, rng_seed: int = 1, free: dict[str, tuple[float, float]] | None = None,
+           executor: Executor | None = None, stream: Path | None = None) -> dict[str, float]:
     """CMA-ES over `free` in log space scaled to [0, 1], from the model's values (scored first); the best
-    candidate's values are left set on `model` and returned. Each candidate is a line of `log_path`."""
+    candidate's values are left set on `model` and returned. Each candidate is a line of `log_path`.
+
+    With an `executor` (here, a local Ray or a cluster) a generation's candidates are scored at once, one task
+    each, by `score_candidate`: the same scores as one after another here (the same seeds: common random
+    numbers); `stream` keeps each scored candidate, so a fit rerun with the same settings and file replays the
+    generations it had scored (CMA-ES, seeded, asks for the same candidates) and goes on."""
     import cma
 
     box = calibration.UnitBox(FREE if free is None else free)
     x0, params_of = box.unit(model.params()), box.params
+    settings = objective.settings()
+    header = {"what": "cueing fit", **settings, "variant": model.variant, "start": dict(model.overrides),
+              "sigma0": sigma0, "rng_seed": rng_seed, "popsize": popsize, "free": free or FREE}
 
     best: tuple[float, dict[str, float]] | None = None
     with log_path.open("a") as fh:
-        def score(params: dict[str, float], generation: int) -> float:
+        def score(cands: list[dict[str, float]], generation: int) -> list[float]:
             nonlocal best
-            for k, v in params.items():
-                model.set_param(k, v)
             t0 = time.monotonic()
-            value, scores = objective(model)
-            fh.write(json.dumps(_clean({"generation": generation, "params": params, "loss": value,
-                                        "scores": scores, "wall_s": round(time.monotonic() - t0, 1)})) + "\n")
+            if executor is None:
+                found = []
+                for params in cands:
+                    for k, v in params.items():
+                        model.set_param(k, v)
+                    found.append(objective.scores(model))
+            else:
+                tasks = [Task(f"{generation}|{i}|{_digest(p)}", (settings, model.variant, {**model.overrides, **p}))
+                         for i, p in enumerate(cands)]
+                found = executor.map(score_candidate, tasks, stream, header)
+            wall = round((time.monotonic() - t0) / len(cands), 1)
+            values = []
+            for params, scores in zip(cands, found, strict=True):
+                value = objective.take(scores, {**model.params(), **params})
+                fh.write(json.dumps(_clean({"generation": generation, "params": params, "loss": value,
+                                            "scores": scores, "wall_s": wall})) + "\n")
+                log.info("generation %d: loss %.3f %s", generation, value, params)
+                if best is None or value < best[0]:
+                    best = (value, params)
+                values.append(value)
             fh.flush()
-            log.info("generation %d: loss %.3f %s", generation, value, params)
-            if best is None or value < best[0]:
-                best = (value, params)
-            return value
+            return values
 
-        score(params_of(x0), 0)
+        score([params_of(x0)], 0)
         es = cma.CMAEvolutionStrategy(list(x0), sigma0, {"bounds": [0.0, 1.0], "popsize": popsize,
                                                          "seed": rng_seed, "maxiter": generations,
                                                          "verbose": -9})
@@ -218,11 +258,15 @@ def search(model: ModelSpec, objective: Objective, generations: int, popsize: in
         while not es.stop():
             generation += 1
             xs = es.ask()
-            es.tell(xs, [score(params_of(np.asarray(x)), generation) for x in xs])
+            es.tell(xs, score([params_of(np.asarray(x)) for x in xs], generation))
     assert best is not None
     for k, v in best[1].items():
         model.set_param(k, v)
     return best[1]
+
+
+def _digest(params: dict[str, float]) -> str:
+    return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def summary(objective: Objective, start: dict[str, float]) -> dict[str, Any]:
@@ -304,6 +348,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--hand", default="goes", help="the cueing design fitted: goes (the infants') or stays")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="start point overrides")
     ap.add_argument("--log", default="cueing_fit.jsonl")
+    ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="score a generation's candidates at once on Ray (executor.py): a local Ray without "
+                         "ADDRESS, else the cluster at ADDRESS (HOST:PORT of `ray start --head`)")
+    ap.add_argument("--ray-cpus", type=int, default=None, metavar="N", help="a local Ray's CPUs (default: all)")
+    ap.add_argument("--stream", type=Path, default=None, metavar="FILE",
+                    help="keep every scored candidate in FILE (JSON lines): a rerun with the same settings and "
+                         "FILE replays them and goes on")
     ap.add_argument("--report", action="store_true", help="only score the (overridden) model and print JSON")
     ap.add_argument("--sensitivity", action="store_true", help="one-at-a-time +-20%% of each fitted parameter")
     ap.add_argument("--summarize", default=None, metavar="LOG",
@@ -328,7 +379,20 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_clean(sensitivity(model, objective, list(FREE))), indent=1))
     else:
         start = {k: model.params()[k] for k in FREE}
-        search(model, objective, args.generations, args.popsize, Path(args.log), args.sigma0, args.rng_seed)
+        try:
+            executor = Executor(args.ray, num_cpus=args.ray_cpus) if args.ray or args.stream else None
+        except RayUnreachable as exc:
+            sys.stderr.write(f"cueing fit: --ray {exc}\n")
+            return 3
+        try:
+            search(model, objective, args.generations, args.popsize, Path(args.log), args.sigma0, args.rng_seed,
+                   executor=executor, stream=args.stream)
+        except StreamMismatch as exc:
+            sys.stderr.write(f"cueing fit: --stream {exc}\n")
+            return 2
+        finally:
+            if executor is not None:
+                executor.close()
         print(json.dumps(summary(objective, start), indent=1))
     return 0
 
