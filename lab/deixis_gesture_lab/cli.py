@@ -39,13 +39,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.set_defaults(func=_clean(_make_dataset))
 
     t = sub.add_parser("train", help="train the edge-NN and the flow-NN on a dataset and write weights")
-    t.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
+    _training_args(t)
     t.add_argument("--out", default=DEFAULT_WEIGHTS, help="weights folder (edge.pt, flow.pt, pointer.json)")
-    _train_args(t)
     t.set_defaults(func=_clean(_train))
 
     e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
-    e.add_argument("--data", nargs="+", default=[DEFAULT_DATA], help="datasets (parts are concatenated)")
     e.add_argument("--folds", type=int, default=3, help="actor folds: each fold's actors are held out once")
     e.add_argument("--no-controls", action="store_true", help="skip the shuffled-label control")
     e.add_argument("--weights", default=None,
@@ -56,18 +54,22 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="run this fold alone (0-based; separate processes' folds add up to the whole)")
     e.add_argument("--save-weights", default=None,
                    help="also write each fold's trained weights to DIR/fold<k> (with its held-out actors)")
-    _train_args(e)
+    _training_args(e)
     e.set_defaults(func=_clean(_evaluate))
 
     lim = sub.add_parser("limits", help="what limits the edge net on unseen actors: data, size, loss (train vs unseen)")
-    lim.add_argument("--data", nargs="+", required=True, help="training parts (concatenated)")
-    lim.add_argument("--unseen", nargs="+", required=True, help="parts of actors the training parts do not hold")
+    lim.add_argument("--unseen", nargs="+", default=None,
+                     help="parts of actors the training parts do not hold: the test set, read once per chosen variant")
+    lim.add_argument("--validation", nargs="+", default=None,
+                     help="parts of other unseen actors, to choose variants on (so the test set is not tuned to)")
     lim.add_argument("--variant", action="append", default=None, metavar="JSON",
                      help='one variant as JSON: TrainConfig fields over the flags\' config, and optionally '
                           '"data_share" (the first share of the training actors) and "ensemble" (nets averaged); '
                           'repeatable (default: one variant, {})')
     lim.add_argument("--save", default=None, help="also write the figures to this JSON file")
-    _train_args(lim)
+    lim.add_argument("--save-weights", default=None,
+                     help="also write each variant's edge nets to DIR/<k>/edge<m>.pt (variant k, its net m)")
+    _training_args(lim)
     lim.set_defaults(func=_clean(_limits))
 
     s = sub.add_parser("scenes", help="the edge net's per-frame error on the paper's own pointing scenarios")
@@ -98,6 +100,16 @@ def _clean(fn):
 
 
 TRAIN_FLAGS = ("schedule", "epochs", "lr", "seed")  # spelled out; every other TrainConfig field is generic
+
+
+def _training_args(p: argparse.ArgumentParser) -> None:
+    """What every training command reads: its dataset parts, then the training config's flags (`_train_args`).
+
+    Why one home: `train`, `evaluate` and `limits` each train nets on parts of a dataset and had the same
+    block written out."""
+    p.add_argument("--data", nargs="+", default=[DEFAULT_DATA],
+                   help="dataset parts (concatenated; build them with make-dataset --first-actor)")
+    _train_args(p)
 
 
 def _train_args(p: argparse.ArgumentParser) -> None:
@@ -246,22 +258,29 @@ def _limits(args: argparse.Namespace) -> int:
     variants = [json.loads(v) for v in (args.variant or ["{}"])]
     if not all(isinstance(v, dict) for v in variants):
         raise ValueError("--variant takes a JSON object")
+    if not args.unseen and not args.validation:
+        raise ValueError("give --unseen (test) or --validation parts, or both")
     train_frames, _ = _load(args.data)
-    unseen, _ = _load(args.unseen)
-    shared = set(np.unique(train_frames.actor).tolist()) & set(np.unique(unseen.actor).tolist())
-    if shared:
-        raise ValueError(f"the unseen parts share actors with the training parts: {sorted(shared)[:5]}")
+    held = {name: _load(paths)[0] for name, paths in (("unseen", args.unseen), ("validation", args.validation))
+            if paths}
+    ids = {name: set(np.unique(f.actor).tolist()) for name, f in {"training": train_frames, **held}.items()}
+    for a, b in (("training", "unseen"), ("training", "validation"), ("validation", "unseen")):
+        shared = ids.get(a, set()) & ids.get(b, set())
+        if shared:
+            raise ValueError(f"the {b} parts share actors with the {a} parts: {sorted(shared)[:5]}")
     rows: list[dict] = []
-    result = {"data": args.data, "unseen": args.unseen, "variants": rows}
-    for v in variants:
+    result = {"data": args.data, "unseen": args.unseen or [], "validation": args.validation or [], "variants": rows}
+    for k, v in enumerate(variants):
         given = dict(v)
         share, ensemble = float(v.pop("data_share", 1.0)), int(v.pop("ensemble", 1))
         cfg = replace(base, **v)
-        row = {"variant": given, **run_variant(train_frames, unseen, cfg, share, ensemble)}
+        keep = None if args.save_weights is None else Path(args.save_weights) / str(k)
+        row = {"variant": given, **run_variant(train_frames, held.get("unseen"), cfg, share, ensemble,
+                                               validation=held.get("validation"), keep=keep)}
         rows.append(row)
-        best = row.get("ensemble_unseen") or row["nets"][0]["unseen"]
-        sys.stderr.write(f"{json.dumps(given)}: unseen hold median {best['median_deg']:.2f} deg, train "
-                         f"{row['nets'][0]['train']['median_deg']:.2f} ({row['seconds']:.0f} s)\n")
+        said = " ".join(f"{name} {(row.get(f'ensemble_{name}') or row['nets'][0][name])['median_deg']:.2f}"
+                        for name in ("validation", "unseen", "train") if name in row["nets"][0])
+        sys.stderr.write(f"{json.dumps(given)}: hold median (deg) {said} ({row['seconds']:.0f} s)\n")
         if args.save:  # after every variant: a long run stopped early keeps what it finished
             Path(args.save).parent.mkdir(parents=True, exist_ok=True)
             Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")

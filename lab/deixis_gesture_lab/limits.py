@@ -11,10 +11,12 @@ convolution channels, hidden units, the angle loss's weight, patience).
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from deixis_gesture_nets.networks import save
 from deixis_gesture_nets.tuning import decode
 
 from .frames import Frames
@@ -44,37 +46,58 @@ def first_actors(frames: Frames, share: float) -> Frames:
     return frames.select(np.isin(frames.actor, keep))
 
 
-def run_variant(train_frames: Frames, test_frames: Frames, cfg: TrainConfig, data_share: float = 1.0,
-                ensemble: int = 1) -> dict[str, Any]:
+def run_variant(train_frames: Frames, test_frames: Frames | None, cfg: TrainConfig, data_share: float = 1.0,
+                ensemble: int = 1, validation: Frames | None = None, keep: Path | None = None) -> dict[str, Any]:
     """Train the edge net `ensemble` times (seeds cfg.seed, cfg.seed + 1, ...) on `data_share` of the training
     actors; score each net, and the ensemble (the mean of the nets' 8-codes, decoded as one), on its training
-    set and on the unseen actors."""
+    set, on the validation actors and on the unseen actors (each where given); with `keep`, each net is
+    written to keep/edge<m>.pt (readable by `deixis_gesture_nets.networks.load`).
+
+    Why both a validation and an unseen set: choices between variants are made on validation actors, so that
+    the unseen (test) actors are read once per chosen variant and their figure is not tuned to."""
     import dataclasses
 
-    import torch
-
     frames = first_actors(train_frames, data_share) if data_share < 1 else train_frames
+    given = {"train": frames, "validation": validation, "unseen": test_frames}
+    scored: dict[str, Frames] = {k: v for k, v in given.items() if v is not None}
     start = time.perf_counter()
     nets, runs = [], []
     for k in range(ensemble):
         r = train(frames, "edge", dataclasses.replace(cfg, seed=cfg.seed + k))
         nets.append(r.net)
+        if keep is not None:
+            save(r.net, keep / f"edge{k}.pt", {"train": dataclasses.asdict(dataclasses.replace(cfg, seed=cfg.seed + k)),
+                                               "epochs": len(r.history), "best_epoch": r.best_epoch})
         runs.append({"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,
-                     "train": hold_error(r.net, frames), "unseen": hold_error(r.net, test_frames)})
+                     **{name: hold_error(r.net, f) for name, f in scored.items()}})
     out: dict[str, Any] = {"config": dataclasses.asdict(cfg), "data_share": data_share, "ensemble": ensemble,
                            "train_gestures": gestures(frames), "train_actors": len(np.unique(frames.actor)),
-                           "unseen_gestures": gestures(test_frames), "nets": runs,
-                           "parameters": int(sum(p.numel() for p in nets[0].parameters()))}
-    if ensemble > 1:
-        class Mean(torch.nn.Module):
-            def __init__(self) -> None:
-                super().__init__()
-                self.nets = torch.nn.ModuleList(nets)
-
-            def forward(self, x: torch.Tensor) -> torch.Tensor:
-                return torch.stack([n(x) for n in self.nets]).mean(dim=0)
-
-        mean = Mean().eval()
-        out["ensemble_train"], out["ensemble_unseen"] = hold_error(mean, frames), hold_error(mean, test_frames)
+                           "nets": runs, "parameters": int(sum(p.numel() for p in nets[0].parameters()))}
+    for name, f in scored.items():
+        if name != "train":
+            out[f"{name}_gestures"], out[f"{name}_actors"] = gestures(f), len(np.unique(f.actor))
+    if ensemble > 1:  # the whole ensemble, and the mean of its first 2 .. ensemble - 1 nets
+        for m in range(2, ensemble + 1):
+            mean = mean_net(nets[:m])
+            figures = {name: hold_error(mean, f) for name, f in scored.items()}
+            if m == ensemble:
+                out.update({f"ensemble_{name}": v for name, v in figures.items()})
+            else:
+                out.setdefault("ensemble_of", []).append({"nets": m, **figures})
     out["seconds"] = time.perf_counter() - start
     return out
+
+
+def mean_net(nets: list[Any]) -> Any:
+    """The mean of the nets' 8-codes, as one net: decoded as one, so an ensemble reads out as a single net."""
+    import torch
+
+    class Mean(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.nets = torch.nn.ModuleList(nets)
+
+        def forward(self, x: torch.Tensor) -> torch.Tensor:
+            return torch.stack([n(x) for n in self.nets]).mean(dim=0)
+
+    return Mean().eval()

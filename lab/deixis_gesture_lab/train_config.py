@@ -39,6 +39,16 @@ class TrainConfig:
     grid_hidden: int = field(default=64, metadata={"help": "grid arch: hidden units after the convolutions"})
     angle_loss: float = field(default=0.0, metadata={
         "help": "grid arch: weight of a 1 - cos(angle error) loss beside the 8-code's (0: the code's alone)"})
+    val_split: str = field(default="gesture", metadata={
+        "help": "what the validation set holds out: gesture (of the training actors) or actor (whole actors)"})
+    aug_gain_log_std: float = field(default=0.0, metadata={
+        "help": "edge net: each training row scaled by exp(N(0, s)), the contrast of another light or skin"})
+    aug_noise_std: float = field(default=0.0, metadata={
+        "help": "edge net: N(0, s) added to every training feature (feature units, rectified at 0): camera noise"})
+    aug_rf_dropout: float = field(default=0.0, metadata={
+        "help": "edge net: each receptive field's 4 values zeroed with this probability (an occluded or missed edge)"})
+    aug_shift: float = field(default=0.0, metadata={
+        "help": "edge net: share of training rows moved one receptive field (24 px) in a random direction"})
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -56,6 +66,12 @@ class TrainConfig:
                              "nets keep PyBrain's error)")
         if self.grid_channels < 1 or self.grid_hidden < 1:
             raise ValueError("grid_channels and grid_hidden must be >= 1")
+        if self.val_split not in ("gesture", "actor"):
+            raise ValueError(f"val_split must be 'gesture' or 'actor', got {self.val_split!r}")
+        if min(self.aug_gain_log_std, self.aug_noise_std) < 0 or not 0 <= self.aug_rf_dropout < 1 \
+                or not 0 <= self.aug_shift <= 1:
+            raise ValueError("aug_gain_log_std, aug_noise_std >= 0 and aug_rf_dropout in [0, 1[, aug_shift in "
+                             "[0, 1] are required")
         if self.edge_arch == "grid" and self.schedule == "paper":
             raise ValueError("the grid arch trains with the early-stop schedule only")
 

@@ -38,6 +38,7 @@ from tqdm import tqdm
 
 from deixis_gesture_nets.networks import PointingNet, build
 from deixis_gesture_nets.tuning import encode
+from deixis_proto import EDGE_ORIENTATIONS_DEG, FEATURE_GRID
 
 from .descent import Descent, TorchDescent
 from .frames import Frames
@@ -93,6 +94,46 @@ def split_gestures(gesture_ids: np.ndarray, fraction: float, seed: int) -> np.nd
     return np.isin(gesture_ids, held)
 
 
+def augmenting(cfg: TrainConfig) -> bool:
+    return bool(cfg.aug_gain_log_std or cfg.aug_noise_std or cfg.aug_rf_dropout or cfg.aug_shift)
+
+
+def augment(x: torch.Tensor, cfg: TrainConfig, gen: torch.Generator) -> torch.Tensor:
+    """A batch of edge features as another actor, light or camera might have given them (a new draw each step).
+
+    Why at the feature level: the unseen-actor error stops falling with more actors of the same kind (a
+    generalisation gap, docs/results/gesture-limits.md), and rendering new kinds of actor costs minutes a
+    gesture-set; these perturbations are the ones a new scene makes in the 196 values themselves: the overall
+    contrast (lighting, skin against background: a gain), sensor noise, a receptive field whose edge was missed
+    or occluded (dropout of its 4 orientations), the hand held one receptive field off the fovea's centre (a
+    shift of the 7x7 grid, zeros coming in). Targets are unchanged: none of these changes where the finger
+    points. Draws come from `gen`, so the same seed gives the same training."""
+    n, g, o = len(x), FEATURE_GRID, len(EDGE_ORIENTATIONS_DEG)
+    if cfg.aug_shift:
+        grid = x.reshape(n, g, g, o)
+        moved = torch.rand(n, generator=gen) < cfg.aug_shift
+        way = torch.randint(0, 4, (n,), generator=gen)
+        out = grid.clone()
+        for k, (dr, dc) in enumerate(((1, 0), (-1, 0), (0, 1), (0, -1))):
+            rows = moved & (way == k)
+            if bool(rows.any()):
+                shifted = torch.roll(grid[rows], shifts=(dr, dc), dims=(1, 2))
+                if dr:
+                    shifted[:, 0 if dr > 0 else g - 1] = 0.0
+                if dc:
+                    shifted[:, :, 0 if dc > 0 else g - 1] = 0.0
+                out[rows] = shifted
+        x = out.reshape(n, g * g * o)
+    if cfg.aug_gain_log_std:
+        x = x * torch.exp(cfg.aug_gain_log_std * torch.randn(n, 1, generator=gen))
+    if cfg.aug_rf_dropout:
+        keep = (torch.rand(n, g * g, 1, generator=gen) >= cfg.aug_rf_dropout).to(x.dtype)
+        x = (x.reshape(n, g * g, o) * keep).reshape(n, g * g * o)
+    if cfg.aug_noise_std:
+        x = (x + cfg.aug_noise_std * torch.randn(x.shape, generator=gen)).clamp_(min=0.0)
+    return x
+
+
 def _loss(net: PointingNet, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
     """PyBrain's error: 1/2 sum over outputs of (t - y)^2, averaged over the samples of the batch."""
     return 0.5 * ((net(x) - t) ** 2).sum(dim=1).mean()
@@ -123,7 +164,8 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
     x_all, t_all, used = targets(frames, kind, cfg.full_motion_px, cfg.edge_from_frac, cfg.edge_silent_poised)
     if len(x_all) < 2:
         raise ValueError(f"not enough usable frames to train the {kind} net ({len(x_all)})")
-    val = split_gestures(frames.gesture[used], cfg.val_fraction, cfg.seed)
+    held = frames.actor[used] if cfg.val_split == "actor" else frames.gesture[used]
+    val = split_gestures(held, cfg.val_fraction, cfg.seed)  # by actor: early stopping judges new people
     x_tr, t_tr = torch.from_numpy(x_all[~val]), torch.from_numpy(t_all[~val])
     x_va, t_va = torch.from_numpy(x_all[val]), torch.from_numpy(t_all[val])
     arch = cfg.edge_arch if kind == "edge" else "paper"
@@ -136,6 +178,7 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
     else:
         descent = TorchDescent(net, cfg.lr, cfg.weight_decay, cfg.angle_loss)
     gen = torch.Generator().manual_seed(cfg.seed)
+    aug = torch.Generator().manual_seed(cfg.seed + 7919) if kind == "edge" and augmenting(cfg) else None
     best, best_epoch, best_state, history = float("inf"), 0, None, []
     since, drops = 0, 0  # the epoch patience counts from (the best one, or the last drop), drops made
     start = time.perf_counter()
@@ -145,7 +188,8 @@ def train(frames: Frames, kind: str, cfg: TrainConfig | None = None, progress: b
         total = 0.0
         for i in range(0, len(order), batch):
             idx = order[i : i + batch]
-            total += descent.step(x_tr.index_select(0, idx), t_tr.index_select(0, idx))
+            xb = x_tr.index_select(0, idx)
+            total += descent.step(augment(xb, cfg, aug) if aug is not None else xb, t_tr.index_select(0, idx))
         with torch.no_grad():
             net.eval()
             val_loss = _val_loss(net, descent, x_va, t_va) if len(x_va) else float("nan")

@@ -36,3 +36,32 @@ def test_the_command_refuses_unseen_parts_that_share_actors(small_set, tmp_path,
                               str(tmp_path / "part"), "--variant", "[1]"])
     assert args.func(args) == 2
     assert "JSON object" in capsys.readouterr().err
+
+
+def test_variants_are_chosen_on_validation_actors_and_their_nets_can_be_kept(small_set, tmp_path) -> None:
+    from deixis_gesture_nets.networks import load
+
+    frames, _ = small_set
+    a = np.unique(frames.actor)
+    train, val = frames.select(frames.actor != a[-1]), frames.select(frames.actor == a[-1])
+    row = run_variant(train, None, TrainConfig(epochs=2), ensemble=3, validation=val, keep=tmp_path / "0")
+    assert "unseen" not in row["nets"][0] and row["nets"][0]["validation"]["frames"] > 0
+    assert row["ensemble_validation"]["frames"] > 0 and [e["nets"] for e in row["ensemble_of"]] == [2]
+    net, meta = load(tmp_path / "0" / "edge2.pt")
+    assert meta["train"]["seed"] == 2 and net.spec.kind == "edge"
+
+
+def test_the_command_needs_a_held_out_set_and_keeps_them_apart(small_set, tmp_path, capsys) -> None:
+    from deixis_gesture_lab.cli import register
+
+    frames, meta = small_set
+    a = np.unique(frames.actor)
+    frames.select(frames.actor != a[-1]).save(tmp_path / "train", meta)
+    frames.select(frames.actor == a[-1]).save(tmp_path / "held", meta)
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["gestures", "limits", "--data", str(tmp_path / "train"), "--epochs", "1"])
+    assert args.func(args) == 2 and "--validation" in capsys.readouterr().err
+    args = parser.parse_args(["gestures", "limits", "--data", str(tmp_path / "train"), "--validation",
+                              str(tmp_path / "held"), "--unseen", str(tmp_path / "held"), "--epochs", "1"])
+    assert args.func(args) == 2 and "share actors" in capsys.readouterr().err
