@@ -34,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.add_argument("--fps", type=float, default=30.0, help="camera frame rate of the clips")
     d.add_argument("--transport-frames", type=int, default=5, help="transport frames kept per clip")
     d.add_argument("--workers", type=int, default=1, help="rendering processes")
+    d.add_argument("--spread", type=float, default=1.0,
+                   help="domain randomisation: the actors' and scenes' ranges this many times as wide (>= 1)")
     d.add_argument("--seed", type=int, default=0, help="seed of the actors, gestures and scenes drawn")
     d.add_argument("--quiet", action="store_true", help="no progress bar")
     d.set_defaults(func=_clean(_make_dataset))
@@ -179,7 +181,8 @@ def _make_dataset(args: argparse.Namespace) -> int:
     cfg = DatasetConfig(actors=args.actors, first_actor=args.first_actor, gestures_per_actor=args.gestures_per_actor,
                         negatives_per_actor=args.negatives_per_actor,
                         eye_negatives_per_actor=args.eye_negatives_per_actor, fps=args.fps,
-                        transport_frames=args.transport_frames, workers=args.workers, seed=args.seed)
+                        transport_frames=args.transport_frames, workers=args.workers, spread=args.spread,
+                        seed=args.seed)
     start = time.perf_counter()
     frames, meta = make_dataset(cfg, progress=not args.quiet)
     frames.save(Path(args.out), meta)

@@ -58,6 +58,8 @@ class DatasetConfig:
     families: tuple[str, ...] = FAMILIES
     family_weights: tuple[float, ...] = (0.3, 0.3, 0.3, 0.1)
     workers: int = field(default=1, metadata={"help": "rendering processes"})
+    spread: float = field(default=1.0, metadata={
+        "help": "domain randomisation: actors' and scenes' ranges this many times as wide (randomize.py)"})
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -65,8 +67,8 @@ class DatasetConfig:
                 or self.eye_negatives_per_actor < 0):
             raise ValueError("actors >= 1 and gestures_per_actor, negatives_per_actor, eye_negatives_per_actor >= 0 "
                              "are required")
-        if not (math.isfinite(self.fps) and self.fps > 0) or self.workers < 1:
-            raise ValueError("fps > 0 and workers >= 1 are required")
+        if not (math.isfinite(self.fps) and self.fps > 0) or self.workers < 1 or not self.spread >= 1.0:
+            raise ValueError("fps > 0, workers >= 1 and spread >= 1 are required")
         if min(self.transport_frames, self.hold_frames, self.rest_frames, self.negative_frames) < 0:
             raise ValueError("frame counts must be >= 0")
         unknown = set(self.families) - set(FAMILIES)
@@ -137,13 +139,13 @@ def render_clip(clip: Clip, cfg: DatasetConfig) -> Frames:
     from deixis_gesture_lab.randomize import sample_actor, sample_gesture
     from deixis_robot_sim.simulation import Simulation
 
-    actor = sample_actor(np.random.default_rng([cfg.seed, clip.actor, 0]), f"actor{clip.actor}")
+    actor = sample_actor(np.random.default_rng([cfg.seed, clip.actor, 0]), f"actor{clip.actor}", cfg.spread)
     rng = np.random.default_rng(clip.seed)
     family = FAMILIES.index(clip.family)
     if clip.kind in EYE_KINDS:
-        return render_eye_clip(plan_eye_clip(rng, actor, clip.family, clip.kind), clip, cfg, rng, family)
+        return render_eye_clip(plan_eye_clip(rng, actor, clip.family, clip.kind, cfg.spread), clip, cfg, rng, family)
     for _ in range(MAX_REDRAWS):
-        scn = sample_gesture(rng, actor, clip.family, kind=clip.kind)
+        scn = sample_gesture(rng, actor, clip.family, kind=clip.kind, spread=cfg.spread)
         sim = Simulation(scn, width=cfg.width, height=cfg.height)
         # A finger line tipped toward the camera at a shallow angle meets the table behind the camera: the
         # target has no image, so the scene's truth has no pointed angle. Such a draw is replaced.

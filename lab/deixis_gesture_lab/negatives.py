@@ -42,7 +42,7 @@ class EyePlan:
     view: int
 
 
-def plan_eye_clip(rng: np.random.Generator, actor: Any, family: str, kind: str) -> EyePlan:
+def plan_eye_clip(rng: np.random.Generator, actor: Any, family: str, kind: str, spread: float = 1.0) -> EyePlan:
     """Draw the person, the saccade's angle and time for a `saccade` or `ball` clip.
 
     A pointing person is caught in the hold (the saccade comes 0-0.3 s after the reach ends, and the hold
@@ -53,7 +53,7 @@ def plan_eye_clip(rng: np.random.Generator, actor: Any, family: str, kind: str) 
     if kind not in EYE_KINDS:
         raise ValueError(f"kind must be one of {EYE_KINDS}, got {kind!r}")
     person = str(rng.choice(["point", "point", "rest", "none"] if kind == "saccade" else ["rest", "none"]))
-    scn = sample_gesture(rng, actor, family, kind=person)
+    scn = sample_gesture(rng, actor, family, kind=person, spread=spread)
     angle = float(rng.uniform(-math.pi + ANGLE_MARGIN_RAD, -ANGLE_MARGIN_RAD))
     if person == "point":
         t_s = scn.onset_s + scn.transport_s + float(rng.uniform(0.0, 0.3))

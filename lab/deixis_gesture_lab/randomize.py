@@ -13,6 +13,11 @@ The reach is a natural one: the hand starts retracted back along the pointing li
 place, +-12 px across, 2-15 cm farther from the camera) and extends along the pointed direction, so the motion
 carries the direction (a hand rising from one rest place to the centre had flow 86 deg off the label).
 
+Domain randomisation (Tobin et al. 2017: a net trained on scenes drawn wider than the real ones reads the
+real ones as one more variation): `spread` > 1 widens the ranges that make one actor and one scene unlike
+another (arm segment lengths and thickness, skin tone's jitter, the hand's distance, sensor noise, light
+intensity and ambient) about their centres by that factor; `spread` = 1 draws exactly what it always drew.
+
 A dataset holds out whole actors (`sample_actor` with another id and rng), a band of angles
 (`exclude_bands`) and a background family (`family`) or a lighting family (`lighting`).
 """
@@ -45,6 +50,14 @@ def _rounded2(v: np.ndarray, digits: int) -> tuple[float, float]:
     return (x, y)
 
 
+def _wide(lo: float, hi: float, spread: float, floor: float | None = None) -> tuple[float, float]:
+    """[lo, hi] widened about its centre by `spread` (never below `floor`); exactly [lo, hi] at spread 1."""
+    if spread == 1.0:
+        return lo, hi
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) * spread
+    return (mid - half if floor is None else max(floor, mid - half)), mid + half
+
+
 def _colour(rng: np.random.Generator, s: tuple[float, float], v: tuple[float, float]) -> tuple[float, float, float]:
     while True:
         h = float(rng.uniform(0.0, 1.0))
@@ -54,11 +67,14 @@ def _colour(rng: np.random.Generator, s: tuple[float, float], v: tuple[float, fl
     return (round(r, 4), round(g, 4), round(b, 4))
 
 
-def sample_actor(rng: np.random.Generator, actor_id: str) -> Actor:
-    """A person: arm segment lengths x0.85-1.15, thickness, handedness, skin tone, sleeve and shirt colour."""
-    k = rng.uniform(0.85, 1.15, 4)
+def sample_actor(rng: np.random.Generator, actor_id: str, spread: float = 1.0) -> Actor:
+    """A person: arm segment lengths x0.85-1.15, thickness, handedness, skin tone, sleeve and shirt colour (the
+    lengths' and thickness' ranges and the skin's jitter `spread` times as wide)."""
+    if spread < 1.0:
+        raise ValueError(f"spread must be >= 1, got {spread!r}")
+    k = rng.uniform(*_wide(0.85, 1.15, spread, 0.5), 4)
     t = float(rng.uniform(0.0, 1.0))
-    skin = (1.0 - t) * SKIN_LIGHT + t * SKIN_DARK + rng.normal(0.0, 0.02, 3)
+    skin = (1.0 - t) * SKIN_LIGHT + t * SKIN_DARK + rng.normal(0.0, 0.02 * spread, 3)
     sleeve = _colour(rng, (0.2, 0.9), (0.2, 0.95))
     return Actor(
         actor_id=actor_id,
@@ -67,7 +83,7 @@ def sample_actor(rng: np.random.Generator, actor_id: str) -> Actor:
         forearm_m=round(0.26 * k[1], 4),
         palm_m=round(0.09 * k[2], 4),
         finger_m=round(0.075 * k[3], 4),
-        thickness=round(float(rng.uniform(0.85, 1.15)), 4),
+        thickness=round(float(rng.uniform(*_wide(0.85, 1.15, spread, 0.5))), 4),
         skin_rgb=_rounded3(np.clip(skin, 0.05, 1.0), 4),
         sleeve_rgb=sleeve,
         shirt_rgb=sleeve if rng.uniform() < 0.5 else _colour(rng, (0.1, 0.9), (0.2, 0.95)),
@@ -87,16 +103,17 @@ def _angle(rng: np.random.Generator, band: tuple[float, float], exclude: Sequenc
     raise ValueError(f"exclude_bands {list(exclude)} leave nothing of angle_band {band!r}")
 
 
-def sample_lighting(rng: np.random.Generator, lighting: str = "any") -> Lighting:
-    """Light direction, intensity x0.4-1.5 (dim: 0.4-0.8, bright: 0.8-1.5), ambient, shadows."""
+def sample_lighting(rng: np.random.Generator, lighting: str = "any", spread: float = 1.0) -> Lighting:
+    """Light direction, intensity x0.4-1.5 (dim: 0.4-0.8, bright: 0.8-1.5), ambient, shadows (intensity and
+    ambient `spread` times as wide)."""
     if lighting not in LIGHTING:
         raise ValueError(f"lighting must be one of {LIGHTING}, got {lighting!r}")
     lo, hi = {"any": (0.4, 1.5), "dim": (0.4, 0.8), "bright": (0.8, 1.5)}[lighting]
     return Lighting(
-        intensity=round(float(rng.uniform(lo, hi)), 4),
+        intensity=round(float(rng.uniform(*_wide(lo, hi, spread, 0.2))), 4),
         azimuth_rad=round(float(rng.uniform(-math.pi, math.pi)), 4),
         elevation_rad=round(float(rng.uniform(0.5, 1.45)), 4),
-        ambient=round(float(rng.uniform(0.15, 0.5)) * (0.7 if lighting == "dim" else 1.0), 4),
+        ambient=round(float(rng.uniform(*_wide(0.15, 0.5, spread, 0.05))) * (0.7 if lighting == "dim" else 1.0), 4),
         shadows=bool(rng.uniform() < 0.3),
     )
 
@@ -104,14 +121,15 @@ def sample_lighting(rng: np.random.Generator, lighting: str = "any") -> Lighting
 def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain", *, kind: str = "point",
                    lighting: str = "any", angle_rad: float | None = None,
                    angle_band: tuple[float, float] = (-math.pi + 0.17, -0.17),
-                   exclude_bands: Sequence[tuple[float, float]] = ()) -> Scenario:
+                   exclude_bands: Sequence[tuple[float, float]] = (), spread: float = 1.0) -> Scenario:
     """One randomised trial of `actor` against background `family`.
 
     kind: `point` (a gesture), `rest` (the hand lies at rest throughout) or `none` (nobody: an empty scene),
     the last two for negative examples. The pointed angle is `angle_rad` or uniform over `angle_band` minus
     `exclude_bands`; speed (transport 0.4-1.5 s), onset, hold, retract, the ball's place, lighting, clutter,
     sensor noise (sigma 1-3 of 255), eye jitter, hand shape and distractor motion (half of the gestures: a swaying torso
-    or the other hand sliding) vary per gesture.
+    or the other hand sliding) vary per gesture; `spread` > 1 widens the hand's distance, the sensor noise and
+    the light (domain randomisation, see the module's docstring).
     """
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
@@ -153,18 +171,18 @@ def sample_gesture(rng: np.random.Generator, actor: Actor, family: str = "plain"
         hold_s=hold if retract else None,
         retract_s=0.4,
         hand_px=_rounded2(rng.uniform(-HOLD_PX, HOLD_PX, 2), 2),
-        hand_depth_m=round(float(rng.uniform(0.5, 0.62)), 4),
+        hand_depth_m=round(float(rng.uniform(*_wide(0.5, 0.62, spread))), 4),
         rest_px=(round(float(rng.uniform(88.0, 110.0)), 2), round(float(rng.uniform(10.0, 35.0)), 2)),
         reach_from="line",
         reach_px=(round(float(rng.uniform(45.0, 90.0)), 2), round(float(rng.uniform(-12.0, 12.0)), 2)),
         reach_depth_m=round(float(rng.uniform(0.02, 0.15)), 4),
-        camera_noise_sigma=round(float(rng.uniform(1.0, 3.0)), 3),
+        camera_noise_sigma=round(float(rng.uniform(*_wide(1.0, 3.0, spread, 0.3))), 3),
         camera_jitter_rad=round(math.radians(float(rng.uniform(0.0, 0.3))), 6),
         hand_shape=str(rng.choice(["index", "index", "index", "whole", "bent"])),
         distractor=str(rng.choice(["none", "none", "sway", "idle_hand"])),
         distractor_amp_m=round(float(rng.uniform(0.02, 0.06)), 4),
         distractor_hz=round(float(rng.uniform(0.4, 1.5)), 4),
         actor=gesture_actor,
-        lighting=sample_lighting(rng, lighting),
+        lighting=sample_lighting(rng, lighting, spread),
         background=background,
     )

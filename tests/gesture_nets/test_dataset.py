@@ -46,3 +46,18 @@ def test_bad_dataset_config_raises() -> None:
         DatasetConfig(families=("marble",))
     with pytest.raises(ValueError, match="family_weights"):
         DatasetConfig(family_weights=(0.5, 0.5, 0.5, 0.5))
+
+
+def test_a_wider_spread_widens_actors_and_scenes_and_spread_one_draws_what_it_always_drew() -> None:
+    plain = [sample_actor(np.random.default_rng(i), "a") for i in range(300)]
+    assert plain == [sample_actor(np.random.default_rng(i), "a", 1.0) for i in range(300)]
+    wide = [sample_actor(np.random.default_rng(i), "a", 1.6) for i in range(300)]
+    assert [a.handedness for a in wide] == [a.handedness for a in plain]  # the same draws, wider ranges
+    assert min(a.thickness for a in plain) >= 0.85 and max(a.thickness for a in plain) <= 1.15
+    assert min(a.thickness for a in wide) < 0.8 and max(a.thickness for a in wide) > 1.2
+    scenes = [sample_gesture(np.random.default_rng(i), plain[0], "plain", spread=1.6) for i in range(300)]
+    assert min(s.hand_depth_m for s in scenes) < 0.49 and max(s.camera_noise_sigma for s in scenes) > 3.2
+    assert sample_gesture(np.random.default_rng(5), plain[0], "plain") == sample_gesture(
+        np.random.default_rng(5), plain[0], "plain", spread=1.0)
+    with pytest.raises(ValueError):
+        DatasetConfig(spread=0.5)
