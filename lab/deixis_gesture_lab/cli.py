@@ -43,6 +43,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t = sub.add_parser("train", help="train the edge-NN and the flow-NN on a dataset and write weights")
     _training_args(t)
     t.add_argument("--out", default=DEFAULT_WEIGHTS, help="weights folder (edge.pt, flow.pt, pointer.json)")
+    t.add_argument("--flow-from", default=None, metavar="SET",
+                   help="take the flow net and its threshold from this weight set (a packaged name such as paper, "
+                        "or a folder), train the edge net alone: for a set of hold frames only")
     t.set_defaults(func=_clean(_train))
 
     e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
@@ -197,13 +200,17 @@ def _train(args: argparse.Namespace) -> int:
     _setup(args.quiet)
     cfg = _train_config(args)  # a bad flag fails before minutes of loading
     frames, data_cfg = _load(args.data)
+    from deixis_gesture_nets.pointer import Pointer
+
+    flow_from = Pointer.load(args.flow_from) if args.flow_from else None
     start = time.perf_counter()
-    pointer = fit_pointer(frames, cfg, progress=not args.quiet)
+    pointer = fit_pointer(frames, cfg, progress=not args.quiet, flow_from=flow_from)
     seconds = time.perf_counter() - start
     from dataclasses import asdict
 
     pointer.save(Path(args.out), {**pointer.meta, "train": asdict(cfg), "train_seconds": seconds, "dataset": data_cfg,
-                                  "dataset_path": str(args.data), "frames": len(frames)})
+                                  "dataset_path": str(args.data), "frames": len(frames),
+                                  **({"flow_from": args.flow_from} if args.flow_from else {})})
     print(f"trained both nets on {len(frames)} frames in {seconds:.0f} s -> {args.out} "
           f"(thresholds {pointer.thresholds})")
     return 0

@@ -17,13 +17,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from deixis_gesture_nets.networks import mean_of
 from deixis_gesture_nets.pointer import Pointer, Thresholds, calibrate, predict
 from deixis_gesture_nets.tuning import decode
 
 from .baseline import FingertipBaseline, shuffled_control
 from .frames import Frames
 from .metrics import strength_ratio, summary
-from .training import TrainConfig, edge_quiet, train
+from .training import TrainConfig, TrainResult, edge_quiet, train
 
 log = logging.getLogger(__name__)
 
@@ -126,23 +127,42 @@ def false_gesture(said: np.ndarray, frames: Frames) -> dict[str, dict[str, float
     return out
 
 
-def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.99) -> Pointer:
+def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.99,
+                flow_from: Pointer | None = None) -> Pointer:
     """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames.
 
     The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest;
     for the edge net the frames it learnt silence on, `training.edge_quiet`). The pointer's `meta["nets"]` says
     how each net's training went (epochs run, best epoch, its validation error, seconds, rows). Frames with the
-    eyes turned away (after a saccade, the ball fixated) are quiet frames for both nets.
+    eyes turned away (after a saccade, the ball fixated) are quiet frames for both nets. `flow_from`: take the
+    flow net and its threshold from that pointer, train the edge net alone (a set of hold frames only teaches
+    no flow). With `cfg.grid_members` > 1 the edge net is the mean of that many grid nets (seeds seed, ...).
     """
-    runs = {kind: train(frames, kind, cfg, progress=progress) for kind in ("edge", "flow")}
-    edge, flow = runs["edge"].net, runs["flow"].net
+    kinds = ("edge",) if flow_from is not None else ("edge", "flow")
+    runs = {kind: train(frames, kind, cfg, progress=progress) for kind in kinds}
+    edge = runs["edge"].net
+    flow = flow_from.flow_net if flow_from is not None else runs["flow"].net
+    if cfg.grid_members > 1:  # the other members, seeds seed + 1, ...; the mean of their codes is the edge net
+        import dataclasses
+
+        members = [runs["edge"]] + [train(frames, "edge", dataclasses.replace(cfg, seed=cfg.seed + k),
+                                          progress=progress) for k in range(1, cfg.grid_members)]
+        edge = mean_of([r.net for r in members])
     quiet = frames.is_phase("none", "rest") | (frames.view != 0)
     e_str = decode(predict(edge, frames.edges[edge_quiet(frames, cfg.edge_silent_poised)]))[1]
-    f_str = decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1]
-    thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=calibrate(f_str, quantile))
-    nets = {kind: {"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,
-                   "best_val": min((h["val"] for h in r.history), default=float("nan")),
-                   "train_rows": r.config["train_rows"], "val_rows": r.config["val_rows"]} for kind, r in runs.items()}
+    if flow_from is not None:
+        flow_min = flow_from.thresholds.flow_min_strength
+    else:
+        flow_min = calibrate(decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1], quantile)
+    thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=flow_min)
+    def said(r: TrainResult) -> dict[str, Any]:
+        return {"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,
+                "best_val": min((h["val"] for h in r.history), default=float("nan")),
+                "train_rows": r.config["train_rows"], "val_rows": r.config["val_rows"]}
+
+    nets: dict[str, Any] = {kind: said(r) for kind, r in runs.items()}
+    if cfg.grid_members > 1:
+        nets["edge_members"] = [said(r) for r in members]
     return Pointer(edge, flow, thresholds, {"nets": nets})
 
 

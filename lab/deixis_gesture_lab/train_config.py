@@ -37,6 +37,9 @@ class TrainConfig:
         "help": "the edge net: paper (196-49-8) or grid (convolutions over the 7x7 fields, not the paper's)"})
     grid_channels: int = field(default=16, metadata={"help": "grid arch: channels per convolution"})
     grid_hidden: int = field(default=64, metadata={"help": "grid arch: hidden units after the convolutions"})
+    grid_members: int = field(default=1, metadata={
+        "help": "grid arch: edge nets trained from seeds seed, seed + 1, ... and shipped as one net that averages "
+                "their 8-codes"})
     angle_loss: float = field(default=0.0, metadata={
         "help": "grid arch: weight of a 1 - cos(angle error) loss beside the 8-code's (0: the code's alone)"})
     val_split: str = field(default="gesture", metadata={
@@ -64,8 +67,10 @@ class TrainConfig:
         if self.angle_loss < 0 or (self.angle_loss and self.edge_arch == "paper"):
             raise ValueError("angle_loss >= 0 is required, and it applies to the grid arch only (the paper's "
                              "nets keep PyBrain's error)")
-        if self.grid_channels < 1 or self.grid_hidden < 1:
-            raise ValueError("grid_channels and grid_hidden must be >= 1")
+        if self.grid_channels < 1 or self.grid_hidden < 1 or self.grid_members < 1:
+            raise ValueError("grid_channels, grid_hidden and grid_members must be >= 1")
+        if self.grid_members > 1 and self.edge_arch != "grid":
+            raise ValueError("grid_members applies to the grid arch only")
         if self.val_split not in ("gesture", "actor"):
             raise ValueError(f"val_split must be 'gesture' or 'actor', got {self.val_split!r}")
         if min(self.aug_gain_log_std, self.aug_noise_std) < 0 or not 0 <= self.aug_rf_dropout < 1 \

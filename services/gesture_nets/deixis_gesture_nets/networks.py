@@ -14,6 +14,13 @@ Beside the paper's edge net, a stronger one (`arch="grid"`, not the paper's): th
 pointing that way" at every receptive field, so a hand held a field off the centre is read by the weights its
 neighbour taught), then a hidden layer and the same 8 linear outputs, so the read-out, the strength and the
 "no gesture" threshold work as for the paper's net. The paper's net stays the reference.
+
+A grid net can also be a mean of several (`members` > 1): that many grid nets trained alike from seeds
+seed, seed + 1, ..., whose 8-codes are averaged before the read-out. Why: each net trained on the same actors
+errs on new actors in its own way (one net's hold median on unseen actors is ~6°, the mean of two nets' codes
+~5.4°: docs/results/gesture-limits.md), and averaging the members' codes cancels the part of the error that
+is each one's own (an ensemble, the classical variance reduction), while the read-out, strength and threshold
+stay those of one net.
 """
 
 from __future__ import annotations
@@ -49,10 +56,13 @@ class NetSpec:
     outputs: int = DIRECTIONS
     arch: str = "paper"
     channels: int = 0  # the grid arch's channels per convolution (0 for the paper's nets)
+    members: int = 1  # grid arch: nets whose 8-codes are averaged (1: a single net)
 
     def __post_init__(self) -> None:
         if self.arch not in ARCHS:
             raise ValueError(f"network arch must be one of {ARCHS}, got {self.arch!r}")
+        if self.members < 1 or (self.members > 1 and self.arch != "grid"):
+            raise ValueError("members >= 1 is required, and a mean of several nets is a grid arch's option only")
         if self.arch == "grid" and (self.kind != "edge" or self.inputs != EDGE_INPUTS or self.hidden < 1
                                     or self.channels < 1):
             raise ValueError("the grid arch is an edge net (196 inputs) with channels and a hidden layer")
@@ -83,6 +93,10 @@ class PointingNet(nn.Module):
     def __init__(self, spec: NetSpec, seed: int = 0) -> None:
         super().__init__()
         self.spec = spec
+        if spec.members > 1:
+            one = NetSpec(**{**asdict(spec), "members": 1})
+            self.members = nn.ModuleList(PointingNet(one, seed=seed + k) for k in range(spec.members))
+            return
         if spec.arch == "grid":
             c, o = spec.channels, len(EDGE_ORIENTATIONS_DEG)
             self.layers = nn.Sequential(
@@ -113,6 +127,8 @@ class PointingNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.shape[-1] != self.spec.inputs:
             raise ValueError(f"{self.spec.kind} net takes {self.spec.inputs} inputs, got {x.shape[-1]}")
+        if self.spec.members > 1:
+            return torch.stack([m(x) for m in self.members]).mean(dim=0)
         return self.layers(x)
 
     def parameter_count(self) -> int:
@@ -124,6 +140,20 @@ def build(kind: str, seed: int = 0, arch: str = "paper", channels: int = GRID_CH
     """The edge-NN (196-49-8) or the flow-NN (392-8), or the grid edge net (`arch="grid"`: `channels` per
     convolution, `hidden` units after them), initialised from `seed`."""
     return PointingNet(NetSpec.of(kind, arch, channels, hidden), seed=seed)
+
+
+def mean_of(nets: list[PointingNet]) -> PointingNet:
+    """One net that averages the 8-codes of `nets` (single grid nets of one spec): their weights, copied."""
+    specs = {n.spec for n in nets}
+    if len(specs) != 1 or len(nets) < 2:
+        raise ValueError("mean_of needs two or more nets of one spec")
+    one = specs.pop()
+    if one.arch != "grid" or one.members != 1:
+        raise ValueError("mean_of averages single grid nets")
+    mean = PointingNet(NetSpec(**{**asdict(one), "members": len(nets)}))
+    for member, net in zip(mean.members, nets, strict=True):
+        member.load_state_dict(net.state_dict())
+    return mean.eval()
 
 
 def save(net: PointingNet, path: Path, meta: dict[str, Any] | None = None) -> None:

@@ -1,0 +1,43 @@
+"""A grid edge net that is the mean of several (`members`): built, saved, loaded, trained and shipped as one."""
+
+import pytest
+import torch
+
+from deixis_gesture_lab.evaluation import fit_pointer
+from deixis_gesture_lab.train_config import TrainConfig
+from deixis_gesture_nets.networks import NetSpec, build, load, mean_of, save
+from deixis_gesture_nets.pointer import Pointer
+
+
+def test_a_mean_net_averages_its_members_codes_and_saves_and_loads_as_one(tmp_path) -> None:
+    nets = [build("edge", seed=k, arch="grid", channels=4, hidden=8) for k in range(3)]
+    mean = mean_of(nets)
+    x = torch.rand(5, 196)
+    with torch.no_grad():
+        assert torch.allclose(mean(x), torch.stack([n(x) for n in nets]).mean(0), atol=1e-6)
+    assert mean.spec.members == 3 and mean.parameter_count() == 3 * nets[0].parameter_count()
+    save(mean, tmp_path / "edge.pt")
+    back, meta = load(tmp_path / "edge.pt")
+    assert meta["spec"]["members"] == 3
+    with torch.no_grad():
+        assert torch.equal(back(x), mean(x))
+
+
+def test_only_grid_nets_have_members() -> None:
+    with pytest.raises(ValueError, match="members"):
+        NetSpec("edge", 196, 49, members=2)
+    with pytest.raises(ValueError):
+        mean_of([build("edge", seed=0)] * 2)
+    with pytest.raises(ValueError, match="grid arch only"):
+        TrainConfig(grid_members=2)
+
+
+def test_fit_pointer_trains_the_members_and_can_take_the_flow_net_from_another_set(small_set) -> None:
+    frames, _ = small_set
+    paper = Pointer.load("paper")
+    cfg = TrainConfig(epochs=2, edge_arch="grid", grid_channels=4, grid_hidden=8, grid_members=2)
+    pointer = fit_pointer(frames, cfg, flow_from=paper)
+    assert pointer.edge_net.spec.members == 2 and len(pointer.meta["nets"]["edge_members"]) == 2
+    assert pointer.flow_net is paper.flow_net and "flow" not in pointer.meta["nets"]
+    assert pointer.thresholds.flow_min_strength == paper.thresholds.flow_min_strength
+    assert pointer.estimate(frames.edges[0], frames.flow[0])["edge_strength"] >= 0
