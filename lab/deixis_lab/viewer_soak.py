@@ -7,7 +7,9 @@ far the page is behind (it includes the camera's own 0.25 s between images). Run
 `python -m deixis_lab.viewer_soak --seconds 600 --out out/soak`; tests/viewer runs 3 minutes of it under `-m slow`.
 `--window` sizes the Chromium window itself (what the software GPU process paints, so the page's frame rate) and
 `--flush-tick` the viewer's Rerun batcher flush (the chunks per second the page must ingest); docs/results/viewer-lag.md
-says why both decide the lag.
+says why both decide the lag. `--set KEY=VALUE` sets any viewer setting for the run (`--set live=false`: the
+full-history page). What goes to the page is measured at the viewer's Rerun server child: the bytes it reads (from
+the viewer's SDK) and sends (to the page) per second, from its TCP connections' counters (`ss -ti`).
 """
 
 from __future__ import annotations
@@ -47,6 +49,24 @@ def _viewer_pid(parent: int) -> int | None:
     return None
 
 
+def _traffic(port: int) -> tuple[int, int] | None:
+    """(bytes received, bytes sent) so far by the server on `port` over its open TCP connections (`ss -ti`): what
+    the viewer's SDK sent it and what it sent the page (the SDK gets little back, the page sends little)."""
+    try:
+        out = subprocess.run(["ss", "-tinH", "state", "established", f"( sport = :{port} )"], capture_output=True,
+                             text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    got = sent = 0
+    for word in out.split():
+        key, _, value = word.partition(":")
+        if key == "bytes_received" and value.isdigit():
+            got += int(value)
+        elif key == "bytes_sent" and value.isdigit():
+            sent += int(value)
+    return got, sent
+
+
 def _listening(port: int) -> bool:
     with socket.socket() as s:
         s.settimeout(0.5)
@@ -54,7 +74,8 @@ def _listening(port: int) -> bool:
 
 
 async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Path, browser_pid: int,
-                 viewer_pid: int, window: tuple[int, int] = (1600, 1000)) -> list[dict[str, Any]]:
+                 viewer_pid: int, window: tuple[int, int] = (1600, 1000),
+                 grpc_port: int | None = None) -> list[dict[str, Any]]:
     import websockets
 
     rows: list[dict[str, Any]] = []
@@ -74,6 +95,7 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
         await call("Page.navigate", url=url)
         t0 = time.monotonic()
         saved = set()
+        io_before, io_t = (None if grpc_port is None else _traffic(grpc_port)), t0
         while (elapsed := time.monotonic() - t0) < seconds:
             await asyncio.sleep(every_s if elapsed > 25 else 5.0)  # the sampling period of the soak
             png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
@@ -85,8 +107,15 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
             code = read_clock(rgb)
             lag = ((int(now * 10) - code) % CODE_SPAN) / 10 if code is not None else None
             elapsed = time.monotonic() - t0
+            io_now, io_now_t = (None if grpc_port is None else _traffic(grpc_port)), time.monotonic()
+            rates: tuple[float | None, ...] = (None, None)
+            if io_before is not None and io_now is not None and io_now_t > io_t:
+                rates = tuple(round((b - a) / (io_now_t - io_t) / 1e3, 1) for a, b in zip(io_before, io_now,
+                                                                                             strict=True))
+            io_before, io_t = io_now, io_now_t
             rows.append({"t_s": round(elapsed, 1), "lag_s": lag, "browser_mb": round(tree_rss_mb(browser_pid)),
-                         "viewer_mb": round(tree_rss_mb(viewer_pid)), "load1": round(os.getloadavg()[0], 1)})
+                         "viewer_mb": round(tree_rss_mb(viewer_pid)), "load1": round(os.getloadavg()[0], 1),
+                         "server_in_kb_s": rates[0], "server_out_kb_s": rates[1]})
             print(json.dumps(rows[-1]), flush=True)
             for mark in (20, 60, 180, 600):
                 if elapsed >= mark and mark not in saved:
@@ -97,11 +126,14 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
 
 
 def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, int] = (1600, 1000),
-         flush_tick_s: float | None = None) -> dict[str, Any]:
-    """`flush_tick_s`: the viewer's Rerun batcher flush period (its `flush_tick_s`; None: the setting as it is)."""
+         flush_tick_s: float | None = None, settings: dict[str, str] | None = None) -> dict[str, Any]:
+    """`flush_tick_s`: the viewer's Rerun batcher flush period (its `flush_tick_s`; None: the setting as it is);
+    `settings`: other viewer settings for the run, by name (through deixis up's environment)."""
     out.mkdir(parents=True, exist_ok=True)
     web, grpc, router = _free_port(), _free_port(), _free_port()
-    env = {**os.environ, "DEIXIS_VIEWER_CLOCK_STRIPE": "true"}
+    settings = dict(settings or {})
+    env = {**os.environ, "DEIXIS_VIEWER_CLOCK_STRIPE": "true",
+           **{f"DEIXIS_VIEWER_{k.upper()}": v for k, v in settings.items()}}
     if flush_tick_s is not None:
         env["DEIXIS_VIEWER_FLUSH_TICK_S"] = str(flush_tick_s)
     flush = env.get("DEIXIS_VIEWER_FLUSH_TICK_S")
@@ -120,7 +152,7 @@ def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, in
                 raise RuntimeError("the viewer's process was not found")
             url = f"http://127.0.0.1:{web}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
             with chromium(window) as (proc, ws_url):
-                rows = asyncio.run(_watch(ws_url, url, seconds, every_s, out, proc.pid, viewer, window))
+                rows = asyncio.run(_watch(ws_url, url, seconds, every_s, out, proc.pid, viewer, window, grpc))
         finally:
             up.send_signal(signal.SIGINT)
             try:
@@ -129,7 +161,12 @@ def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, in
                 up.kill()
     lags = [r["lag_s"] for r in rows if r["lag_s"] is not None]
     late = rows[len(rows) // 2 :]
+    sent = [r["server_out_kb_s"] for r in late if r.get("server_out_kb_s") is not None]
+    got = [r["server_in_kb_s"] for r in late if r.get("server_in_kb_s") is not None]
     result = {"seconds": seconds, "window": list(window), "flush_tick_s": float(flush) if flush else None,
+              "settings": settings, "viewer_code": os.environ.get("PYTHONPATH") or "this tree",
+              "server_out_kb_s_median": float(np.median(sent)) if sent else None,
+              "server_in_kb_s_median": float(np.median(got)) if got else None,
               "load1": [rows[0]["load1"], max(r["load1"] for r in rows), rows[-1]["load1"]], "samples": rows,
               "lag_s_median": float(np.median(lags)) if lags else None,
               "lag_s_max": max(lags) if lags else None, "lag_read": f"{len(lags)}/{len(rows)}",
@@ -159,8 +196,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="the browser window's (and page's) size, WIDTHxHEIGHT pixels")
     p.add_argument("--flush-tick", type=float, default=None, metavar="S",
                    help="the viewer's Rerun batcher flush period in s (its flush_tick_s setting, default 1.0)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+                   help="a viewer setting for the run (deixis service viewer --help lists them), e.g. live=false")
     a = p.parse_args(argv)
-    r = soak(a.seconds, Path(a.out), a.every_s, a.window, a.flush_tick)
+    settings = {}
+    for kv in a.settings:
+        key, eq, value = kv.partition("=")
+        if not eq or not key:
+            p.error(f"--set {kv!r}: KEY=VALUE")
+        settings[key] = value
+    r = soak(a.seconds, Path(a.out), a.every_s, a.window, a.flush_tick, settings)
     print(json.dumps({k: v for k, v in r.items() if k != "samples"}, indent=2))
     return 0
 

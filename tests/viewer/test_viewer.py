@@ -111,6 +111,24 @@ def test_clock_stripe_reads_back():
     assert read_clock(big) == 12345 % (1 << 14)
 
 
+def test_clock_stripe_reads_back_through_jpeg_and_a_scaled_page():
+    """A live page gets JPEG: the stripe must survive its ringing and a window that shrinks the picture."""
+    import cv2
+
+    rng = np.random.default_rng(7)
+    for i in range(20):
+        img = cv2.GaussianBlur(rng.integers(0, 255, (240, 320, 3), dtype=np.uint8), (9, 9), 3)
+        wall = 1000.0 + 37.3 * i
+        clock_stripe(img, wall)
+        _ok, buf = cv2.imencode(".jpg", img[..., ::-1].copy(), [cv2.IMWRITE_JPEG_QUALITY, 80])
+        back = cv2.imdecode(buf, cv2.IMREAD_COLOR)[..., ::-1]
+        for scale in (1.0, 0.7, 0.5, 1.6):
+            shown = back if scale == 1.0 else cv2.resize(back, None, fx=scale, fy=scale)
+            page = np.full((shown.shape[0] + 40, shown.shape[1] + 80, 3), 240, np.uint8)
+            page[20 : 20 + shown.shape[0], 50 : 50 + shown.shape[1]] = shown
+            assert read_clock(page) == int(wall * 10) % (1 << 14), (i, scale)
+
+
 def test_throttle_passes_a_new_trial_and_then_the_rate():
     t = Throttle()
     assert t.due("c", 0, 0.0, 4) and not t.due("c", 0, 0.1, 4) and t.due("c", 0, 0.26, 4)
@@ -297,6 +315,7 @@ class _Spy:
         self.paths: list[str] = []
         self.last: dict[str, object] = {}  # the newest thing logged at each path
         self.blueprints: list = []
+        self.static: dict[str, bool] = {}  # whether the newest log at each path was static
 
     def set_time(self, timeline: str, sequence: int | None = None, duration: float | None = None) -> None:
         self.times.append((timeline, sequence if sequence is not None else duration))
@@ -305,6 +324,7 @@ class _Spy:
         self.paths.append(path)
         if args:
             self.last[path] = args[0]
+        self.static[path] = bool(kwargs.get("static", False))
 
     def send_blueprint(self, blueprint, **kwargs) -> None:
         self.blueprints.append(blueprint)
@@ -337,6 +357,52 @@ def test_a_three_minute_soak_keeps_memory_bounded_and_the_page_near_real_time(tm
     assert r["viewer_mb"][2] < 1000, r  # the gRPC server's buffer is capped; raw images once grew it to 1.2 GB
     assert r["browser_mb"][2] < 4000, r  # 1.6-3.0 GB after 3-4 min here (2 shared cores, software GL)
     assert any(s["lag_s"] is not None for s in late), r
+
+
+def _drive(viewer, frames: int = 30) -> None:
+    """Camera frames, activations and pointing at 30 fps of sim time, straight into the viewer's handlers."""
+    x = np.zeros(11)
+    for i in range(frames):
+        stamp = Stamp(i, i / 30, 1)
+        img = np.zeros((240, 320, 3), np.uint8)
+        viewer._dispatch(CameraFrame(stamp=stamp, width=320, height=240, encoding="rgb8", data=img.tobytes()))
+        viewer._dispatch(FieldActivation(stamp=stamp, step=33 * i, x_min_rad=-3.0, x_max_rad=0.0, samples=11,
+                                         fields={"s": x, "a": x}, nodes={"r": 0.0}))
+        viewer._dispatch(PointingEstimate(stamp=stamp, gesture=i < 15, edge_angle_rad=-2.0, edge_strength=0.8,
+                                          flow_angle_rad=-2.2, flow_strength=0.5))
+
+
+def test_a_live_page_gets_the_newest_picture_only_and_the_full_history_keeps_them_on_the_timeline():
+    """Live (the default): every picture static (the page's store keeps one of each, so its memory is flat), the
+    camera as JPEG at most live_rate_hz, the series on the timeline; live = false or a recording: the history."""
+    import rerun as rr
+
+    from deixis_viewer.settings import ViewerConfig
+
+    assert ViewerConfig().live and ViewerConfig().server_memory_limit() == "2MiB"
+    assert ViewerConfig(live=False).server_memory_limit() == "16MiB"
+    assert ViewerConfig(memory_limit="8MiB").server_memory_limit() == "8MiB"
+    with pytest.raises(ValueError, match="live_rate_hz"):
+        ViewerConfig(live_rate_hz=0.0)
+    with loopback() as net:
+        for live, static in ((True, True), (False, False)):
+            viewer = ViewerService(ViewerService.config_cls(bus=net.bus_config, serve=False, live=live),
+                                   net.bus("viewer"))
+            viewer.setup()
+            viewer.rec = _Spy()
+            _drive(viewer)
+            for path in ("camera/image", "fields/s/spacetime/image", "fields/now/lines", "camera/pointing"):
+                assert viewer.rec.static[path] is static, (live, path)
+            assert viewer.rec.static["nodes"] is False and viewer.rec.static["angles"] is False
+            images = viewer.rec.paths.count("camera/image")
+            if live:  # 1 s of sim time at live_rate_hz 2 (and the first): JPEG
+                assert images == 2 and isinstance(viewer.rec.last["camera/image"], rr.EncodedImage)
+                # the gesture ended: the arrows are taken off with an empty batch (a Clear cannot reach static data)
+                assert not isinstance(viewer.rec.last["camera/pointing"], rr.Clear)
+            else:  # camera_rate_hz 4, raw pixels
+                assert images == 4 and isinstance(viewer.rec.last["camera/image"], rr.Image)
+                assert isinstance(viewer.rec.last["camera/pointing"], rr.Clear)
+            viewer.bus.close()
 
 
 def test_elements_put_the_papers_fields_first_in_its_order_and_new_ones_after():

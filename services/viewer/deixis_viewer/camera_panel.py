@@ -72,6 +72,12 @@ class CameraPanel:
     def _picture(self, rgb: np.ndarray, quality: int) -> rr.Image | rr.EncodedImage:
         raise NotImplementedError
 
+    def _show(self, path: str, what: Any) -> None:
+        raise NotImplementedError
+
+    def _hide(self, path: str, empty: Any) -> None:
+        raise NotImplementedError
+
     def _box(self) -> Box:
         """The fovea: as the features service last said, else its default side scaled to this frame, around the
         frame's `ahead_px`."""
@@ -105,14 +111,14 @@ class CameraPanel:
         if self.config.clock_stripe:
             clock_stripe(img, time.time())
         if self.config.live:
-            sent_label(img, time.time())
+            sent_label(img, time.time(), f"trial {f.stamp.trial} t {f.stamp.sim_time_s:.1f} s")
         self._time(f)
         ahead = None if f.ahead_px is None else (float(f.ahead_px[0]), float(f.ahead_px[1]))
         moved = ahead != self.ahead or (f.width, f.height) != self.size
         self.size, self.ahead = (f.width, f.height), ahead
         if moved and self.fovea is None:  # once the features have said, their messages move the box
             self._fovea_box()
-        self.rec.log("camera/image", self._picture(img, self.config.jpeg_quality))
+        self._show("camera/image", self._picture(img, self.config.jpeg_quality))
 
     def _edges(self, m: EdgeFeatures) -> None:
         box = None if m.fovea_box_px is None else (float(m.fovea_box_px[0]), float(m.fovea_box_px[1]),
@@ -125,19 +131,19 @@ class CameraPanel:
         self._time(m)
         segs, strength = edge_glyphs(m.values, self._box())
         level = (90 + 165 * strength).astype(np.uint8)  # dim to bright yellow by relative strength
-        self.rec.log("camera/features/edges", rr.LineStrips2D(
+        self._show("camera/features/edges", rr.LineStrips2D(
             segs, radii=1.0, colors=np.stack([level, level, np.full_like(level, 40)], axis=1)))
 
     def _flow(self, m: FlowFeatures) -> None:
         if not m.valid:
             self._time(m)
-            self.rec.log("camera/features/flow", rr.Clear(recursive=True))
+            self._hide("camera/features/flow", rr.Arrows2D(origins=np.zeros((0, 2)), vectors=np.zeros((0, 2))))
             return
         if not self._due("flow", m, self.config.features_rate_hz):
             return
         self._time(m)
         v = flow_vectors(m.values)
-        self.rec.log("camera/features/flow", rr.Arrows2D(origins=rf_centres(self._box()), vectors=v * 3,
+        self._show("camera/features/flow", rr.Arrows2D(origins=rf_centres(self._box()), vectors=v * 3,
                                                           radii=0.6,
                                                           colors=[FLOW_RGB]))
 
@@ -149,13 +155,13 @@ class CameraPanel:
         self._time(m)
         if m.objects:
             o = m.objects[0]
-            self.rec.log("camera/objects", rr.Points2D([ob.px for ob in m.objects], radii=7, colors=[OBJECT_RGB],
+            self._show("camera/objects", rr.Points2D([ob.px for ob in m.objects], radii=7, colors=[OBJECT_RGB],
                                                        labels=[ob.name for ob in m.objects]))
             self.angles["object"] = o.angle_rad  # logged with the nodes (service.py)
         else:
             self.marks[OBJECT_RGB] = None
             self.angles["object"] = math.nan
-            self.rec.log("camera/objects", rr.Clear(recursive=False))
+            self._hide("camera/objects", rr.Points2D(np.zeros((0, 2), np.float32)))
 
     def _pointing(self, m: PointingEstimate) -> None:
         drawn = self._due("pointing", m, self.config.features_rate_hz)
@@ -173,8 +179,8 @@ class CameraPanel:
         if not drawn:
             return
         if arrows:  # both networks' arrows as one entity: one chunk per flush, fewer for the page
-            self.rec.log("camera/pointing", rr.Arrows2D(origins=[a[0] for a in arrows], vectors=[a[1] for a in arrows],
+            self._show("camera/pointing", rr.Arrows2D(origins=[a[0] for a in arrows], vectors=[a[1] for a in arrows],
                                                         colors=[a[2] for a in arrows], radii=1.5,
                                                         labels=[a[3] for a in arrows]))
         else:
-            self.rec.log("camera/pointing", rr.Clear(recursive=False))
+            self._hide("camera/pointing", rr.Arrows2D(origins=np.zeros((0, 2)), vectors=np.zeros((0, 2))))

@@ -193,44 +193,74 @@ def fields_now(values: np.ndarray | Sequence[float], x_min: float, x_max: float,
     return np.stack([x * x_scale, -np.clip(u, *U_RANGE) * y_scale], axis=1)
 
 
-def clock_stripe(img: np.ndarray, wall_s: float, bits: int = 14, block_px: int = 20, rows: int = 10) -> None:
+def clock_stripe(img: np.ndarray, wall_s: float, bits: int = 14, block_px: int = 20, rows: int = 16) -> None:
     """Paint wall-clock tenths of a second (mod 2**bits) into the image's top rows, for measuring the browser's lag
-    from a screenshot: a magenta start block, then one block per bit, green 1, red 0 (see `read_clock`)."""
+    from a screenshot: a magenta start block, one block per bit (green 1, red 0), a magenta end block (see
+    `read_clock`: the two ends give the block's width in a scaled, blurred picture). 16 rows: a JPEG codes colour
+    per 16 x 16 pixels, so a stripe of whole such rows keeps the picture's colours out of it."""
     code = int(wall_s * 10) % (1 << bits)
     img[:rows, :block_px] = (255, 0, 255)
     for k in range(bits):
         on = (code >> (bits - 1 - k)) & 1
         img[:rows, (k + 1) * block_px : (k + 2) * block_px] = (0, 255, 0) if on else (255, 0, 0)
+    img[:rows, (bits + 1) * block_px : (bits + 2) * block_px] = (255, 0, 255)
+
+
+def _runs(row: np.ndarray) -> list[tuple[int, int]]:
+    """The (first, end) of each run of True in a row."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], row.astype(np.int8), [0]))))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
 def read_clock(rgb: np.ndarray, bits: int = 14) -> int | None:
-    """Decode `clock_stripe` from a screenshot (RGB): the code, or None when no stripe is visible."""
+    """Decode `clock_stripe` from a screenshot (RGB): the code, or None when no stripe is visible.
+
+    The block's width is the distance between the start and the end block over bits + 1 (a blurred edge makes one
+    block's own width a pixel short, which over 14 blocks lands in the wrong one), and each bit is the mean of
+    the middle of its block over the stripe's middle rows (a JPEG rings at the blocks' edges)."""
     px = rgb.astype(np.int16)
     magenta = (px[..., 0] > 200) & (px[..., 1] < 40) & (px[..., 2] > 200)
-    runs = []
-    for y in np.flatnonzero(magenta.sum(axis=1) >= 6):
-        xs = np.flatnonzero(magenta[y])
-        runs.append((xs.size, y, xs.min(), xs.max()))
-    if not runs:
+    best: tuple[float, int, int, float] | None = None  # (score, row, x0, block)
+    for row in np.flatnonzero(magenta.sum(axis=1) >= 6):
+        runs = _runs(magenta[row])
+        x0, e0 = max(runs, key=lambda r: r[1] - r[0])
+        width = e0 - x0
+        # the end block: about bits + 1 widths on, at least half as wide
+        ends = [(a, e) for a, e in runs if abs(a - x0 - (bits + 1) * width) <= 2 + bits and e - a >= width / 2]
+        if not ends:
+            continue
+        xe = min(ends, key=lambda r: abs(r[0] - x0 - (bits + 1) * width))[0]
+        score = width + (ends[0][1] - ends[0][0])
+        if best is None or score > best[0]:
+            best = (score, int(row), x0, (xe - x0) / (bits + 1))
+    if best is None:
         return None
-    _, y, x0, x1 = max(runs)
-    block = x1 - x0 + 1
+    _, y, x0, block = best
+    wide = np.zeros(px.shape[0], bool)  # the stripe's rows: a start block as wide as the best's
+    for yy in np.flatnonzero(magenta[:, x0 : x0 + max(1, int(block))].sum(axis=1) >= max(3, int(block * 0.75))):
+        wide[yy] = True
+    top = bottom = y
+    while top > 0 and wide[top - 1]:
+        top -= 1
+    while bottom + 1 < wide.size and wide[bottom + 1]:
+        bottom += 1
+    h = bottom - top + 1
+    y0, y1 = top + h // 4, bottom + 1 - h // 4
     code = 0
     for k in range(bits):
-        x = int(x0 + (k + 1.5) * block)
-        if x >= px.shape[1]:
-            return None
-        r, g, _ = px[y, x]
+        xa, xb = int(x0 + (k + 1.25) * block), int(x0 + (k + 1.75) * block) + 1
+        r, g = px[y0:y1, xa:xb, 0].mean(), px[y0:y1, xa:xb, 1].mean()
         code = (code << 1) | int(g > r)
     return code
 
 
-def sent_label(img: np.ndarray, wall_s: float) -> None:
-    """Write the local wall clock (HH:MM:SS) into the image's bottom-left corner: the page then shows when the
-    picture it draws was sent, so a person sees its lag against any clock (the soak reads the stripe instead)."""
+def sent_label(img: np.ndarray, wall_s: float, model: str = "") -> None:
+    """Write the local wall clock (HH:MM:SS) and `model` (the model time) into the image's bottom-left corner: the
+    page then shows when the picture it draws was sent, so a person sees its lag against any clock (the soak reads
+    the stripe instead)."""
     import cv2  # only here: the rest of the module is plain numpy
 
-    text = "sent " + time.strftime("%H:%M:%S", time.localtime(wall_s))
+    text = "sent " + time.strftime("%H:%M:%S", time.localtime(wall_s)) + (f"  {model}" if model else "")
     h = img.shape[0]
     cv2.putText(img, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
     cv2.putText(img, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)

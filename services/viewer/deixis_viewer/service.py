@@ -6,9 +6,12 @@ newest-only. Timelines: `trial` (stamp.trial) and, in experiment recordings, `sc
 scenarios appeared) beside `frame`, `sim_time` and `step`, which restart in every trial; Rerun's own `log_time`
 is the monotonic one a live view follows.
 
-The history is bounded by rate, not by hope: the browser keeps everything it receives until its ~2.3 GB limit,
-so images are JPEG and throttled per entity in sim time (camera, features, fields now, the space x time pictures
-each at their own rate), and the gRPC server's buffer for late viewers is capped (`memory_limit`).
+The history is bounded by rate, not by hope: the browser keeps everything temporal it receives until its ~2.3 GB
+limit, so pictures are throttled per entity in sim time (camera, features, fields now, the space x time pictures
+each at their own rate) and the gRPC server's buffer for late viewers is capped (`memory_limit`). In live mode
+(settings.py) a page shows now: every picture is logged static, so the page's store holds the newest of each and
+drops the one before (static data shadows and replaces), JPEG and at most `live_rate_hz`; only the small series
+(nodes, angles, the text log) are on the timeline, in a short visible window (layout.py).
 """
 
 from __future__ import annotations
@@ -72,6 +75,8 @@ __all__ = ["ViewerConfig", "ViewerService"]
 
 # the angles panel's series, in the order of its one entity's rows (object, the two networks, saccades)
 ANGLES = {"object": OBJECT_RGB, "edge": EDGE_RGB, "flow": FLOW_RGB, "saccade": TARGET_RGB}
+# the throttled pictures a live page gets at most `live_rate_hz` of (the series keep their own rate)
+PICTURES = frozenset({"camera", "edges", "flow", "objects", "pointing", "now", "spacetime"})
 PORT_WAIT_S = 5.0  # for a port to free before it counts as taken by another program
 
 
@@ -102,7 +107,7 @@ class ViewerService(CameraPanel, Service):
                                        f"--viewer-{what.split('_')[0]}-port N or [viewer] {what} in the config")
             # The page and the data from Rerun's CLI in a child (server.py): the in-process web server binds every
             # interface, the CLI binds bind_ip (loopback unless asked), both ports.
-            self.server = RerunServer(cfg.bind_ip, cfg.grpc_port, cfg.web_port, cfg.memory_limit).start()
+            self.server = RerunServer(cfg.bind_ip, cfg.grpc_port, cfg.web_port, cfg.server_memory_limit()).start()
             self.url = grpc_url(cfg.bind_ip, cfg.grpc_port)
             sinks.append(rr.GrpcSink(self.url))
         if cfg.save_path:
@@ -128,6 +133,8 @@ class ViewerService(CameraPanel, Service):
         self.marks: dict[tuple[int, int, int], float | None] = {OBJECT_RGB: None, EDGE_RGB: None, FLOW_RGB: None}
         # gaze and truth are on no panel: sent for a recording or an analysis, not to a live page that must keep up
         self.recorded_only_sent = bool(cfg.save_path or cfg.connect_url or not cfg.live)
+        # the newest picture only (static) for a live page; a recording or another server keeps the history
+        self.latest_only = not self.recorded_only_sent
         self.angles: dict[str, float] = dict.fromkeys(ANGLES, math.nan)  # the newest of each, logged as one row
         self.scenarios: dict[str, int] = {}
         self.scenario: int | None = None
@@ -198,12 +205,25 @@ class ViewerService(CameraPanel, Service):
         self.logged += 1
 
     def _picture(self, rgb: np.ndarray, quality: int) -> rr.Image | rr.EncodedImage:
-        """Raw pixels by default: the web viewer decodes a JPEG asynchronously, and under a steady stream of new
-        ones on a loaded machine it kept showing its loading dots instead of the picture."""
-        return jpeg(rgb, quality) if self.config.jpeg else rr.Image(rgb)
+        """JPEG for a live page (a tenth of the data, at `live_rate_hz`); raw pixels in the full history by default:
+        the web viewer decodes a JPEG asynchronously, and under a steady stream of new ones (4 Hz and more) on a
+        loaded machine it kept showing its loading dots instead of the picture."""
+        return jpeg(rgb, quality) if self.config.jpeg or self.latest_only else rr.Image(rgb)
+
+    def _show(self, path: str, what: Any) -> None:
+        """Log a picture (an image, glyphs, marks, lines): static for a live page, so its store keeps only the
+        newest and memory stays flat however long it runs; on the timeline for a recording."""
+        self.rec.log(path, what, static=self.latest_only)
+
+    def _hide(self, path: str, empty: Any) -> None:
+        """Take a picture off the page: a Clear on the timeline, or an empty one of the same kind when the
+        pictures are static (a temporal Clear does not reach static data, which shadows it)."""
+        self._show(path, empty if self.latest_only else rr.Clear(recursive=False))
 
     def _due(self, what: str, msg: Stamped, rate_hz: float) -> bool:
         stamp = msg.stamp
+        if self.latest_only and what in PICTURES:
+            rate_hz = min(rate_hz, self.config.live_rate_hz)
         return self.throttle.due(what, stamp.trial, stamp.sim_time_s, rate_hz)
 
     def _dispatch(self, msg: Message | CameraFrame) -> None:
@@ -224,7 +244,7 @@ class ViewerService(CameraPanel, Service):
         self._time(m, m.step)
         new_trial = m.stamp.trial != self.activation_trial
         if new_trial and self.activation_trial >= 0:
-            self.rec.log("camera/target", rr.Clear(recursive=False))
+            self._hide("camera/target", rr.Points2D(np.zeros((0, 2), np.float32)))
         self.activation_trial = m.stamp.trial
         geometry = self.panels.learn(self.rec, m)
         cols = {c: angle_column(a, *geometry) for c, a in self.marks.items()}
@@ -239,9 +259,9 @@ class ViewerService(CameraPanel, Service):
             if now:
                 lines.append((name, fields_now(values, m.x_min_rad, m.x_max_rad)))
             if redraw:
-                self.rec.log(f"fields/{name}/spacetime/image", self._picture(hist.image()[:, ::2], 92))
+                self._show(f"fields/{name}/spacetime/image", self._picture(hist.image()[:, ::2], 92))
         if lines:  # every field's line as one entity: one chunk per flush, not one per field
-            self.rec.log(NOW_LINES, rr.LineStrips2D([xy for _, xy in lines], radii=0.8, labels=[n for n, _ in lines],
+            self._show(NOW_LINES, rr.LineStrips2D([xy for _, xy in lines], radii=0.8, labels=[n for n, _ in lines],
                                                     colors=[self.panels.elements.field_colour(n) for n, _ in lines]))
         if self._due("nodes", m, self.config.scalars_rate_hz):
             # one row of every node (the layout's order, NaN for one this model lacks), and the angles' newest
@@ -262,7 +282,7 @@ class ViewerService(CameraPanel, Service):
                     hist.mark_last(TARGET_RGB, col)
         w, h = self.size
         origin, vec = angle_arrow(m.angle_rad, w, h, 100, self.ahead)  # head-centred, as robot_sim aims it
-        self.rec.log("camera/target", rr.Points2D([origin + vec], radii=9, colors=[TARGET_RGB],
+        self._show("camera/target", rr.Points2D([origin + vec], radii=9, colors=[TARGET_RGB],
                                                   labels=["eyes go here"], show_labels=True))
 
     def _gaze(self, m: EyeState) -> None:
