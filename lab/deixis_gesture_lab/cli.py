@@ -46,6 +46,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--flow-from", default=None, metavar="SET",
                    help="take the flow net and its threshold from this weight set (a packaged name such as paper, "
                         "or a folder), train the edge net alone: for a set of hold frames only")
+    t.add_argument("--workers", type=int, default=1,
+                   help="processes that train the members of a mean net (--grid-members) side by side")
     t.set_defaults(func=_clean(_train))
 
     e = sub.add_parser("evaluate", help="held-out figures: actor folds, angle band, lighting/background family")
@@ -72,6 +74,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                           '"data_share" (the first share of the training actors) and "ensemble" (nets averaged); '
                           'repeatable (default: one variant, {})')
     lim.add_argument("--save", default=None, help="also write the figures to this JSON file")
+    lim.add_argument("--score", action="append", default=None, metavar="SET",
+                     help="also read this trained weight set's edge net (a packaged name or a folder; repeatable) on "
+                          "the held-out sets, without training")
     lim.add_argument("--save-weights", default=None,
                      help="also write each variant's edge nets to DIR/<k>/edge<m>.pt (variant k, its net m)")
     _training_args(lim)
@@ -204,7 +209,7 @@ def _train(args: argparse.Namespace) -> int:
 
     flow_from = Pointer.load(args.flow_from) if args.flow_from else None
     start = time.perf_counter()
-    pointer = fit_pointer(frames, cfg, progress=not args.quiet, flow_from=flow_from)
+    pointer = fit_pointer(frames, cfg, progress=not args.quiet, flow_from=flow_from, workers=args.workers)
     seconds = time.perf_counter() - start
     from dataclasses import asdict
 
@@ -265,7 +270,7 @@ def _limits(args: argparse.Namespace) -> int:
 
     _setup(True)
     base = _train_config(args)
-    variants = [json.loads(v) for v in (args.variant or ["{}"])]
+    variants = [json.loads(v) for v in (args.variant or ([] if args.score else ["{}"]))]
     if not all(isinstance(v, dict) for v in variants):
         raise ValueError("--variant takes a JSON object")
     if not args.unseen and not args.validation:
@@ -280,6 +285,13 @@ def _limits(args: argparse.Namespace) -> int:
             raise ValueError(f"the {b} parts share actors with the {a} parts: {sorted(shared)[:5]}")
     rows: list[dict] = []
     result = {"data": args.data, "unseen": args.unseen or [], "validation": args.validation or [], "variants": rows}
+    if args.score:
+        from .limits import score_weights
+
+        result["scored"] = [score_weights(folder, held) for folder in args.score]
+        for s in result["scored"]:
+            sys.stderr.write(f"{s['weights']}: " + " ".join(f"{name} {v['median_deg']:.2f}" for name, v in
+                                                             s["whole"].items()) + " deg\n")
     for k, v in enumerate(variants):
         given = dict(v)
         share, ensemble = float(v.pop("data_share", 1.0)), int(v.pop("ensemble", 1))

@@ -127,8 +127,45 @@ def false_gesture(said: np.ndarray, frames: Frames) -> dict[str, dict[str, float
     return out
 
 
+_MEMBER_FRAMES: Frames | None = None  # the frames the member processes train on (inherited by fork, not pickled)
+
+
+def _member_init() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _train_member(cfg: TrainConfig) -> TrainResult:
+    assert _MEMBER_FRAMES is not None
+    return train(_MEMBER_FRAMES, "edge", cfg)
+
+
+def train_members(frames: Frames, cfg: TrainConfig, workers: int = 1, progress: bool = False) -> list[TrainResult]:
+    """The `cfg.grid_members` edge nets of a mean net, seeds cfg.seed, cfg.seed + 1, ..., in `workers` processes.
+
+    Why processes: each member trains on one thread (the nets are too small for more to pay), so on a machine
+    with free cores the members of a mean net train side by side; each depends on its seed alone."""
+    import dataclasses
+
+    global _MEMBER_FRAMES
+    configs = [dataclasses.replace(cfg, seed=cfg.seed + k) for k in range(cfg.grid_members)]
+    if workers <= 1:
+        return [train(frames, "edge", c, progress=progress) for c in configs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    _MEMBER_FRAMES = frames
+    try:
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_member_init) as pool:
+            return list(pool.map(_train_member, configs))
+    finally:
+        _MEMBER_FRAMES = None
+
+
 def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quantile: float = 0.99,
-                flow_from: Pointer | None = None) -> Pointer:
+                flow_from: Pointer | None = None, workers: int = 1) -> Pointer:
     """Train both nets on `frames` and calibrate the "no gesture" thresholds on its quiet frames.
 
     The threshold sits at `quantile` of the strengths on frames where nobody points (no person, hand at rest;
@@ -136,18 +173,15 @@ def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quanti
     how each net's training went (epochs run, best epoch, its validation error, seconds, rows). Frames with the
     eyes turned away (after a saccade, the ball fixated) are quiet frames for both nets. `flow_from`: take the
     flow net and its threshold from that pointer, train the edge net alone (a set of hold frames only teaches
-    no flow). With `cfg.grid_members` > 1 the edge net is the mean of that many grid nets (seeds seed, ...).
+    no flow). With `cfg.grid_members` > 1 the edge net is the mean of that many grid nets (seeds seed, ...),
+    trained in `workers` processes (each member from its own seed alone, so the same whatever the workers).
     """
     kinds = ("edge",) if flow_from is not None else ("edge", "flow")
-    runs = {kind: train(frames, kind, cfg, progress=progress) for kind in kinds}
-    edge = runs["edge"].net
+    members = train_members(frames, cfg, workers, progress) if cfg.grid_members > 1 else []
+    runs = {kind: members[0] if kind == "edge" and members else train(frames, kind, cfg, progress=progress)
+            for kind in kinds}
+    edge = mean_of([r.net for r in members]) if members else runs["edge"].net
     flow = flow_from.flow_net if flow_from is not None else runs["flow"].net
-    if cfg.grid_members > 1:  # the other members, seeds seed + 1, ...; the mean of their codes is the edge net
-        import dataclasses
-
-        members = [runs["edge"]] + [train(frames, "edge", dataclasses.replace(cfg, seed=cfg.seed + k),
-                                          progress=progress) for k in range(1, cfg.grid_members)]
-        edge = mean_of([r.net for r in members])
     quiet = frames.is_phase("none", "rest") | (frames.view != 0)
     e_str = decode(predict(edge, frames.edges[edge_quiet(frames, cfg.edge_silent_poised)]))[1]
     if flow_from is not None:
@@ -155,6 +189,7 @@ def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quanti
     else:
         flow_min = calibrate(decode(predict(flow, frames.flow[quiet & frames.flow_valid]))[1], quantile)
     thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile), flow_min_strength=flow_min)
+
     def said(r: TrainResult) -> dict[str, Any]:
         return {"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,
                 "best_val": min((h["val"] for h in r.history), default=float("nan")),

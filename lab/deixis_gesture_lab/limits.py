@@ -10,6 +10,7 @@ convolution channels, hidden units, the angle loss's weight, patience).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Any
@@ -55,8 +56,6 @@ def run_variant(train_frames: Frames, test_frames: Frames | None, cfg: TrainConf
 
     Why both a validation and an unseen set: choices between variants are made on validation actors, so that
     the unseen (test) actors are read once per chosen variant and their figure is not tuned to."""
-    import dataclasses
-
     frames = first_actors(train_frames, data_share) if data_share < 1 else train_frames
     given = {"train": frames, "validation": validation, "unseen": test_frames}
     scored: dict[str, Frames] = {k: v for k, v in given.items() if v is not None}
@@ -101,3 +100,18 @@ def mean_net(nets: list[Any]) -> Any:
             return torch.stack([n(x) for n in self.nets]).mean(dim=0)
 
     return Mean().eval()
+
+
+def score_weights(folder: str, sets: dict[str, Frames]) -> dict[str, Any]:
+    """A trained weight set's edge net (`Pointer.load(folder)`) read on `sets`, no training; a mean net's
+    members read alone too. Why: the shipped set is trained once by `deixis gestures train`, then its test
+    figure is read here, in the same measure as a variant's."""
+    from deixis_gesture_nets.pointer import Pointer
+
+    edge = Pointer.load(folder).edge_net
+    out: dict[str, Any] = {"weights": folder, "spec": dataclasses.asdict(edge.spec),
+                           "parameters": int(sum(p.numel() for p in edge.parameters())),
+                           "whole": {name: hold_error(edge, f) for name, f in sets.items()}}
+    if edge.spec.members > 1:
+        out["members"] = [{name: hold_error(m, f) for name, f in sets.items()} for m in edge.members]
+    return out

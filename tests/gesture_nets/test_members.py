@@ -41,3 +41,26 @@ def test_fit_pointer_trains_the_members_and_can_take_the_flow_net_from_another_s
     assert pointer.flow_net is paper.flow_net and "flow" not in pointer.meta["nets"]
     assert pointer.thresholds.flow_min_strength == paper.thresholds.flow_min_strength
     assert pointer.estimate(frames.edges[0], frames.flow[0])["edge_strength"] >= 0
+
+
+def test_members_trained_in_two_processes_are_those_trained_in_one(small_set) -> None:
+    from deixis_gesture_lab.evaluation import train_members
+
+    frames, _ = small_set
+    cfg = TrainConfig(epochs=2, edge_arch="grid", grid_channels=4, grid_hidden=8, grid_members=2, seed=4)
+    one, two = train_members(frames, cfg, workers=1), train_members(frames, cfg, workers=2)
+    x = torch.as_tensor(frames.edges[:10])
+    with torch.no_grad():
+        for a, b in zip(one, two, strict=True):
+            assert torch.equal(a.net(x), b.net(x))
+        assert not torch.equal(one[0].net(x), one[1].net(x))
+
+
+def test_limits_reads_a_trained_weight_set_without_training(small_set, tmp_path) -> None:
+    from deixis_gesture_lab.limits import score_weights
+
+    frames, _ = small_set
+    cfg = TrainConfig(epochs=1, edge_arch="grid", grid_channels=4, grid_hidden=8, grid_members=2)
+    fit_pointer(frames, cfg, flow_from=Pointer.load("paper")).save(tmp_path / "set", {})
+    row = score_weights(str(tmp_path / "set"), {"validation": frames})
+    assert row["spec"]["members"] == 2 and len(row["members"]) == 2 and row["whole"]["validation"]["frames"] > 0
