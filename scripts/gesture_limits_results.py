@@ -6,7 +6,9 @@ docs/results/gesture-limits.md. Run by hand after the runs:
     .venv/bin/python scripts/gesture_limits_results.py --runs A.json B.json ... --git-state GIT.txt \\
         [--note-file NOTE.md]
 
-The inputs are kept in docs/results/gesture-limits/: `--from-dir docs/results/gesture-limits` writes it again.
+The inputs are kept in docs/results/gesture-limits/: `--from-dir docs/results/gesture-limits` writes it again
+(run_*.json the first round; round2_*.json, round2_git.txt and round2_note.md the second, whose variants are
+chosen on --validation actors).
 
 Why a generator: the figures must be the runs' own, with the commit and the machine, never typed into a README.
 """
@@ -22,6 +24,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import gesture_front_end_results as front  # type: ignore[import-not-found]  # noqa: E402
 import pipeline_paired_results as paired  # type: ignore[import-not-found]  # noqa: E402
 
 OUT = ROOT / "docs" / "results" / "gesture-limits.md"
@@ -35,6 +38,13 @@ def _name(row: dict[str, Any]) -> str:
     if c["edge_arch"] == "grid":
         extra.append(f"angle loss {c['angle_loss']:g}")
     extra.append(f"patience {c['patience']}")
+    aug = [f"{label} {c[key]:g}" for key, label in (("aug_gain_log_std", "gain"), ("aug_noise_std", "noise"),
+                                                    ("aug_rf_dropout", "field dropout"), ("aug_shift", "shift"))
+           if c.get(key)]
+    if aug:
+        extra.append("augmented: " + ", ".join(aug))
+    if c.get("val_split", "gesture") != "gesture":
+        extra.append(f"validation split by {c['val_split']}")
     if row["ensemble"] > 1:
         extra.append(f"mean of {row['ensemble']} seeds")
     return f"{arch} ({', '.join(extra)})"
@@ -58,7 +68,40 @@ def table(rows: list[dict[str, Any]]) -> list[str]:
     return out
 
 
-def render(runs: list[dict[str, Any]], git: str, machine: str, note: str) -> str:
+def _parts(run: dict[str, Any]) -> str:
+    return " ".join(Path(p).name for p in run["data"])
+
+
+def chosen_table(runs: list[dict[str, Any]]) -> list[str]:
+    """The second round: each variant scored on validation actors (the choices), and on the unseen (test)
+    actors only where that run was the chosen variants' one reading of them."""
+    out = ["| edge net | training parts (actors, gestures) | validation: hold median | its nets alone | "
+           "mean of the first 2 .. | unseen (test): hold median | mean | in octant | its nets alone | "
+           "training gestures: hold median | epochs (best) | seconds |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for run in runs:
+        for r in run["variants"]:
+            net = r["nets"][0]
+            v = r.get("ensemble_validation") or net.get("validation")
+            u = r.get("ensemble_unseen") or net.get("unseen")
+            t = r.get("ensemble_train") or net["train"]
+            alone = ", ".join(f"{n['validation']['median_deg']:.2f}°" for n in r["nets"]) if r["ensemble"] > 1 \
+                else ""
+            fewer = ", ".join(f"{e['validation']['median_deg']:.2f}°" for e in r.get("ensemble_of", []))
+            u_alone = ", ".join(f"{n['unseen']['median_deg']:.2f}°" for n in r["nets"]) \
+                if u and r["ensemble"] > 1 else ""
+            epochs = ", ".join(f"{n['epochs']} ({n['best_epoch']})" for n in r["nets"])
+            test = (f"{u['median_deg']:.2f}° | {u['mean_deg']:.1f}° | {u['octant_pct']:.0f} % | {u_alone}" if u
+                    else "not read | | | ")
+            out.append(f"| {_name(r)} | {_parts(run)} ({r['train_actors']}, {r['train_gestures']}) | "
+                       f"{v['median_deg']:.2f}° | {alone} | {fewer} | {test} | {t['median_deg']:.2f}° | {epochs} | "
+                       f"{r['seconds']:.0f} |")
+    return out
+
+
+def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
+           chosen: list[dict[str, Any]] | None = None, chosen_git: str = "", chosen_note: str = "",
+           scenes: dict[str, Any] | None = None) -> str:
     rows = [r for run in runs for r in run["variants"]]
     unseen = runs[0]["unseen"] if runs else []
     out = ["# What limits the edge net on unseen actors", "",
@@ -76,6 +119,39 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str) -> str
     out += table(rows)
     if note:
         out += ["", note]
+    if chosen:
+        val = chosen[0].get("validation") or []
+        out += ["", "## Second round: the features, the kinds of actor and the ensemble, chosen on validation actors",
+                "", f"{len(chosen)} runs of `deixis gestures limits --validation ... --save`; {chosen_git}.", "",
+                "Each variant is chosen on validation actors "
+                f"({', '.join(Path(p).name for p in val)}: actors no training part holds, drawn as the training "
+                "actors are); the unseen (test) actors of the table above are read once per chosen variant, in "
+                "the run whose row shows them. Same recipe as above (grid 32 ch, 128 hidden, angle loss 0.5, "
+                "batch 128, patience 15), each row changing what its name says.", ""]
+        out += chosen_table(chosen)
+        scored = [s for run in chosen for s in run.get("scored", [])]
+        if scored:
+            out += ["", "Trained weight sets read on the held-out sets (`limits --score`, no training):", "",
+                    "| weight set | edge net | weights | set | hold median | mean | in octant | its members alone |",
+                    "|---|---|---|---|---|---|---|---|"]
+            for s in scored:
+                spec = s["spec"]
+                kind = (f"grid {spec['channels']} ch, {spec['hidden']} hidden" if spec["arch"] == "grid"
+                        else "paper 196-49-8") + (f", mean of {spec['members']}" if spec.get("members", 1) > 1 else "")
+                for name, v in s["whole"].items():
+                    alone = ", ".join(f"{m[name]['median_deg']:.2f}°" for m in s.get("members", []))
+                    out.append(f"| {s['weights']} | {kind} | {s['parameters']:,} | {name} | {v['median_deg']:.2f}° | "
+                               f"{v['mean_deg']:.1f}° | {v['octant_pct']:.0f} % | {alone} |")
+        if scenes:
+            out += ["", "The paper's own congruent and incongruent gestures read frame by frame (`deixis gestures "
+                    f"scenes`, {scenes['seconds']:.0f} s; weights " + ", ".join(f"{k}: {v}" for k, v in
+                                                                              scenes["weights"].items()) +
+                    "; trial 0 of seed " + f"{scenes['seed']} and {scenes['varied']} varied scenes, as in "
+                    "[gesture-front-end.md](gesture-front-end.md)): errors of the edge net's angle against the "
+                    "pointed place, degrees.", ""]
+            out += front._scene_rows(scenes)
+        if chosen_note:
+            out += ["", chosen_note]
     return "\n".join(out) + "\n"
 
 
@@ -87,15 +163,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--note-file", type=Path, default=None)
     ap.add_argument("--out", type=Path, default=OUT)
     args = ap.parse_args(argv)
+    chosen: list[dict[str, Any]] = []
+    chosen_git = chosen_note = ""
+    scenes: dict[str, Any] | None = None
     if args.from_dir is not None:
         args.runs = sorted(args.from_dir.glob("run_*.json"))
         args.git_state = args.from_dir / "git.txt" if (args.from_dir / "git.txt").exists() else None
         args.note_file = args.from_dir / "note.md" if (args.from_dir / "note.md").exists() else None
+        chosen = [json.loads(p.read_text()) for p in sorted(args.from_dir.glob("round2_*.json"))]
+        if (args.from_dir / "round2_git.txt").exists():
+            chosen_git = paired._git(args.from_dir / "round2_git.txt")
+        if (args.from_dir / "round2_scenes.json").exists():
+            scenes = json.loads((args.from_dir / "round2_scenes.json").read_text())
+        if (args.from_dir / "round2_note.md").exists():
+            chosen_note = (args.from_dir / "round2_note.md").read_text().strip()
     if not args.runs:
         ap.error("--runs or --from-dir is needed")
     runs = [json.loads(p.read_text()) for p in args.runs]
     note = args.note_file.read_text().strip() if args.note_file else ""
-    args.out.write_text(render(runs, paired._git(args.git_state), paired._machine(), note))
+    args.out.write_text(render(runs, paired._git(args.git_state), paired._machine(), note, chosen, chosen_git,
+                               chosen_note, scenes))
     print(args.out)
     return 0
 
