@@ -7,8 +7,8 @@ docs/results/gesture-limits.md. Run by hand after the runs:
         [--note-file NOTE.md]
 
 The inputs are kept in docs/results/gesture-limits/: `--from-dir docs/results/gesture-limits` writes it again
-(run_*.json the first round; round2_*.json, round2_git.txt and round2_note.md the second, whose variants are
-chosen on --validation actors).
+(run_*.json the first round; round2_run_*.json, round2_git.txt, round2_note.md, round2_flow.json and
+round2_scenes.json the second, whose variants are chosen on --validation actors).
 
 Why a generator: the figures must be the runs' own, with the commit and the machine, never typed into a README.
 """
@@ -101,7 +101,7 @@ def chosen_table(runs: list[dict[str, Any]]) -> list[str]:
 
 def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
            chosen: list[dict[str, Any]] | None = None, chosen_git: str = "", chosen_note: str = "",
-           scenes: dict[str, Any] | None = None) -> str:
+           scenes: dict[str, Any] | None = None, flow: dict[str, Any] | None = None) -> str:
     rows = [r for run in runs for r in run["variants"]]
     unseen = runs[0]["unseen"] if runs else []
     out = ["# What limits the edge net on unseen actors", "",
@@ -142,6 +142,18 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
                     alone = ", ".join(f"{m[name]['median_deg']:.2f}°" for m in s.get("members", []))
                     out.append(f"| {s['weights']} | {kind} | {s['parameters']:,} | {name} | {v['median_deg']:.2f}° | "
                                f"{v['mean_deg']:.1f}° | {v['octant_pct']:.0f} % | {alone} |")
+        if flow:
+            out += ["", f"The flow net on hold frames (scripts/gesture_flow_on_hold.py; {flow['weights']} flow net, "
+                    f"the edge net {Path(flow['edge']).parent.name}/{Path(flow['edge']).name} of the first row above, "
+                    f"validation actors {', '.join(flow['data'])}): of {flow['hold_frames']} hold frames it says "
+                    f"something on {flow['flow_said']} (median strength {flow['flow_strength_median']:.2f} against "
+                    f"its threshold {flow['flow_threshold']:.2f}: a held hand does not move), "
+                    + (f"{flow['flow_where_said']['median_deg']:.1f}° off there (the edge net "
+                       f"{flow['edge_where_flow_said']['median_deg']:.1f}°); " if flow["flow_said"] else "")
+                    + f"the mean of both codes where both speak reads the hold frames at "
+                    f"{flow['mean_code_where_both']['median_deg']:.2f}° median, the edge net alone "
+                    f"{flow['edge_alone']['median_deg']:.2f}°. Combining the two readings cannot lower the hold "
+                    "error: on a hold, only the edge net is there."]
         if scenes:
             out += ["", "The paper's own congruent and incongruent gestures read frame by frame (`deixis gestures "
                     f"scenes`, {scenes['seconds']:.0f} s; weights " + ", ".join(f"{k}: {v}" for k, v in
@@ -166,15 +178,18 @@ def main(argv: list[str] | None = None) -> int:
     chosen: list[dict[str, Any]] = []
     chosen_git = chosen_note = ""
     scenes: dict[str, Any] | None = None
+    flow: dict[str, Any] | None = None
     if args.from_dir is not None:
         args.runs = sorted(args.from_dir.glob("run_*.json"))
         args.git_state = args.from_dir / "git.txt" if (args.from_dir / "git.txt").exists() else None
         args.note_file = args.from_dir / "note.md" if (args.from_dir / "note.md").exists() else None
-        chosen = [json.loads(p.read_text()) for p in sorted(args.from_dir.glob("round2_*.json"))]
+        chosen = [json.loads(p.read_text()) for p in sorted(args.from_dir.glob("round2_run_*.json"))]
         if (args.from_dir / "round2_git.txt").exists():
             chosen_git = paired._git(args.from_dir / "round2_git.txt")
         if (args.from_dir / "round2_scenes.json").exists():
             scenes = json.loads((args.from_dir / "round2_scenes.json").read_text())
+        if (args.from_dir / "round2_flow.json").exists():
+            flow = json.loads((args.from_dir / "round2_flow.json").read_text())
         if (args.from_dir / "round2_note.md").exists():
             chosen_note = (args.from_dir / "round2_note.md").read_text().strip()
     if not args.runs:
@@ -182,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = [json.loads(p.read_text()) for p in args.runs]
     note = args.note_file.read_text().strip() if args.note_file else ""
     args.out.write_text(render(runs, paired._git(args.git_state), paired._machine(), note, chosen, chosen_git,
-                               chosen_note, scenes))
+                               chosen_note, scenes, flow))
     print(args.out)
     return 0
 
