@@ -174,13 +174,17 @@ def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quanti
     eyes turned away (after a saccade, the ball fixated) are quiet frames for both nets. `flow_from`: take the
     flow net and its threshold from that pointer, train the edge net alone (a set of hold frames only teaches
     no flow). With `cfg.grid_members` > 1 the edge net is the mean of that many grid nets (seeds seed, ...),
-    trained in `workers` processes (each member from its own seed alone, so the same whatever the workers).
+    trained in `workers` processes (each member from its own seed alone, so the same whatever the workers);
+    with `cfg.grid_mirror_mean` it reads each frame mirrored too (networks.py). The edge threshold is
+    calibrated on the net as shipped.
     """
     kinds = ("edge",) if flow_from is not None else ("edge", "flow")
     members = train_members(frames, cfg, workers, progress) if cfg.grid_members > 1 else []
     runs = {kind: members[0] if kind == "edge" and members else train(frames, kind, cfg, progress=progress)
             for kind in kinds}
-    edge = mean_of([r.net for r in members]) if members else runs["edge"].net
+    edge = runs["edge"].net
+    if members or cfg.grid_mirror_mean:  # the mean of the members' codes, and/or of a frame and its mirror
+        edge = mean_of([r.net for r in members] or [edge], mirror_mean=cfg.grid_mirror_mean)
     flow = flow_from.flow_net if flow_from is not None else runs["flow"].net
     quiet = frames.is_phase("none", "rest") | (frames.view != 0)
     e_str = decode(predict(edge, frames.edges[edge_quiet(frames, cfg.edge_silent_poised)]))[1]

@@ -40,6 +40,9 @@ class TrainConfig:
     grid_members: int = field(default=1, metadata={
         "help": "grid arch: edge nets trained from seeds seed, seed + 1, ... and shipped as one net that averages "
                 "their 8-codes"})
+    grid_mirror_mean: bool = field(default=False, metadata={
+        "help": "grid arch: the trained edge net also reads each frame mirrored and averages the two codes "
+                "(a mirror-equivariant read-out; the training is unchanged)"})
     angle_loss: float = field(default=0.0, metadata={
         "help": "grid arch: weight of a 1 - cos(angle error) loss beside the 8-code's (0: the code's alone)"})
     val_split: str = field(default="gesture", metadata={
@@ -69,8 +72,8 @@ class TrainConfig:
                              "nets keep PyBrain's error)")
         if self.grid_channels < 1 or self.grid_hidden < 1 or self.grid_members < 1:
             raise ValueError("grid_channels, grid_hidden and grid_members must be >= 1")
-        if self.grid_members > 1 and self.edge_arch != "grid":
-            raise ValueError("grid_members applies to the grid arch only")
+        if (self.grid_members > 1 or self.grid_mirror_mean) and self.edge_arch != "grid":
+            raise ValueError("grid_members and grid_mirror_mean apply to the grid arch only")
         if self.val_split not in ("gesture", "actor"):
             raise ValueError(f"val_split must be 'gesture' or 'actor', got {self.val_split!r}")
         if min(self.aug_gain_log_std, self.aug_noise_std) < 0 or not 0 <= self.aug_rf_dropout < 1 \

@@ -35,9 +35,11 @@ def test_only_grid_nets_have_members() -> None:
 def test_fit_pointer_trains_the_members_and_can_take_the_flow_net_from_another_set(small_set) -> None:
     frames, _ = small_set
     paper = Pointer.load("paper")
-    cfg = TrainConfig(epochs=2, edge_arch="grid", grid_channels=4, grid_hidden=8, grid_members=2)
+    cfg = TrainConfig(epochs=2, edge_arch="grid", grid_channels=4, grid_hidden=8, grid_members=2,
+                      grid_mirror_mean=True)
     pointer = fit_pointer(frames, cfg, flow_from=paper)
     assert pointer.edge_net.spec.members == 2 and len(pointer.meta["nets"]["edge_members"]) == 2
+    assert pointer.edge_net.spec.mirror_mean
     assert pointer.flow_net is paper.flow_net and "flow" not in pointer.meta["nets"]
     assert pointer.thresholds.flow_min_strength == paper.thresholds.flow_min_strength
     assert pointer.estimate(frames.edges[0], frames.flow[0])["edge_strength"] >= 0
@@ -64,3 +66,25 @@ def test_limits_reads_a_trained_weight_set_without_training(small_set, tmp_path)
     fit_pointer(frames, cfg, flow_from=Pointer.load("paper")).save(tmp_path / "set", {})
     row = score_weights(str(tmp_path / "set"), {"validation": frames})
     assert row["spec"]["members"] == 2 and len(row["members"]) == 2 and row["whole"]["validation"]["frames"] > 0
+
+
+def test_the_mirror_mean_reads_a_frame_and_its_mirror_and_is_mirror_equivariant(small_set) -> None:
+    from deixis_gesture_nets.networks import MIRROR_CODE, mirror_edges
+    from deixis_gesture_nets.tuning import decode
+
+    frames, _ = small_set
+    x = torch.as_tensor(frames.edges[:30])
+    assert torch.equal(mirror_edges(x), torch.as_tensor(frames.mirrored().edges[:30]))  # the lab's mirror
+    assert MIRROR_CODE == [4, 3, 2, 1, 0, 7, 6, 5]
+    net = build("edge", seed=1, arch="grid", channels=4, hidden=8)
+    sym = mean_of([net], mirror_mean=True)
+    with torch.no_grad():
+        assert torch.allclose(sym(x), 0.5 * (net(x) + net(mirror_edges(x))[:, MIRROR_CODE]), atol=1e-6)
+        a, _ = decode(sym(x).numpy())
+        b, _ = decode(sym(mirror_edges(x)).numpy())
+    assert torch.allclose(torch.as_tensor(b), torch.atan2(torch.sin(torch.pi - torch.as_tensor(a)),
+                                                          torch.cos(torch.pi - torch.as_tensor(a))), atol=1e-4)
+    both = mean_of([net, build("edge", seed=2, arch="grid", channels=4, hidden=8)], mirror_mean=True)
+    assert both.spec.members == 2 and both.spec.mirror_mean
+    with pytest.raises(ValueError):
+        NetSpec("edge", 196, 49, mirror_mean=True)

@@ -21,6 +21,14 @@ errs on new actors in its own way (one net's hold median on unseen actors is ~6�
 ~5.4°: docs/results/gesture-limits.md), and averaging the members' codes cancels the part of the error that
 is each one's own (an ensemble, the classical variance reduction), while the read-out, strength and threshold
 stay those of one net.
+
+And a grid net can read each frame twice (`mirror_mean`): as it is, and in a mirror (x -> -x: columns of
+receptive fields reversed, orientations 45 <-> 135 deg), the mirror's 8-code mirrored back (direction k ->
+4 - k), the two codes averaged. Why: the task is symmetric under that mirror (a mirrored gesture is a valid
+gesture, by a left-handed actor: the nets are trained on both), but a trained net is only nearly symmetric;
+averaging over the symmetry makes its read-out exactly mirror-equivariant and cancels the part of its error
+that is not (measured: a single net's hold median on validation actors 5.98° -> 5.36°,
+docs/results/gesture-limits.md). The weights are those of the net trained without it.
 """
 
 from __future__ import annotations
@@ -57,12 +65,15 @@ class NetSpec:
     arch: str = "paper"
     channels: int = 0  # the grid arch's channels per convolution (0 for the paper's nets)
     members: int = 1  # grid arch: nets whose 8-codes are averaged (1: a single net)
+    mirror_mean: bool = False  # grid arch: also read the mirrored frame and average (mirror-equivariant read-out)
 
     def __post_init__(self) -> None:
         if self.arch not in ARCHS:
             raise ValueError(f"network arch must be one of {ARCHS}, got {self.arch!r}")
         if self.members < 1 or (self.members > 1 and self.arch != "grid"):
             raise ValueError("members >= 1 is required, and a mean of several nets is a grid arch's option only")
+        if self.mirror_mean and self.arch != "grid":
+            raise ValueError("mirror_mean is a grid arch's option only")
         if self.arch == "grid" and (self.kind != "edge" or self.inputs != EDGE_INPUTS or self.hidden < 1
                                     or self.channels < 1):
             raise ValueError("the grid arch is an edge net (196 inputs) with channels and a hidden layer")
@@ -76,6 +87,18 @@ class NetSpec:
         if kind == "flow":
             return NetSpec("flow", FLOW_INPUTS, 0, arch=arch)
         raise ValueError(f"network kind must be 'edge' or 'flow', got {kind!r}")
+
+
+MIRROR_CODE = [(DIRECTIONS // 2 - k) % DIRECTIONS for k in range(DIRECTIONS)]  # direction k -> 4 - k
+MIRROR_ORIENTATIONS = [0, 3, 2, 1]  # 0, 45, 90, 135 deg -> 0, 135, 90, 45
+
+
+def mirror_edges(x: torch.Tensor) -> torch.Tensor:
+    """(N, 196) edge features as a mirror (x -> -x) shows them: columns c <-> 6 - c, 45 <-> 135 deg (as
+    deixis_gesture_lab's Frames.mirrored lays them)."""
+    g = FEATURE_GRID
+    grid = x.reshape(x.shape[0], g, g, -1).flip(2)
+    return grid[..., MIRROR_ORIENTATIONS].reshape(x.shape[0], -1)
 
 
 class _Grid(nn.Module):
@@ -94,7 +117,7 @@ class PointingNet(nn.Module):
         super().__init__()
         self.spec = spec
         if spec.members > 1:
-            one = NetSpec(**{**asdict(spec), "members": 1})
+            one = NetSpec(**{**asdict(spec), "members": 1, "mirror_mean": False})
             self.members = nn.ModuleList(PointingNet(one, seed=seed + k) for k in range(spec.members))
             return
         if spec.arch == "grid":
@@ -127,6 +150,11 @@ class PointingNet(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.shape[-1] != self.spec.inputs:
             raise ValueError(f"{self.spec.kind} net takes {self.spec.inputs} inputs, got {x.shape[-1]}")
+        if not self.spec.mirror_mean:
+            return self._read(x)
+        return 0.5 * (self._read(x) + self._read(mirror_edges(x))[:, MIRROR_CODE])
+
+    def _read(self, x: torch.Tensor) -> torch.Tensor:
         if self.spec.members > 1:
             return torch.stack([m(x) for m in self.members]).mean(dim=0)
         return self.layers(x)
@@ -142,17 +170,21 @@ def build(kind: str, seed: int = 0, arch: str = "paper", channels: int = GRID_CH
     return PointingNet(NetSpec.of(kind, arch, channels, hidden), seed=seed)
 
 
-def mean_of(nets: list[PointingNet]) -> PointingNet:
-    """One net that averages the 8-codes of `nets` (single grid nets of one spec): their weights, copied."""
+def mean_of(nets: list[PointingNet], mirror_mean: bool = False) -> PointingNet:
+    """One net that averages the 8-codes of `nets` (single grid nets of one spec): their weights, copied; with
+    `mirror_mean`, each frame read as it is and mirrored (see the module's docstring)."""
     specs = {n.spec for n in nets}
-    if len(specs) != 1 or len(nets) < 2:
-        raise ValueError("mean_of needs two or more nets of one spec")
+    if len(specs) != 1 or len(nets) < (1 if mirror_mean else 2):
+        raise ValueError("mean_of needs two or more nets of one spec (or one, read mirrored too)")
     one = specs.pop()
-    if one.arch != "grid" or one.members != 1:
+    if one.arch != "grid" or one.members != 1 or one.mirror_mean:
         raise ValueError("mean_of averages single grid nets")
-    mean = PointingNet(NetSpec(**{**asdict(one), "members": len(nets)}))
-    for member, net in zip(mean.members, nets, strict=True):
-        member.load_state_dict(net.state_dict())
+    mean = PointingNet(NetSpec(**{**asdict(one), "members": len(nets), "mirror_mean": mirror_mean}))
+    if len(nets) == 1:
+        mean.load_state_dict(nets[0].state_dict())
+    else:
+        for member, net in zip(mean.members, nets, strict=True):
+            member.load_state_dict(net.state_dict())
     return mean.eval()
 
 
