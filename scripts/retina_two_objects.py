@@ -66,8 +66,10 @@ def stimuli(gaze: tuple[float, float], t: float, c_motion: float,
         if target is not None:
             d = math.atan2(target[1] - gaze[1] - hand[1], target[0] - gaze[0] - hand[0])
             out.append(Stimulus(name, hand[0], 1.0, y=hand[1], direction=d))
-    if flow is not None:
+    if flow is not None and c_motion:
         out.append(Stimulus("motion_drive", 0.0, c_motion))
+    if flow is not None:  # the hand where the flow network sees it move (a model without the input ignores it)
+        out.append(Stimulus("hand_motion", hand[0], 1.0, y=hand[1]))
     return out
 
 
@@ -94,12 +96,16 @@ def trial(model: ModelSpec, seed: int, k: int, lag_s: float, duration_s: float =
             eng.remap(["p", "ptr"], v[0], v[1])
             commands.append({"t_s": t, "onset_step": e.onset, "target_deg": v})
             pending, flight_until = v, t + lag_s
-        eng.set_stimuli(bg + ([] if flight_until is not None else stimuli(gaze, t, c_motion)))
+        seen = [] if flight_until is not None else stimuli(gaze, t, c_motion)
+        eng.set_stimuli(bg + [s for s in seen if s.input in eng.inputs_spec])
         pointed = FIRST if t < SWITCH_S else None if t < SWITCH_S + RETRACT_S else SECOND
         frames.append((t, math.dist(gaze, pointed) if pointed else None, math.dist(gaze, FIRST)))
         if trace:
             v = 1 / (1 + np.exp(-eng.betaN * eng.V[0]))
+            extra = {f"sum_{f}": round(float((1 / (1 + np.exp(-eng.betaF[i] * eng.U[0, i]))).sum()), 2)
+                     for i, f in enumerate(eng.fields) if f == "m"}
             rows.append({"t": round(t, 3), **{k2: round(float(x), 2) for k2, x in zip(eng.nodes, v, strict=True)},
+                         **extra,
                          "gaze": [round(gaze[0], 1), round(gaze[1], 1)], "moving": flight_until is not None})
     first = next((i for i, f in enumerate(frames) if f[2] <= ON_DEG), None)
     after = [f for f in frames[first:] if f[1] is not None] if first is not None else []

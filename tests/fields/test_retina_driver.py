@@ -132,13 +132,17 @@ def test_pointing_is_a_ray_from_the_hand_in_the_pointed_direction():
     assert not [s for s in d.stimuli if s.input == "flow"]  # a network that says nothing gives no ray
 
 
-def test_a_moving_hand_drives_the_gaze_change_node_through_the_model_input():
+def test_a_moving_hand_is_the_motion_input_at_the_hand():
     d = driver(quiet=True)
     stamp = Stamp(seq=0, sim_time_s=0.0)
     moving = PointingEstimate(stamp=stamp, gesture=True, edge_angle_rad=-1.0, flow_angle_rad=-1.1)
-    feed(d, 0, [seen(BELOW_PX)], pointing=moving)
-    (drive,) = [s for s in d.stimuli if s.input == "motion_drive"]
-    assert drive.amplitude == d.trial.model.params()["c_motion_g"] == 4.0  # the model file's level
-    held = PointingEstimate(stamp=Stamp(seq=1, sim_time_s=1 / 30), gesture=True, edge_angle_rad=-1.0)
-    feed(d, 1, [seen(BELOW_PX)], pointing=held)
-    assert not [s for s in d.stimuli if s.input == "motion_drive"]  # a held hand carries no news
+    feed(d, 0, [seen(BELOW_PX)], pointing=moving,
+         gaze=EyeState(stamp=stamp, pan_rad=0.0, tilt_rad=0.0, gaze_dir=(0.0, 1.0, 0.0), ahead_px=(199.5, 99.5)))
+    (motion,) = [s for s in d.stimuli if s.input == "hand_motion"]
+    assert (motion.position, motion.y) == pytest.approx(d.geometry.degrees((199.5, 99.5)))  # where the rays start
+    assert motion.amplitude == 1.0  # its strength is the model file's (a_motion)
+    stamp = Stamp(seq=1, sim_time_s=1 / 30)
+    held = PointingEstimate(stamp=stamp, gesture=True, edge_angle_rad=-1.0)
+    feed(d, 1, [seen(BELOW_PX)], pointing=held,
+         gaze=EyeState(stamp=stamp, pan_rad=0.0, tilt_rad=0.0, gaze_dir=(0.0, 1.0, 0.0), ahead_px=(199.5, 99.5)))
+    assert not [s for s in d.stimuli if s.input == "hand_motion"]  # a held hand carries no news

@@ -34,15 +34,15 @@ trials by id, the source's runs, live parameters: inherited unchanged) and repla
   model, seeing the ball where it was, decided the same saccade again and again (live: 2.7 saccades per
   congruent trial, 58 % of frames on the ball, against 1.0 and 100 % with the remap at the command; run 3 of
   docs/results/retina-live.md), so the remap stays at the command.
-* **A hand that moves disengages fixation through the model**: while the flow network reports a direction (the
-  hand is moving), the model's `motion_drive` input (retina.toml: a level into the gaze-change node g, IOWA's
-  tone channel, at the model's parameter `c_motion_g`) is on; what it does to fixation is the model's dynamics
-  (g inhibits x and releases the attention field's periphery). Why: with the eyes on an object, x holds them
-  (p -> x through the fovea), and a ray re-pointed at another object alone moved them in 1 of 6 trials of the
-  engine alone (a fixated ball, a second one 13 degrees off, the hand re-pointing for 300 ms); with the drive at
-  4 (IOWA's tone: I_g 4 -> 8) in 6 of 6, 258-409 ms after the movement began (landing on the ray 7 degrees
-  out, short of the second object: how strongly the ray drives the attention field is the calibration's). A
-  model without the input gets none.
+* **A hand that moves is an input where it moves**: while the flow network reports a direction (the hand is
+  moving), the model's `hand_motion` input (retina.toml: a 2-D Gaussian in the motion field m) is on at the
+  hand's place, the same place the rays start from. What it does is the model's: m's output outside the fovea
+  drives g and inhibits x, and m habituates (the node hab), so a new movement away from what is fixated
+  disengages fixation and a hand moving where the eyes look, or a motion held on, does not. Why a place and not
+  a level: the earlier input, a level into g while the flow network reported (IOWA's tone held on while the
+  hand moved), also fired while the eyes looked at the moving hand, before the first saccade, and made the
+  incongruent scene's saccade 250 steps sooner through the pipeline than the model alone
+  (docs/results/retina-experiment.md). A model without the input gets none.
 
 None of eyes.py's other rules is used: no release, no fixation by distance, no point at the fovea (a ray from
 the hand through the fixated object passes through the fovea by geometry), no gaze-drive change. Record mode is
@@ -146,7 +146,7 @@ class RetinaDriver(FrameDriver):
         eng = self.trial.engine
         self.remap_fields = tuple(n for n in remap if n in eng.fields)
         self.geometry = ImageGeometry(fovy_deg)
-        self.motion = "motion_drive" in eng.inputs_spec
+        self.motion = "hand_motion" in eng.inputs_spec
         self.stimuli: list[Stimulus] = []
         self.commands = 0
 
@@ -255,8 +255,8 @@ class RetinaDriver(FrameDriver):
                 continue
             s = strength if self.rules.use_strengths else 1.0
             out.append(Stimulus(name, hx, s, y=hy, direction=self.geometry.direction(hand, angle)))
-        if self.motion and m.flow_angle_rad is not None:  # at the model's own level (a live parameter)
-            out.append(Stimulus("motion_drive", 0.0, float(self.trial.model.params().get("c_motion_g", 1.0))))
+        if self.motion and m.flow_angle_rad is not None:  # the hand moves, where it is
+            out.append(Stimulus("hand_motion", hx, 1.0, y=hy))
         return out
 
     def _set(self, stimuli: list[Stimulus]) -> None:
