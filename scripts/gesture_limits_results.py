@@ -8,7 +8,7 @@ docs/results/gesture-limits.md. Run by hand after the runs:
 
 The inputs are kept in docs/results/gesture-limits/: `--from-dir docs/results/gesture-limits` writes it again
 (run_*.json the first round; round2_run_*.json, round2_git.txt, round2_note.md, round2_flow.json and
-round2_scenes.json the second, whose variants are chosen on --validation actors).
+round2_scenes.json, round2_mirror.json the second, whose variants are chosen on --validation actors).
 
 Why a generator: the figures must be the runs' own, with the commit and the machine, never typed into a README.
 """
@@ -101,7 +101,8 @@ def chosen_table(runs: list[dict[str, Any]]) -> list[str]:
 
 def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
            chosen: list[dict[str, Any]] | None = None, chosen_git: str = "", chosen_note: str = "",
-           scenes: dict[str, Any] | None = None, flow: dict[str, Any] | None = None) -> str:
+           scenes: dict[str, Any] | None = None, flow: dict[str, Any] | None = None,
+           mirror: dict[str, Any] | None = None) -> str:
     rows = [r for run in runs for r in run["variants"]]
     unseen = runs[0]["unseen"] if runs else []
     out = ["# What limits the edge net on unseen actors", "",
@@ -129,6 +130,22 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
                 "the run whose row shows them. Same recipe as above (grid 32 ch, 128 hidden, angle loss 0.5, "
                 "batch 128, patience 15), each row changing what its name says.", ""]
         out += chosen_table(chosen)
+        if mirror:
+            out += ["", "The mirror-mean read-out (`mirror_mean`: each frame read as it is and mirrored, the two codes "
+                    "averaged; no training) on the validation actors "
+                    f"({', '.join(mirror['data'])}), the nets kept by the runs above (scripts/gesture_mirror_mean.py):",
+                    "", "| net (run folder / variant / net) | what it changed | hold median, plain | mirror-mean |",
+                    "|---|---|---|---|"]
+            base = {"aug_gain_log_std": 0.0, "aug_noise_std": 0.0, "aug_rf_dropout": 0.0, "aug_shift": 0.0,
+                    "val_split": "gesture"}
+            for r in mirror["nets"]:
+                changed = ", ".join(f"{k} {v}" for k, v in r["variant"].items() if k in base and v != base[k])
+                out.append(f"| {r['net']} | {changed or 'nothing'} | {r['plain']['median_deg']:.2f}° | "
+                           f"{r['mirror_mean']['median_deg']:.2f}° |")
+            if "mean_of_all" in mirror:
+                m = mirror["mean_of_all"]
+                out.append(f"| the mean of all {m['nets']} | | {m['plain']['median_deg']:.2f}° | "
+                           f"{m['mirror_mean']['median_deg']:.2f}° |")
         scored = [s for run in chosen for s in run.get("scored", [])]
         if scored:
             out += ["", "Trained weight sets read on the held-out sets (`limits --score`, no training):", "",
@@ -179,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     chosen_git = chosen_note = ""
     scenes: dict[str, Any] | None = None
     flow: dict[str, Any] | None = None
+    mirror: dict[str, Any] | None = None
     if args.from_dir is not None:
         args.runs = sorted(args.from_dir.glob("run_*.json"))
         args.git_state = args.from_dir / "git.txt" if (args.from_dir / "git.txt").exists() else None
@@ -190,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
             scenes = json.loads((args.from_dir / "round2_scenes.json").read_text())
         if (args.from_dir / "round2_flow.json").exists():
             flow = json.loads((args.from_dir / "round2_flow.json").read_text())
+        if (args.from_dir / "round2_mirror.json").exists():
+            mirror = json.loads((args.from_dir / "round2_mirror.json").read_text())
         if (args.from_dir / "round2_note.md").exists():
             chosen_note = (args.from_dir / "round2_note.md").read_text().strip()
     if not args.runs:
@@ -197,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = [json.loads(p.read_text()) for p in args.runs]
     note = args.note_file.read_text().strip() if args.note_file else ""
     args.out.write_text(render(runs, paired._git(args.git_state), paired._machine(), note, chosen, chosen_git,
-                               chosen_note, scenes, flow))
+                               chosen_note, scenes, flow, mirror))
     print(args.out)
     return 0
 
