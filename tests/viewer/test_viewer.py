@@ -374,7 +374,8 @@ def _drive(viewer, frames: int = 30) -> None:
 
 def test_a_live_page_gets_the_newest_picture_only_and_the_full_history_keeps_them_on_the_timeline():
     """Live (the default): every picture static (the page's store keeps one of each, so its memory is flat), the
-    camera as JPEG at most live_rate_hz, the series on the timeline; live = false or a recording: the history."""
+    camera at half size and at most live_rate_hz, the series on the timeline; live = false or a recording: the
+    history."""
     import rerun as rr
 
     from deixis_viewer.settings import ViewerConfig
@@ -395,8 +396,10 @@ def test_a_live_page_gets_the_newest_picture_only_and_the_full_history_keeps_the
                 assert viewer.rec.static[path] is static, (live, path)
             assert viewer.rec.static["nodes"] is False and viewer.rec.static["angles"] is False
             images = viewer.rec.paths.count("camera/image")
-            if live:  # 1 s of sim time at live_rate_hz 2 (and the first): JPEG
-                assert images == 2 and isinstance(viewer.rec.last["camera/image"], rr.EncodedImage)
+            if live:  # 1 s of sim time at live_rate_hz 2, raw pixels at half size (the page scales them back)
+                image = viewer.rec.last["camera/image"]
+                assert images == 3 and isinstance(image, rr.Image)  # 2 images and the static scale transform
+                assert image.buffer.as_arrow_array()[0].values.to_numpy().size == 160 * 120 * 3
                 # the gesture ended: the arrows are taken off with an empty batch (a Clear cannot reach static data)
                 assert not isinstance(viewer.rec.last["camera/pointing"], rr.Clear)
             else:  # camera_rate_hz 4, raw pixels

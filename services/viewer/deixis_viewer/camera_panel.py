@@ -17,6 +17,7 @@ import time
 from functools import cache
 from typing import Any
 
+import cv2
 import numpy as np
 import rerun as rr
 
@@ -61,6 +62,8 @@ class CameraPanel:
     ahead: tuple[float, float] | None
     fovea: Box | None  # where the features service last said it cut the fovea, in the frame's pixels
     angles: dict[str, float]
+    latest_only: bool  # a live page: the newest picture only (service.py)
+    image_scale = 1  # camera image pixels per frame pixel's 1/N: the transform logged at camera/image
 
     # The service's (ViewerService overrides each): the timelines, the throttle, the image encoding.
     def _time(self, msg: Stamped, step: int | None = None) -> None:
@@ -110,8 +113,15 @@ class CameraPanel:
             img = img.copy()
         if self.config.clock_stripe:
             clock_stripe(img, time.time())
+        scale = self.config.live_camera_scale if self.latest_only else 1
+        if scale > 1:  # a quarter of the pixels at 2: the page scales it back through the image's own transform
+            img = cv2.resize(img, (max(1, img.shape[1] // scale), max(1, img.shape[0] // scale)),
+                             interpolation=cv2.INTER_AREA)
+        if scale != self.image_scale:
+            self.image_scale = scale
+            self.rec.log("camera/image", rr.Transform3D(scale=[scale, scale, 1]), static=True)
         if self.config.live:
-            sent_label(img, time.time(), f"trial {f.stamp.trial} t {f.stamp.sim_time_s:.1f} s")
+            sent_label(img, time.time(), f"trial {f.stamp.trial}  t {f.stamp.sim_time_s:.1f} s")
         self._time(f)
         ahead = None if f.ahead_px is None else (float(f.ahead_px[0]), float(f.ahead_px[1]))
         moved = ahead != self.ahead or (f.width, f.height) != self.size

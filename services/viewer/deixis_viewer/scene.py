@@ -255,12 +255,16 @@ def read_clock(rgb: np.ndarray, bits: int = 14) -> int | None:
 
 
 def sent_label(img: np.ndarray, wall_s: float, model: str = "") -> None:
-    """Write the local wall clock (HH:MM:SS) and `model` (the model time) into the image's bottom-left corner: the
-    page then shows when the picture it draws was sent, so a person sees its lag against any clock (the soak reads
-    the stripe instead)."""
+    """Write the local wall clock (HH:MM:SS) and, on a second line, `model` (the model time) into the image's
+    bottom-left corner: the page then shows when the picture it draws was sent, so a person sees its lag against
+    any clock (the soak reads the stripe instead). The size follows the image's (a live page's is half size)."""
     import cv2  # only here: the rest of the module is plain numpy
 
-    text = "sent " + time.strftime("%H:%M:%S", time.localtime(wall_s)) + (f"  {model}" if model else "")
     h = img.shape[0]
-    cv2.putText(img, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
-    cv2.putText(img, text, (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
+    size = 0.4 * min(1.0, max(0.3, h / 240)) / (0.75 if h < 200 else 1.0)
+    lines = ["sent " + time.strftime("%H:%M:%S", time.localtime(wall_s))] + ([model] if model else [])
+    step = int(18 * size / 0.4)
+    for i, text in enumerate(reversed(lines)):
+        y = h - 6 - i * step
+        cv2.putText(img, text, (4, y), cv2.FONT_HERSHEY_SIMPLEX, size, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(img, text, (4, y), cv2.FONT_HERSHEY_SIMPLEX, size, (255, 255, 255), 1, cv2.LINE_AA)

@@ -10,7 +10,8 @@ The history is bounded by rate, not by hope: the browser keeps everything tempor
 limit, so pictures are throttled per entity in sim time (camera, features, fields now, the space x time pictures
 each at their own rate) and the gRPC server's buffer for late viewers is capped (`memory_limit`). In live mode
 (settings.py) a page shows now: every picture is logged static, so the page's store holds the newest of each and
-drops the one before (static data shadows and replaces), JPEG and at most `live_rate_hz`; only the small series
+drops the one before (static data shadows and replaces), at most `live_rate_hz`, the camera at a reduced size;
+only the small series
 (nodes, angles, the text log) are on the timeline, in a short visible window (layout.py).
 """
 
@@ -205,10 +206,10 @@ class ViewerService(CameraPanel, Service):
         self.logged += 1
 
     def _picture(self, rgb: np.ndarray, quality: int) -> rr.Image | rr.EncodedImage:
-        """JPEG for a live page (a tenth of the data, at `live_rate_hz`); raw pixels in the full history by default:
-        the web viewer decodes a JPEG asynchronously, and under a steady stream of new ones (4 Hz and more) on a
-        loaded machine it kept showing its loading dots instead of the picture."""
-        return jpeg(rgb, quality) if self.config.jpeg or self.latest_only else rr.Image(rgb)
+        """Raw pixels by default: the web viewer decodes a JPEG asynchronously, and under a steady stream of new
+        ones on a loaded machine it kept showing its loading dots instead of the picture (the live page too, at
+        2 Hz: so it sends fewer, smaller raw pictures instead)."""
+        return jpeg(rgb, quality) if self.config.jpeg else rr.Image(rgb)
 
     def _show(self, path: str, what: Any) -> None:
         """Log a picture (an image, glyphs, marks, lines): static for a live page, so its store keeps only the

@@ -3,10 +3,11 @@
 Two modes of the page. `live` (the default) shows now and drops what the page cannot draw rather than queueing
 it: the pictures are the newest only (static: the page's store keeps one of each, so its memory does not grow
 with the run; Rerun 0.41's web viewer keeps everything temporal it ingests until its fixed ~2.3 GB, and its
-`--memory-limit` does not reach the web build), JPEG, at most `live_rate_hz` each, and the gRPC server keeps a
-small buffer for a late page. The full-history mode (`live = false`, or whenever the viewer writes a recording or
-logs into another server) keeps every picture on the timeline at the per-entity rates below (about 1.4 MB/s:
-camera 4 Hz x 230 kB, four 151 x 180 pictures at 2 Hz, the rest small), for scrubbing back.
+`--memory-limit` does not reach the web build), at most `live_rate_hz` each, the camera at a reduced size,
+and the gRPC server keeps a small buffer for a late page. The full-history mode (`live = false`, or whenever
+the viewer writes a recording or logs into another server) keeps every picture on the timeline at the
+per-entity rates below (about 1.4 MB/s: camera 4 Hz x 230 kB, four 151 x 180 pictures at 2 Hz, the rest
+small), for scrubbing back.
 """
 
 from __future__ import annotations
@@ -40,18 +41,22 @@ class ViewerConfig(ServiceConfig):
     history_rows: int = field(default=180, metadata={
         "help": "rows (activation snapshots) of each space x time picture: 180 at 30 fps is 6 s, 3 trials"})
     jpeg: bool = field(default=False, metadata={
-        "help": "full-history mode: send images as JPEG too (live mode always does; less data, but the web "
-                "viewer decodes them asynchronously and may show its loading dots on a loaded machine)"})
+        "help": "send images as JPEG (a tenth of the data, but the web viewer decodes them asynchronously and, "
+                "under a steady stream of new ones on a loaded machine, shows its loading dots instead: seen in "
+                "the live mode's soaks too, so it is off there as well)"})
+    live_camera_scale: int = field(default=2, metadata={
+        "help": "live mode: the camera image at 1/N of its size each way, raw pixels the page scales back (N = 2: "
+                "a quarter of the data; an 800x500 page shows the image ~230 px wide anyway)"})
     jpeg_quality: int = field(default=80, metadata={"help": "JPEG quality of the camera images (with jpeg)"})
     flush_tick_s: float = field(default=1.0, metadata={
         "help": "Rerun's batcher flush period: the web page ingests chunks only while it draws a frame (~10 ms "
                 "each), so fewer, larger chunks keep a slow page nearer real time (the SDK's default: 0.2 s)"})
     live: bool = field(default=True, metadata={
-        "help": "a page that keeps up, showing now: the newest picture of each panel only (static, JPEG, at most "
-                "live_rate_hz), the series no panel shows (gaze, truth) not sent, a small server buffer, and the "
-                "camera image carries the wall clock it was sent at and the model time (bottom left), so the "
-                "page shows how far behind it is; false: the full history on the timeline (a recording or "
-                "another server always gets it)"})
+        "help": "a page that keeps up, showing now: the newest picture of each panel only (static, at most "
+                "live_rate_hz, the camera at 1/live_camera_scale), the series no panel shows (gaze, truth) not "
+                "sent, a small server buffer, and the camera image carries the wall clock it was sent at and the "
+                "model time (bottom left), so the page shows how far behind it is; false: the full history on "
+                "the timeline (a recording or another server always gets it)"})
     live_rate_hz: float = field(default=2.0, metadata={
         "help": "live mode: the most camera images, glyphs, 'fields now' lines and space x time pictures per "
                 "second of sim time, each (a software-GL page draws 2-3 frames/s at 800x500: more is not seen)"})
@@ -69,6 +74,8 @@ class ViewerConfig(ServiceConfig):
                 raise ValueError(f"{name} must be > 0")
         if self.history_rows < 1:
             raise ValueError("history_rows must be >= 1")
+        if self.live_camera_scale < 1:
+            raise ValueError("live_camera_scale must be >= 1")
         if not 1 <= self.jpeg_quality <= 100:
             raise ValueError("jpeg_quality must be in 1..100")
 
