@@ -98,7 +98,16 @@ async def _watch(ws_url: str, url: str, seconds: float, every_s: float, out: Pat
         io_before, io_t = (None if grpc_port is None else _traffic(grpc_port)), t0
         while (elapsed := time.monotonic() - t0) < seconds:
             await asyncio.sleep(every_s if elapsed > 25 else 5.0)  # the sampling period of the soak
-            png = base64.b64decode((await call("Page.captureScreenshot", format="png"))["data"])
+            try:  # a starved page may not paint for minutes: the run still ends near its time, the stall noted
+                shot = await asyncio.wait_for(call("Page.captureScreenshot", format="png"),
+                                              max(30.0, seconds - (time.monotonic() - t0) + 30.0))
+            except TimeoutError:
+                rows.append({"t_s": round(time.monotonic() - t0, 1), "lag_s": None, "stalled": True,
+                             "browser_mb": round(tree_rss_mb(browser_pid)), "viewer_mb": round(tree_rss_mb(viewer_pid)),
+                             "load1": round(os.getloadavg()[0], 1), "server_in_kb_s": None, "server_out_kb_s": None})
+                print(json.dumps(rows[-1]), flush=True)
+                break
+            png = base64.b64decode(shot["data"])
             now = time.time()
             bgr = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
             if bgr is None:
