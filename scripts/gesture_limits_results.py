@@ -8,7 +8,8 @@ docs/results/gesture-limits.md. Run by hand after the runs:
 
 The inputs are kept in docs/results/gesture-limits/: `--from-dir docs/results/gesture-limits` writes it again
 (run_*.json the first round; round2_run_*.json, round2_git.txt, round2_note.md, round2_flow.json and
-round2_scenes.json, round2_mirror.json the second, whose variants are chosen on --validation actors).
+round2_scenes.json, round2_mirror.json, round2_eval_SET_HELDOUT.json the second, whose variants are chosen
+on --validation actors).
 
 Why a generator: the figures must be the runs' own, with the commit and the machine, never typed into a README.
 """
@@ -102,7 +103,7 @@ def chosen_table(runs: list[dict[str, Any]]) -> list[str]:
 def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
            chosen: list[dict[str, Any]] | None = None, chosen_git: str = "", chosen_note: str = "",
            scenes: dict[str, Any] | None = None, flow: dict[str, Any] | None = None,
-           mirror: dict[str, Any] | None = None) -> str:
+           mirror: dict[str, Any] | None = None, evals: dict[str, dict[str, Any]] | None = None) -> str:
     rows = [r for run in runs for r in run["variants"]]
     unseen = runs[0]["unseen"] if runs else []
     out = ["# What limits the edge net on unseen actors", "",
@@ -171,6 +172,19 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
                     f"{flow['mean_code_where_both']['median_deg']:.2f}° median, the edge net alone "
                     f"{flow['edge_alone']['median_deg']:.2f}°. Combining the two readings cannot lower the hold "
                     "error: on a hold, only the edge net is there."]
+        if evals:
+            kinds = ("nobody", "rest", "poised", "saccade", "ball")
+            out += ["", "Whether the weight sets say \"gesture\" where they should (`deixis gestures evaluate "
+                    "--weights SET --data PARTS`: the edge net's threshold is calibrated on the training set's quiet frames, the "
+                    "flow net and its threshold are the paper set's): hold frames said, and false gestures per kind "
+                    "of frame where nobody points (goal ≤ 5 % each).", "",
+                    "| weight set · held-out set | hold frames said | hold said: median | "
+                    + " / ".join(kinds) + " |", "|---|---|---|---|"]
+            for name, e in sorted(evals.items()):
+                a = e["all"]
+                fg = " / ".join(f"{a['false_gesture'][k]['said_pct']:.1f}" for k in kinds)
+                out.append(f"| {name} | {a['detect']['hold_said_gesture_pct']:.0f} % | "
+                           f"{a['edge']['hold_said']['median_deg']:.2f}° | {fg} % |")
         if scenes:
             out += ["", "The paper's own congruent and incongruent gestures read frame by frame (`deixis gestures "
                     f"scenes`, {scenes['seconds']:.0f} s; weights " + ", ".join(f"{k}: {v}" for k, v in
@@ -197,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     scenes: dict[str, Any] | None = None
     flow: dict[str, Any] | None = None
     mirror: dict[str, Any] | None = None
+    evals: dict[str, dict[str, Any]] = {}
     if args.from_dir is not None:
         args.runs = sorted(args.from_dir.glob("run_*.json"))
         args.git_state = args.from_dir / "git.txt" if (args.from_dir / "git.txt").exists() else None
@@ -210,6 +225,8 @@ def main(argv: list[str] | None = None) -> int:
             flow = json.loads((args.from_dir / "round2_flow.json").read_text())
         if (args.from_dir / "round2_mirror.json").exists():
             mirror = json.loads((args.from_dir / "round2_mirror.json").read_text())
+        evals = {p.stem.removeprefix("round2_eval_").replace("_", " · "): json.loads(p.read_text())
+                 for p in sorted(args.from_dir.glob("round2_eval_*.json"))}
         if (args.from_dir / "round2_note.md").exists():
             chosen_note = (args.from_dir / "round2_note.md").read_text().strip()
     if not args.runs:
@@ -217,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = [json.loads(p.read_text()) for p in args.runs]
     note = args.note_file.read_text().strip() if args.note_file else ""
     args.out.write_text(render(runs, paired._git(args.git_state), paired._machine(), note, chosen, chosen_git,
-                               chosen_note, scenes, flow, mirror))
+                               chosen_note, scenes, flow, mirror, evals))
     print(args.out)
     return 0
 
