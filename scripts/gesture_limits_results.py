@@ -176,8 +176,8 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
             kinds = ("nobody", "rest", "poised", "saccade", "ball")
             out += ["", "Whether the weight sets say \"gesture\" where they should (`deixis gestures evaluate "
                     "--weights SET --data PARTS`: the edge net's threshold is calibrated on the training set's "
-                    "quiet frames, the flow net and its threshold are the paper set's): hold frames said, and false gestures per kind "
-                    "of frame where nobody points (goal ≤ 5 % each).", "",
+                    "quiet frames, the flow net and its threshold are the paper set's): hold frames said, and false "
+                    "gestures per kind of frame where nobody points (goal ≤ 5 % each).", "",
                     "| weight set · held-out set | hold frames said | hold said: median | "
                     + " / ".join(kinds) + " |", "|---|---|---|---|"]
             for name, e in sorted(evals.items()):
