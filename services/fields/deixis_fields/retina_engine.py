@@ -93,6 +93,7 @@ class RetinaEngine:
         nz = [gauss_taps(el[k].noise_sigma) for k in self.fields]
         self.nz_S = np.array([t.size // 2 for t in nz], np.int64)
         self.nz_taps = _stack(nz)
+        self.nz_on = np.array([el[k].noise != 0 for k in self.fields], np.int64)  # a field without noise: not smoothed
         GI, NN, FN = np.zeros((F, F)), np.zeros((N, N)), np.zeros((F, N))
         pats: list[tuple[int, int, np.ndarray]] = []
         fov: list[tuple[int, int, np.ndarray]] = []

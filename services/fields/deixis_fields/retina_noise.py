@@ -28,7 +28,8 @@ def noise_block(eng: RetinaEngine, m: int) -> np.ndarray:
     raw, g = np.empty((eng.batch, m, eng.D)), eng.grid
     for b in np.flatnonzero(~eng.done):
         eng.rngs[b].standard_normal((m, eng.D), out=raw[b])
-        retina_step.smooth(raw[b], len(eng.fields), g.ny, g.nx, eng.nz_S, eng.nz_taps, *eng.nz_scratch)
+        retina_step.smooth(raw[b], len(eng.fields), g.ny, g.nx, eng.nz_S, eng.nz_taps, eng.nz_on,
+                           *eng.nz_scratch)
     return raw
 
 

@@ -121,14 +121,17 @@ def scratch(ny: int, nx: int, smax: int) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def smooth(raw: np.ndarray, F: int, ny: int, nx: int, nz_S: np.ndarray, nz_taps: np.ndarray, pads: np.ndarray,
-           tmps: np.ndarray, H: np.ndarray, a: np.ndarray) -> None:  # pragma: no cover - compiled
+def smooth(raw: np.ndarray, F: int, ny: int, nx: int, nz_S: np.ndarray, nz_taps: np.ndarray, nz_on: np.ndarray,
+           pads: np.ndarray, tmps: np.ndarray, H: np.ndarray, a: np.ndarray) -> None:  # pragma: no cover - compiled
     """raw (m, D) of one trial: each step's field noise replaced by G_σq ∗ ξ, field by field, in place (the
-    noise thread runs this while the step integrates)."""
+    noise thread runs this while the step integrates). A field whose noise is 0 (nz_on[f] == 0) is skipped: its
+    normals are drawn all the same, so every other field's noise is the same bits, and multiplied by 0."""
     n = ny * nx
     for j in range(raw.shape[0]):
         rj = raw[j]
         for f in range(F):
+            if nz_on[f] == 0:
+                continue
             seg = rj[f * n:(f + 1) * n]
             _separable(seg.reshape(ny, nx), nz_taps[f], nz_S[f], pads, tmps, H, a)
             _put(seg, a[:n])
