@@ -11,7 +11,8 @@ single runs and beside the field model alone on the same trials), where the firs
 own error: robot_sim aims at the 2-D target with no snap), split into the model's aim and robot_sim's
 execution, saccades per trial, every figure with its n, median and 95 % CI, the trials without a saccade
 counted; then where the landing error comes from (the field model alone with each noise source off) and
-what the live motion drive does to the pointing scenarios (the field model alone with and without it).
+what the hand's motion does to the pointing scenarios (the field model alone with it in the fovea, as
+the protocols and the live driver put it, without it, and in the periphery).
 """
 
 from __future__ import annotations
@@ -106,12 +107,13 @@ def noise_share(landing: dict[str, Any]) -> str:
 
 
 def motion_rows(motion: dict[str, Any]) -> list[str]:
-    out = ["| scenario | motion_drive into g while the hand moves | onset, median [95 % CI] | without a saccade | "
-           f"first saccades to the ball (within {motion['ball_tol_deg']:g}°) |", "|---|---|---|---|---|"]
+    out = ["| scenario | the hand's motion (hand_motion, steps 101-300) | onset, median [95 % CI] | "
+           f"without a saccade | first saccades to the ball (within {motion['ball_tol_deg']:g}°) |",
+           "|---|---|---|---|---|"]
     for r in motion["rows"]:
         o = r["onset"]
-        out.append(f"| {r['scenario']} | {'off (the protocol)' if not r['motion_drive'] else r['motion_drive']} | "
-                   f"{_ci(o, key='median_ci95')} | {o['censored']} of {o['n']} | {r['to_ball']} of {r['saccades']} |")
+        out.append(f"| {r['scenario']} | {r['hand_motion_doc']} | {_ci(o, key='median_ci95')} | "
+                   f"{o['censored']} of {o['n']} | {r['to_ball']} of {r['saccades']} |")
     return out
 
 
@@ -178,15 +180,15 @@ def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, ma
         said = "; ".join(f"{k} {_ci(v)}" for k, v in pipe.items() if k in {r["scenario"] for r in motion["rows"]})
         out += [
             "",
-            "## The pointing scenarios and the live motion drive",
+            "## The pointing scenarios and the hand's motion",
             "",
             f"`python scripts/retina_motion_drive.py --trials {motion['trials']} --json` (seed {motion['seed']}): the "
-            "field model alone on each pointing scenario's protocol as it is, and with the model's `motion_drive` "
-            "input (a level into the gaze-change node g, at c_motion_g) on while the protocol's flow input is on "
-            "(the hand moving, steps 101-300), as the live driver (retina_driver.py) puts it on for every frame "
-            "on which the flow network reports a direction. The protocols the scenarios were calibrated on have "
-            "no such stimulus, so the field model alone in the tables above runs without it, and the pipeline "
-            f"with it (the pipeline's onsets above: {said}). Trial k has the same noise in every row.",
+            "field model alone on each pointing scenario's protocol as it is (the hand's motion, `hand_motion` into "
+            "the motion field m, at the hand's place while the hand moves: the fovea's centre, where the hand is "
+            "read, as the live driver puts it), without it, and with it 17° out (where the hand is seen once the "
+            "eyes are on the ball). Only m's output outside the fovea drives g and inhibits x, so a hand moving "
+            "where the eyes look changes nothing and the same motion in the periphery disengages fixation. The "
+            "pipeline's onsets above, for comparison: " + said + ". Trial k has the same noise in every row.",
             "",
             *motion_rows(motion),
         ]

@@ -152,7 +152,7 @@ def alone_section(runs: list[tuple[str, dict[str, Any]]], note: str) -> list[str
                         f"{r['saccades_per_trial']:.2f} | {med} | "
                         f"{'–' if lo[0] is None else f'{lo[0]:.0f}–{lo[1]:.0f}'} |")
     return ["## The model alone on the two-object timeline", "",
-            "    python scripts/retina_two_objects.py --model FILE --lags 0.1,0.4 --trials 12 --json", "",
+            "    python scripts/retina_two_objects.py --model FILE --lags 0.1,0.4 --trials N --json", "",
             note, "", *rows, ""]
 
 
