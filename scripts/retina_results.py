@@ -108,7 +108,13 @@ def main() -> None:
         "the calibration moved one, c_ra (ptr → a) from 4 to 7 (at 4 the congruent 10th percentile was 299 and "
         "the incongruent 90th 721, 60 trials); p's lateral interaction is the paper model's (a surround, c_pp_inh 10 "
         "at 2.5 times the excitation's width, and c_pp_gi 0.02), so that every seen object keeps a peak (a remapped "
-        "peak then survives a saccade's blind time beside another object's: scripts/retina_two_objects.py).",
+        "peak then survives a saccade's blind time beside another object's: scripts/retina_two_objects.py). The "
+        "hand-motion field m and its habituation node hab (a new movement outside the fovea drives g and "
+        "inhibits x; services/fields/README.md) are in every run: the pointing scenes carry the hand's motion "
+        "at the fovea's centre while the hand moves (steps 101-300), where the hand is read, so m's peripheral "
+        "output is nearly 0 and the scenes' onsets are the model's without it (scripts/retina_motion_drive.py: "
+        "docs/results/retina-experiment.md); its numbers were set on the two-object timeline "
+        "(docs/results/retina-live.md), not on these scenes.",
         "",
         f"    deixis fields simulate --model retina --protocol NAME --trials {args.trials} --seed {args.seed} --json",
         "",
