@@ -98,7 +98,9 @@ def main() -> None:
         "# The retina model on the paper's scenarios",
         "",
         f"Written by scripts/retina_results.py on {datetime.date.today()}, commit {_commit()}, on {_machine()}; "
-        f"load average {load0:.1f} at the start (the 2 cores are shared with other engineers' jobs).",
+        f"load average {load0:.1f} at the start"
+        f"{' (of writing: the runs came from --cache; the speed below has its own)' if CACHE else ''} "
+        "(the 2 cores are shared with other engineers' jobs).",
         "",
         "The 2-D model (services/fields/deixis_fields/models/retina.toml: p, ptr, a, s over azimuth × elevation at "
         "2° a sample, the IOWA-C nodes at 10 months, every IOWA element at its published τ, h, β and noise) in the "
