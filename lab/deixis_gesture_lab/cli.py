@@ -82,6 +82,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _training_args(lim)
     lim.set_defaults(func=_clean(_limits))
 
+    c = sub.add_parser("combine", help="one weight set from edge nets already trained (limits --save-weights): "
+                                       "their mean, the threshold calibrated")
+    c.add_argument("--nets", nargs="+", required=True, help="single grid edge nets (.pt with their .json sidecars)")
+    c.add_argument("--data", nargs="+", required=True,
+                   help="the nets' training parts: the edge threshold is calibrated on their quiet frames")
+    c.add_argument("--flow-from", default="paper", metavar="SET",
+                   help="the weight set whose flow net and threshold the new set takes (default paper)")
+    c.add_argument("--mirror-mean", action="store_true", help="read each frame mirrored too (networks.py)")
+    c.add_argument("--out", required=True, help="weights folder (edge.pt, flow.pt, pointer.json)")
+    c.set_defaults(func=_clean(_combine))
+
     s = sub.add_parser("scenes", help="the edge net's per-frame error on the paper's own pointing scenarios")
     s.add_argument("--weights", action="append", default=None, metavar="NAME=DIR",
                    help="a set of weights to read the frames with (repeatable; DIR 'shipped' for the shipped "
@@ -308,6 +319,23 @@ def _limits(args: argparse.Namespace) -> int:
             Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     json.dump(result, sys.stdout, indent=2, sort_keys=True)
     print()
+    return 0
+
+
+def _combine(args: argparse.Namespace) -> int:
+    from deixis_gesture_nets.networks import load
+    from deixis_gesture_nets.pointer import Pointer
+
+    from .evaluation import combine
+
+    _setup(True)
+    nets = [load(Path(p)) for p in args.nets]
+    frames, data_cfg = _load(args.data)
+    pointer = combine([n for n, _ in nets], frames, Pointer.load(args.flow_from), mirror_mean=args.mirror_mean)
+    pointer.save(Path(args.out), {**pointer.meta, "members": [{"path": p, **m} for p, (_, m) in zip(args.nets, nets,
+                                                                                                    strict=True)],
+                                  "flow_from": args.flow_from, "dataset": data_cfg, "dataset_path": str(args.data)})
+    print(f"{len(nets)} edge nets combined -> {args.out} (thresholds {pointer.thresholds})")
     return 0
 
 

@@ -205,6 +205,19 @@ def fit_pointer(frames: Frames, cfg: TrainConfig, progress: bool = False, quanti
     return Pointer(edge, flow, thresholds, {"nets": nets})
 
 
+def combine(nets: list[Any], frames: Frames, flow_from: Pointer, mirror_mean: bool = False,
+            quantile: float = 0.99, silent_poised: bool = True) -> Pointer:
+    """One pointer from edge nets already trained on `frames` (`limits --save-weights`): the mean of their codes
+    (read mirrored too with `mirror_mean`), its threshold calibrated on `frames`' quiet frames as `fit_pointer`
+    calibrates it, the flow net and its threshold from `flow_from`. Why: the nets a validation sweep trained
+    are kept, so the weight set chosen from them needs no second training."""
+    edge = mean_of(list(nets), mirror_mean=mirror_mean)
+    e_str = decode(predict(edge, frames.edges[edge_quiet(frames, silent_poised)]))[1]
+    thresholds = Thresholds(edge_min_strength=calibrate(e_str, quantile),
+                            flow_min_strength=flow_from.thresholds.flow_min_strength)
+    return Pointer(edge, flow_from.flow_net, thresholds, {"combined": len(nets), "mirror_mean": mirror_mean})
+
+
 def cross_validate(frames: Frames, split: SplitConfig, cfg: TrainConfig, controls: bool = True,
                    progress: bool = False, only: int | None = None,
                    keep: Callable[[int, Pointer], None] | None = None) -> dict[str, Any]:

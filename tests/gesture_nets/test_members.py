@@ -88,3 +88,22 @@ def test_the_mirror_mean_reads_a_frame_and_its_mirror_and_is_mirror_equivariant(
     assert both.spec.members == 2 and both.spec.mirror_mean
     with pytest.raises(ValueError):
         NetSpec("edge", 196, 49, mirror_mean=True)
+
+
+def test_combine_makes_one_weight_set_from_kept_nets(small_set, tmp_path, capsys) -> None:
+    import argparse
+
+    from deixis_gesture_lab.cli import register
+
+    frames, meta = small_set
+    frames.save(tmp_path / "part", meta)
+    for k in range(2):
+        save(build("edge", seed=k, arch="grid", channels=4, hidden=8), tmp_path / f"edge{k}.pt", {"seed": k})
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["gestures", "combine", "--nets", str(tmp_path / "edge0.pt"), str(tmp_path / "edge1.pt"),
+                              "--data", str(tmp_path / "part"), "--mirror-mean", "--out", str(tmp_path / "set")])
+    assert args.func(args) == 0
+    pointer = Pointer.load(tmp_path / "set")
+    assert pointer.edge_net.spec.members == 2 and pointer.edge_net.spec.mirror_mean
+    assert [m["seed"] for m in pointer.meta["members"]] == [0, 1] and pointer.thresholds.edge_min_strength > 0
