@@ -152,7 +152,8 @@ class PointingNet(nn.Module):
             raise ValueError(f"{self.spec.kind} net takes {self.spec.inputs} inputs, got {x.shape[-1]}")
         if not self.spec.mirror_mean:
             return self._read(x)
-        return 0.5 * (self._read(x) + self._read(mirror_edges(x))[:, MIRROR_CODE])
+        both = self._read(torch.cat([x, mirror_edges(x)]))  # one pass over the frames and their mirrors
+        return 0.5 * (both[: len(x)] + both[len(x):, MIRROR_CODE])
 
     def _read(self, x: torch.Tensor) -> torch.Tensor:
         if self.spec.members > 1:
