@@ -186,6 +186,56 @@ def soak(seconds: float, out: Path, every_s: float = 15.0, window: tuple[int, in
     return result
 
 
+def data_rate(sim_s: float = 30.0, fps: float = 30.0) -> dict[str, float]:
+    """kB per second of sim time the viewer logs, live against the full history, with no page and no bus traffic:
+    its handlers fed a synthetic stream (a camera frame of flat-coloured shapes on a gradient, as the rendered
+    scene is, moving a pixel a frame; four fields of 301 samples, a bump and noise; features, pointing, nodes) into
+    an in-memory recording, which holds the same encoded chunks the gRPC sink sends the server."""
+    import math
+
+    from deixis_proto import CameraFrame, EdgeFeatures, FieldActivation, FlowFeatures, PointingEstimate, Stamp
+    from deixis_runtime.testing import loopback
+    from deixis_viewer.service import ViewerService
+
+    h, w = 240, 320
+    scene = np.zeros((h, w + 40, 3), np.uint8)
+    scene[:] = np.linspace(90, 160, w + 40, dtype=np.uint8)[None, :, None]
+    scene[150:, :] = (120, 80, 50)  # the table
+    cv2.rectangle(scene, (150, 30), (240, 160), (200, 40, 30), -1)  # the person
+    cv2.circle(scene, (90, 190), 14, (30, 60, 220), -1)  # the ball
+    x = np.linspace(-math.pi, 0, 301)
+    rng = np.random.default_rng(0)
+    out: dict[str, float] = {}
+    with loopback() as net:
+        for live in (True, False):
+            v = ViewerService(ViewerService.config_cls(bus=net.bus_config, serve=False, live=live,
+                                                       clock_stripe=True), net.bus(f"viewer-{live}"))
+            v.setup()
+            mem = v.rec.memory_recording()
+            total = 0
+            frames = int(sim_s * fps)
+            for i in range(frames):
+                st = Stamp(i, i / fps, 1 + int(i / fps) // 10)
+                img = np.ascontiguousarray(scene[:, i % 40 : i % 40 + w])
+                v._dispatch(CameraFrame(stamp=st, width=w, height=h, encoding="rgb8", data=memoryview(img.tobytes())))
+                v._dispatch(EdgeFeatures(stamp=st, values=list(rng.random(196) * 0.05)))
+                v._dispatch(FlowFeatures(stamp=st, valid=True, values=list(rng.random(392))))
+                u = -5 + 9 * np.exp(-((x + 2.0) ** 2) / 0.05) + rng.normal(0, 1.0, x.size)
+                v._dispatch(FieldActivation(stamp=st, step=i * 33, x_min_rad=-math.pi, x_max_rad=0.0, samples=301,
+                                            fields={n: u for n in ("p", "ptr", "a", "s")},
+                                            nodes={"r": -5.0, "x": 1.0, "g": -2.0}))
+                v._dispatch(PointingEstimate(stamp=st, gesture=True, edge_angle_rad=-2.0, edge_strength=0.8,
+                                             flow_angle_rad=-2.2, flow_strength=0.5))
+                if i % 60 == 59:
+                    v.rec.flush()
+                    total += len(mem.drain_as_bytes())
+            v.rec.flush()
+            total += len(mem.drain_as_bytes())
+            out["live_kb_per_sim_s" if live else "full_kb_per_sim_s"] = round(total / sim_s / 1e3, 1)
+            v.bus.close()
+    return out
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         w, h = pixel_size(text)
@@ -207,7 +257,12 @@ def main(argv: list[str] | None = None) -> int:
                    help="the viewer's Rerun batcher flush period in s (its flush_tick_s setting, default 1.0)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
                    help="a viewer setting for the run (deixis service viewer --help lists them), e.g. live=false")
+    p.add_argument("--data-rate", action="store_true",
+                   help="no soak: the kB per second of sim time the viewer logs, live and full history, as JSON")
     a = p.parse_args(argv)
+    if a.data_rate:
+        print(json.dumps(data_rate()))
+        return 0
     settings = {}
     for kv in a.settings:
         key, eq, value = kv.partition("=")

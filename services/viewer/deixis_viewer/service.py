@@ -224,7 +224,8 @@ class ViewerService(CameraPanel, Service):
     def _due(self, what: str, msg: Stamped, rate_hz: float) -> bool:
         stamp = msg.stamp
         if self.latest_only and what in PICTURES:
-            rate_hz = min(rate_hz, self.config.live_rate_hz)
+            cap = self.config.live_spacetime_rate_hz if what == "spacetime" else self.config.live_rate_hz
+            rate_hz = min(rate_hz, cap)
         return self.throttle.due(what, stamp.trial, stamp.sim_time_s, rate_hz)
 
     def _dispatch(self, msg: Message | CameraFrame) -> None:

@@ -60,6 +60,9 @@ class ViewerConfig(ServiceConfig):
     live_rate_hz: float = field(default=2.0, metadata={
         "help": "live mode: the most camera images, glyphs, 'fields now' lines and space x time pictures per "
                 "second of sim time, each (a software-GL page draws 2-3 frames/s at 800x500: more is not seen)"})
+    live_spacetime_rate_hz: float = field(default=0.5, metadata={
+        "help": "live mode: redraws of each space x time picture per second of sim time (the biggest pictures, "
+                "4 x 82 kB: at 2 Hz they were 7/8 of the live page's data; at 0.5 a redraw moves a 6-s picture 2 s)"})
     clock_stripe: bool = field(default=False, metadata={
         "help": "paint the wall clock into the camera image's top rows (to measure the browser's lag)"})
 
@@ -69,7 +72,7 @@ class ViewerConfig(ServiceConfig):
             if not 0 < getattr(self, name) < 65536:
                 raise ValueError(f"{name} must be a TCP port, got {getattr(self, name)}")
         for name in ("camera_rate_hz", "features_rate_hz", "now_rate_hz", "spacetime_rate_hz", "scalars_rate_hz",
-                     "flush_tick_s", "live_rate_hz"):
+                     "flush_tick_s", "live_rate_hz", "live_spacetime_rate_hz"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name} must be > 0")
         if self.history_rows < 1:
