@@ -156,10 +156,11 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
                 spec = s["spec"]
                 kind = (f"grid {spec['channels']} ch, {spec['hidden']} hidden" if spec["arch"] == "grid"
                         else "paper 196-49-8") + (f", mean of {spec['members']}" if spec.get("members", 1) > 1 else "")
+                kind += ", read mirrored too (members alone: plain)" if spec.get("mirror_mean") else ""
                 for name, v in s["whole"].items():
                     alone = ", ".join(f"{m[name]['median_deg']:.2f}°" for m in s.get("members", []))
-                    out.append(f"| {s['weights']} | {kind} | {s['parameters']:,} | {name} | {v['median_deg']:.2f}° | "
-                               f"{v['mean_deg']:.1f}° | {v['octant_pct']:.0f} % | {alone} |")
+                    out.append(f"| {Path(s['weights']).name} | {kind} | {s['parameters']:,} | {name} | "
+                               f"{v['median_deg']:.2f}° | {v['mean_deg']:.1f}° | {v['octant_pct']:.0f} % | {alone} |")
         if flow:
             out += ["", f"The flow net on hold frames (scripts/gesture_flow_on_hold.py; {flow['weights']} flow net, "
                     f"the edge net {Path(flow['edge']).parent.name}/{Path(flow['edge']).name} of the first row above, "

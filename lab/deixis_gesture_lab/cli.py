@@ -317,6 +317,9 @@ def _limits(args: argparse.Namespace) -> int:
         if args.save:  # after every variant: a long run stopped early keeps what it finished
             Path(args.save).parent.mkdir(parents=True, exist_ok=True)
             Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    if args.save:  # and once at the end: a run that only scores (--score) has no variant to save after
+        Path(args.save).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.save).write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
     json.dump(result, sys.stdout, indent=2, sort_keys=True)
     print()
     return 0

@@ -107,3 +107,14 @@ def test_combine_makes_one_weight_set_from_kept_nets(small_set, tmp_path, capsys
     pointer = Pointer.load(tmp_path / "set")
     assert pointer.edge_net.spec.members == 2 and pointer.edge_net.spec.mirror_mean
     assert [m["seed"] for m in pointer.meta["members"]] == [0, 1] and pointer.thresholds.edge_min_strength > 0
+
+
+def test_the_packaged_grid6_set_is_a_mirror_read_mean_of_six_grid_nets_beside_the_paper_flow_net() -> None:
+    grid6, paper = Pointer.load("grid6"), Pointer.load("paper")
+    spec = grid6.edge_net.spec
+    assert spec.arch == "grid" and spec.members == 6 and spec.mirror_mean
+    assert grid6.thresholds.flow_min_strength == paper.thresholds.flow_min_strength
+    x = torch.zeros(1, 392)
+    with torch.no_grad():
+        assert torch.equal(grid6.flow_net(x), paper.flow_net(x))
+    assert grid6.estimate(torch.zeros(196).numpy(), None)["gesture"] is False  # nothing seen: no gesture

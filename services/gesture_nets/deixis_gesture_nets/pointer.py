@@ -26,9 +26,12 @@ from .tuning import decode, to_lower_half
 
 WEIGHTS_DIR = Path(__file__).parent / "weights"
 # Packaged weight sets by name: the paper's nets (the reference and the default), and `grid`: the grid edge net
-# (networks.py; not the paper's architecture) beside the paper's flow net (docs/results/gesture-front-end.md).
+# (networks.py; not the paper's architecture) beside the paper's flow net (docs/results/gesture-front-end.md);
+# `grid6`: the mean of six 32-channel grid edge nets, each frame read mirrored too, beside the paper's flow net
+# (docs/results/gesture-limits.md: the one set whose hold error on unseen actors is under 5 deg).
 # A name that is not here is a folder.
-PACKAGED = {"paper": WEIGHTS_DIR, "grid": Path(__file__).parent / "weights_grid"}
+PACKAGED = {"paper": WEIGHTS_DIR, "grid": Path(__file__).parent / "weights_grid",
+            "grid6": Path(__file__).parent / "weights_grid6"}
 
 
 def weights_folder(path: Path | str | None = None) -> Path:
@@ -76,7 +79,8 @@ class Pointer:
     @classmethod
     def load(cls, path: Path | str | None = None) -> Pointer:
         """Load `edge.pt`, `flow.pt` and `pointer.json` from `path`: a folder, or a PACKAGED name (None, '' and
-        'paper' are the shipped paper's nets; 'grid' the grid edge net with the paper's flow net)."""
+        'paper' are the shipped paper's nets; 'grid' the grid edge net with the paper's flow net; 'grid6' the mean
+        of six grid edge nets, read mirrored too, with the paper's flow net)."""
         folder = weights_folder(path)
         if not folder.is_dir():
             raise FileNotFoundError(f"weights folder {folder} does not exist")
