@@ -119,7 +119,7 @@ def motion_rows(motion: dict[str, Any]) -> list[str]:
 
 def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, machine: str, command: str,
            load: tuple[str | None, str | None] = (None, None), motion: dict[str, Any] | None = None,
-           figure: str | None = None) -> str:
+           figure: str | None = None, note: str = "") -> str:
     sc = summary["scenarios"]
     n = sorted({r["trials"] for r in sc})
     loads = " and ".join(f"{v} at the {k}" for k, v in zip(("start", "end"), load, strict=True) if v)
@@ -146,7 +146,8 @@ def render(summary: dict[str, Any], landing: dict[str, Any] | None, git: str, ma
         "",
         *onset_rows(sc),
         "",
-        f"Order congruent < object < incongruent (medians): {summary['order_congruent_object_incongruent']}.",
+        f"Order congruent < object < incongruent (medians): {summary['order_congruent_object_incongruent']}."
+        + (f" {note}" if note else ""),
         "",
         "## Where the first saccade landed, and how many saccades a trial made",
         "",
@@ -215,13 +216,14 @@ def main(argv: list[str] | None = None) -> int:
     a.add_argument("--load-start", default=None, help="the 1-minute load average when the run started")
     a.add_argument("--load-end", default=None, help="and when it ended")
     a.add_argument("--command", default="deixis experiment --model retina --json", help="the command that ran")
+    a.add_argument("--note", default="", help="a paragraph after the reaction times (what the run showed)")
     a.add_argument("--out", type=Path, default=Path("docs/results/retina-experiment.md"))
     args = a.parse_args(argv)
     summary = json.loads(args.experiment.read_text())
     landing = json.loads(args.landing.read_text()) if args.landing else None
     motion = json.loads(args.motion.read_text()) if args.motion else None
     args.out.write_text(render(summary, landing, paired_results._git(args.git_state), paired_results._machine(),
-                               args.command, (args.load_start, args.load_end), motion, args.figure))
+                               args.command, (args.load_start, args.load_end), motion, args.figure, args.note))
     return 0
 
 
