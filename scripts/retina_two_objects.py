@@ -17,6 +17,7 @@ the second ball. Positions are degrees from the head's straight-ahead line (the 
 small-angle form of what robot_sim renders).
 
     python scripts/retina_two_objects.py --lags 0.1,0.2,0.3,0.4 --trials 20 --json
+    python scripts/retina_two_objects.py --first=-pi/2 --second=-pi/6 --lags 0.1 --trials 12 --json  # other scenes
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import logging
 import math
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -96,7 +98,7 @@ def trial(model: ModelSpec, seed: int, k: int, lag_s: float, duration_s: float =
             eng.remap(["p", "ptr"], v[0], v[1])
             commands.append({"t_s": t, "onset_step": e.onset, "target_deg": v})
             pending, flight_until = v, t + lag_s
-        seen = [] if flight_until is not None else stimuli(gaze, t, c_motion)
+        seen = [] if flight_until is not None else stimuli(gaze, t, c_motion, (FIRST, SECOND))
         eng.set_stimuli(bg + [s for s in seen if s.input in eng.inputs_spec])
         pointed = FIRST if t < SWITCH_S else None if t < SWITCH_S + RETRACT_S else SECOND
         frames.append((t, math.dist(gaze, pointed) if pointed else None, math.dist(gaze, FIRST)))
@@ -120,6 +122,14 @@ def trial(model: ModelSpec, seed: int, k: int, lag_s: float, duration_s: float =
     return out
 
 
+def angle(text: str) -> float:
+    """An image angle: radians, or a multiple of pi as a user writes it ("-pi/2", "-2*pi/3", "0.25pi")."""
+    m = re.fullmatch(r"(-?)(\d*\.?\d*)\*?pi(?:/(\d+(?:\.\d+)?))?", text.replace(" ", ""))
+    if m is None:
+        return float(text)
+    return (-1.0 if m[1] else 1.0) * (float(m[2]) if m[2] else 1.0) * math.pi / (float(m[3]) if m[3] else 1.0)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--lags", default="0.1,0.2,0.3,0.4", help="seconds from a command to the eyes' landing")
@@ -129,7 +139,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="a model parameter")
     ap.add_argument("--trace", action="store_true", help="the nodes frame by frame (trial 0 of each lag)")
     ap.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    ap.add_argument("--first", default=None, metavar="ANGLE", help="the first object's image angle at 80 px (a "
+                    "scene the scenario file does not have, e.g. -pi/2: the same timeline; default -2pi/3)")
+    ap.add_argument("--second", default=None, metavar="ANGLE", help="the second object's (default -pi/4)")
     a = ap.parse_args(argv)
+    global FIRST, SECOND
+    for name, text in (("FIRST", a.first), ("SECOND", a.second)):
+        if text is not None:
+            globals()[name] = polar_to_degrees(angle(text), 80.0)
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     model = ModelSpec.load(a.model)
     for kv in a.set:
@@ -153,6 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     commit = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
     out = {"commit": commit, "machine": f"{platform.processor() or platform.machine()}, Python "
            f"{platform.python_version()}", "seed": a.seed, "model": a.model, "set": a.set,
+           "objects_deg": [list(FIRST), list(SECOND)],
            "load_avg_1m": [load0, os.getloadavg()[0]], "wall_s": time.monotonic() - t0,
            "lags": lags}
     if a.json:
