@@ -8,7 +8,7 @@ docs/results/gesture-limits.md. Run by hand after the runs:
 
 The inputs are kept in docs/results/gesture-limits/: `--from-dir docs/results/gesture-limits` writes it again
 (run_*.json the first round; round2_run_*.json, round2_git.txt, round2_note.md, round2_flow.json and
-round2_scenes.json, round2_mirror.json, round2_eval_SET_HELDOUT.json the second, whose variants are chosen
+round2_scenes.json, round2_mirror*.json, round2_eval_SET_HELDOUT.json the second, whose variants are chosen
 on --validation actors).
 
 Why a generator: the figures must be the runs' own, with the commit and the machine, never typed into a README.
@@ -46,6 +46,8 @@ def _name(row: dict[str, Any]) -> str:
         extra.append("augmented: " + ", ".join(aug))
     if c.get("val_split", "gesture") != "gesture":
         extra.append(f"validation split by {c['val_split']}")
+    if c.get("seed", 0):
+        extra.append(f"seed {c['seed']}")
     if row["ensemble"] > 1:
         extra.append(f"mean of {row['ensemble']} seeds")
     return f"{arch} ({', '.join(extra)})"
@@ -103,7 +105,7 @@ def chosen_table(runs: list[dict[str, Any]]) -> list[str]:
 def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
            chosen: list[dict[str, Any]] | None = None, chosen_git: str = "", chosen_note: str = "",
            scenes: dict[str, Any] | None = None, flow: dict[str, Any] | None = None,
-           mirror: dict[str, Any] | None = None, evals: dict[str, dict[str, Any]] | None = None) -> str:
+           mirror: list[dict[str, Any]] | None = None, evals: dict[str, dict[str, Any]] | None = None) -> str:
     rows = [r for run in runs for r in run["variants"]]
     unseen = runs[0]["unseen"] if runs else []
     out = ["# What limits the edge net on unseen actors", "",
@@ -131,20 +133,20 @@ def render(runs: list[dict[str, Any]], git: str, machine: str, note: str,
                 "the run whose row shows them. Same recipe as above (grid 32 ch, 128 hidden, angle loss 0.5, "
                 "batch 128, patience 15), each row changing what its name says.", ""]
         out += chosen_table(chosen)
-        if mirror:
+        for m_run in mirror or []:
             out += ["", "The mirror-mean read-out (`mirror_mean`: each frame read as it is and mirrored, the two codes "
                     "averaged; no training) on the validation actors "
-                    f"({', '.join(mirror['data'])}), the nets kept by the runs above (scripts/gesture_mirror_mean.py):",
+                    f"({', '.join(m_run['data'])}), the nets kept by the runs above (scripts/gesture_mirror_mean.py):",
                     "", "| net (run folder / variant / net) | what it changed | hold median, plain | mirror-mean |",
                     "|---|---|---|---|"]
             base = {"aug_gain_log_std": 0.0, "aug_noise_std": 0.0, "aug_rf_dropout": 0.0, "aug_shift": 0.0,
                     "val_split": "gesture"}
-            for r in mirror["nets"]:
+            for r in m_run["nets"]:
                 changed = ", ".join(f"{k} {v}" for k, v in r["variant"].items() if k in base and v != base[k])
                 out.append(f"| {r['net']} | {changed or 'nothing'} | {r['plain']['median_deg']:.2f}° | "
                            f"{r['mirror_mean']['median_deg']:.2f}° |")
-            if "mean_of_all" in mirror:
-                m = mirror["mean_of_all"]
+            if "mean_of_all" in m_run:
+                m = m_run["mean_of_all"]
                 out.append(f"| the mean of all {m['nets']} | | {m['plain']['median_deg']:.2f}° | "
                            f"{m['mirror_mean']['median_deg']:.2f}° |")
         scored = [s for run in chosen for s in run.get("scored", [])]
@@ -211,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     chosen_git = chosen_note = ""
     scenes: dict[str, Any] | None = None
     flow: dict[str, Any] | None = None
-    mirror: dict[str, Any] | None = None
+    mirror: list[dict[str, Any]] = []
     evals: dict[str, dict[str, Any]] = {}
     if args.from_dir is not None:
         args.runs = sorted(args.from_dir.glob("run_*.json"))
@@ -224,8 +226,7 @@ def main(argv: list[str] | None = None) -> int:
             scenes = json.loads((args.from_dir / "round2_scenes.json").read_text())
         if (args.from_dir / "round2_flow.json").exists():
             flow = json.loads((args.from_dir / "round2_flow.json").read_text())
-        if (args.from_dir / "round2_mirror.json").exists():
-            mirror = json.loads((args.from_dir / "round2_mirror.json").read_text())
+        mirror = [json.loads(p.read_text()) for p in sorted(args.from_dir.glob("round2_mirror*.json"))]
         evals = {p.stem.removeprefix("round2_eval_").replace("_", " · "): json.loads(p.read_text())
                  for p in sorted(args.from_dir.glob("round2_eval_*.json"))}
         if (args.from_dir / "round2_note.md").exists():
