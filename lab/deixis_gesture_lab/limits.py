@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from deixis_gesture_nets.networks import save
+from deixis_gesture_nets.networks import mean_of, save
 from deixis_gesture_nets.tuning import decode
 
 from .frames import Frames
@@ -67,8 +67,9 @@ def run_variant(train_frames: Frames, test_frames: Frames | None, cfg: TrainConf
         if keep is not None:
             save(r.net, keep / f"edge{k}.pt", {"train": dataclasses.asdict(dataclasses.replace(cfg, seed=cfg.seed + k)),
                                                "epochs": len(r.history), "best_epoch": r.best_epoch})
+        read = mean_of([r.net], mirror_mean=True) if cfg.grid_mirror_mean else r.net  # read as it would ship
         runs.append({"epochs": len(r.history), "best_epoch": r.best_epoch, "seconds": r.seconds,
-                     **{name: hold_error(r.net, f) for name, f in scored.items()}})
+                     **{name: hold_error(read, f) for name, f in scored.items()}})
     out: dict[str, Any] = {"config": dataclasses.asdict(cfg), "data_share": data_share, "ensemble": ensemble,
                            "train_gestures": gestures(frames), "train_actors": len(np.unique(frames.actor)),
                            "nets": runs, "parameters": int(sum(p.numel() for p in nets[0].parameters()))}
@@ -77,7 +78,7 @@ def run_variant(train_frames: Frames, test_frames: Frames | None, cfg: TrainConf
             out[f"{name}_gestures"], out[f"{name}_actors"] = gestures(f), len(np.unique(f.actor))
     if ensemble > 1:  # the whole ensemble, and the mean of its first 2 .. ensemble - 1 nets
         for m in range(2, ensemble + 1):
-            mean = mean_net(nets[:m])
+            mean = mean_of(nets[:m], mirror_mean=True) if cfg.grid_mirror_mean else mean_net(nets[:m])
             figures = {name: hold_error(mean, f) for name, f in scored.items()}
             if m == ensemble:
                 out.update({f"ensemble_{name}": v for name, v in figures.items()})

@@ -65,3 +65,15 @@ def test_the_command_needs_a_held_out_set_and_keeps_them_apart(small_set, tmp_pa
     args = parser.parse_args(["gestures", "limits", "--data", str(tmp_path / "train"), "--validation",
                               str(tmp_path / "held"), "--unseen", str(tmp_path / "held"), "--epochs", "1"])
     assert args.func(args) == 2 and "share actors" in capsys.readouterr().err
+
+
+def test_a_mirror_mean_variant_is_read_as_it_would_ship(small_set) -> None:
+    frames, _ = small_set
+    a = np.unique(frames.actor)
+    train, val = frames.select(frames.actor != a[-1]), frames.select(frames.actor == a[-1])
+    cfg = TrainConfig(epochs=2, edge_arch="grid", grid_channels=4, grid_hidden=8)
+    plain = run_variant(train, None, cfg, ensemble=2, validation=val)
+    mirrored = run_variant(train, None, TrainConfig(**{**cfg.__dict__, "grid_mirror_mean": True}), ensemble=2,
+                           validation=val)
+    assert plain["nets"][0]["validation"] != mirrored["nets"][0]["validation"]
+    assert plain["ensemble_validation"] != mirrored["ensemble_validation"]
