@@ -5,7 +5,8 @@ for the second object about 1 s into the trial, while the hand still pointed at 
 model with the loop's lag, so this runs the model alone on the scene's timeline and puts the lag back as a
 parameter: frames at 30 fps; each frame the engine integrates to the frame's time, then takes that frame's inputs
 as retina_driver.py makes them (each object a 2-D Gaussian where it is seen from the current gaze, each network's
-angle a ray from the head's straight-ahead point, the motion drive while the flow network reports a direction);
+angle a ray from the head's straight-ahead point, the hand-motion input at that point while the flow network
+reports a direction, or an older model file's motion_drive level);
 at a saccade command p and ptr are remapped by its vector and every input is off until the eyes land `lag` s
 after the command (the driver's suppression until landing), where they land on the motor field's own target.
 Scored as the live bench (scoring.on_pointed_frames): the frames from the first on the first object to the end,
