@@ -80,6 +80,17 @@ def lag_trace(label: str, r: dict[str, Any]) -> str:
     return f"- **{label}** (t s: lag s): {pts}"
 
 
+def _rate_lines(path: str | None) -> list[str]:
+    """What the viewer logs per second of sim time in each mode, with no page (the soak's --data-rate)."""
+    if not path:
+        return []
+    r = json.loads(Path(path).read_text())
+    live, full = r["live_kb_per_sim_s"], r["full_kb_per_sim_s"]
+    return [f"Data the viewer logs, no page attached (`python -m deixis_lab.viewer_soak --data-rate`: its handlers fed "
+            f"30 s of a synthetic 30 fps stream into an in-memory recording, the encoded chunks the gRPC sink sends): "
+            f"live {live:.0f} kB per second of sim time, full history {full:.0f} ({live / full:.0%}).", ""]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("runs", nargs="+", metavar="LABEL=DIR", help="a soak's --out directory, named")
@@ -87,6 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--note", default="", help="a paragraph above the table: what was compared, how")
     p.add_argument("--after", default="", help="a paragraph below the table: what it shows")
     p.add_argument("--out", default="docs/results/viewer-keeps-up.md")
+    p.add_argument("--data-rate", metavar="FILE", default=None,
+                   help="the JSON of `python -m deixis_lab.viewer_soak --data-rate` (kB per second of sim time logged)")
     p.add_argument("--title", default="The live page keeps up? Batched entities against the per-entity layout")
     a = p.parse_args(argv)
     runs: list[tuple[str, dict[str, Any]]] = []
@@ -108,12 +121,13 @@ def main(argv: list[str] | None = None) -> int:
         "| run | window | s | load1 first/max/last | lag median s | lag max s | lag max, last 60 s | lag, last read | "
         "lag read | "
         "browser MB first/max/last | browser MB/min, 2nd half | viewer MB first/max/last | "
-        "server in kB/s | server out (to the page) kB/s |",
+        "server in kB/s, median 2nd half | server out (to the page) kB/s, median 2nd half |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         *(row(label, r) for label, r in runs),
         "",
         a.after,
         "",
+        *_rate_lines(a.data_rate),
         "Every sample's lag (the page's newest camera image against the wall clock, from the clock stripe; – where "
         "the stripe was not readable or misread), with the 1-minute load average on 2 cores:",
         "",
