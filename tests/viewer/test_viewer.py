@@ -203,7 +203,9 @@ def test_web_viewer_shows_the_camera_and_the_fields_in_a_real_browser(tmp_path: 
 
     with loopback() as net:
         with running(ViewerService, net.bus("viewer"), grpc_port=free_port(), web_port=free_port(),
-                     history_rows=30, camera_rate_hz=30.0, spacetime_rate_hz=30.0) as viewer:
+                     history_rows=30, camera_rate_hz=30.0, spacetime_rate_hz=30.0,
+                     # the feed is 1.3 s of sim time: the live page's caps (0.5 Hz pictures) would draw one row
+                     live_rate_hz=30.0, live_spacetime_rate_hz=30.0) as viewer:
             _feed(net, viewer)
             assert viewer.web_url == web_url(viewer.config.web_port, viewer.url)
             shot = tmp_path / "viewer.png"
