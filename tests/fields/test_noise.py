@@ -15,7 +15,7 @@ import pytest
 from deixis_fields import kernels
 from deixis_fields.engine import Engine, default_noise_method
 from deixis_fields.noise import make_noise
-from deixis_fields.noise_spectral import NOISE_MODE_TOLERANCE, edge_envelope, mode_amplitudes
+from deixis_fields.noise.spectral import NOISE_MODE_TOLERANCE, edge_envelope, mode_amplitudes
 from deixis_fields.protocol import ProtocolSpec, Saccade
 from deixis_fields.spec import ModelSpec
 from deixis_fields.trial import TrialSetup, run_condition
@@ -135,15 +135,15 @@ def test_the_convolved_method_is_still_the_old_stream_exactly():
 
 
 def test_the_convolved_smoothing_compiled_and_by_numpy_are_the_same_bits():
-    """The taps in space (compiled_step.smooth_noise) and the numpy fallback sum the same terms in one order."""
-    from deixis_fields import dynamics
-    from deixis_fields.noise import smooth_noise_numpy
-
+    """The taps in space (noise/compiled.py's smooth_noise) and the numpy fallback sum the same terms in one order."""
     pytest.importorskip("numba")
+    from deixis_fields.noise.compiled import smooth_noise
+    from deixis_fields.noise.convolved import smooth_noise_numpy
+
     raw = np.random.default_rng(5).standard_normal((3, 7, 2 * N + 2))
     taps = np.array([G * Q, G * 0.4])
     fast, slow = np.zeros_like(raw), np.zeros_like(raw)
-    dynamics._compiled_step().smooth_noise(raw, fast, 1, N, taps)
+    smooth_noise(raw, fast, 1, N, taps)
     smooth_noise_numpy(raw, slow, 1, N, taps)
     assert np.array_equal(fast, slow) and not fast[..., 0].any() and not fast[..., -1].any()
     want = np.array([[np.convolve(raw[b, j, 1 + N:1 + 2 * N], G * 0.4, mode="same") for j in range(7)]
@@ -262,7 +262,7 @@ def test_a_layout_change_rewinds_the_drawn_ahead_stream():
 def test_a_big_batch_is_drawn_on_several_threads_with_the_same_stream(monkeypatch):
     """Past PARALLEL_TRIALS trials each pool thread but one draws a range of trials (a GPU's host): the
     trials' own generators, so the same noise as one thread's."""
-    from deixis_fields import noise as noise_mod
+    from deixis_fields.noise import block as noise_mod
 
     model = ModelSpec.load("iowa")
     blocks = []

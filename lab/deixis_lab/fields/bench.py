@@ -31,6 +31,7 @@ import numpy as np
 from deixis_fields import dynamics
 from deixis_fields import noise as noise_mod
 from deixis_fields.engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
+from deixis_fields.noise import block as noise_block
 from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.spec import ModelSpec
 from deixis_fields.torch_engine import torch_device
@@ -243,7 +244,7 @@ def _device_batches(model: ModelSpec, devices: list[str], batches: list[int], st
     at the first size; a CUDA machine's figures (goal: GOAL_BATCH)."""
     import torch
 
-    out: dict[str, Any] = {"model": model.name, "cpu_count": os.cpu_count(), "noise_threads": noise_mod._workers(),
+    out: dict[str, Any] = {"model": model.name, "cpu_count": os.cpu_count(), "noise_threads": noise_block._workers(),
                            "load_average_1min": round(os.getloadavg()[0], 2), "goal_trial_steps_per_s": GOAL_BATCH,
                            "steps": steps}
     first = batches[0]
@@ -269,7 +270,7 @@ def _device_batches(model: ModelSpec, devices: list[str], batches: list[int], st
                 noise = eng.noise
                 noise._wait()
                 t0 = time.perf_counter()
-                for fut in [noise_mod._pool().submit(noise._fill_trials, noise.raw, noise.block, noise.C, lo, hi)
+                for fut in [noise_block._pool().submit(noise._fill_trials, noise.raw, noise.block, noise.C, lo, hi)
                             for lo, hi in noise._parts()]:
                     fut.result()
                 row[f"{name}_host_noise_trial_steps_per_s"] = round(batch * noise.C / (time.perf_counter() - t0))

@@ -11,8 +11,8 @@ is one jitted loop over the chunk's rows, each row's work done while it is in ca
   (the pairs with no coupling, 13 of the paper's 20, are skipped: adding their zeros changes no bit);
 * `post`: the couplings added to the inputs, u ← (u·(1 − Δt/τ) + inputs) + noise, and the next β·u/2;
 * `step` (float64): `pre`, both transforms, `spectral` and `post` in one call, 8 rows at a time
-  (`couplings`: its transforms and product alone, which the bench times);
-* `smooth_noise` (noise.py's thread, per block): the "convolved" noise's G_σq ∗ ξ, 17 taps in space.
+  (`couplings`: its transforms and product alone, which the bench times).
+(The "convolved" noise's smoothing has its own compiled loop: noise/compiled.py.)
 
 Every operation is the same IEEE operation in the same order as the numpy path it replaces (tests compare
 the two paths bit for bit), so a trial does not change with the path it took, and a lone trial is its row of
@@ -204,29 +204,3 @@ def couplings(x: np.ndarray, length: int, pair_g: np.ndarray, pair_t: np.ndarray
     for b0 in range(0, x.shape[0], GROUP_ROWS):
         b1 = min(x.shape[0], b0 + GROUP_ROWS)
         y[b0:b1] = _convolve(x[b0:b1], length, pair_g, pair_t, w)
-
-
-@njit(cache=True, nogil=True)
-def smooth_noise(raw: np.ndarray, out: np.ndarray, s0: int, n: int,
-                 taps: np.ndarray) -> None:  # pragma: no cover - compiled
-    """Per trial, step and field f: out[..., s0 + f·n + i] = Σ_k taps[f, k]·raw[..., s0 + f·n + i + k − h], k
-    ascending from 0, over the raw samples inside the field (zero-padded, linear convolution; h = K // 2)."""
-    F, K = taps.shape
-    h = K // 2
-    for b in range(raw.shape[0]):
-        for j in range(raw.shape[1]):
-            for f in range(F):
-                o = s0 + f * n
-                x, y, g = raw[b, j, o:o + n], out[b, j, o:o + n], taps[f]
-                for i in range(n):
-                    y[i] = 0.0
-                for k in range(K):
-                    d = k - h
-                    lo, hi = max(0, -d), min(n, n - d)
-                    _axpy(y[lo:hi], g[k], x[lo + d:hi + d])
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _axpy(y: np.ndarray, c: float, x: np.ndarray) -> None:  # pragma: no cover - compiled
-    for i in range(y.size):
-        y[i] += c * x[i]

@@ -28,7 +28,6 @@ one).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -47,7 +46,7 @@ from .model import (
     ScalarCoupling,
     SumCoupling,
 )
-from .noise import NOISE_METHODS, BlockNoise, make_noise
+from .noise import NOISE_METHODS, BlockNoise, default_noise_method, make_noise
 from .protocol import Saccade, Stimulus
 from .spec import ModelSpec, SpecError
 from .spectra import KernelCouplings, compile_spectra
@@ -63,15 +62,6 @@ MS_PER_S = 1000.0
 
 NOISE_CHUNK_STEPS = 8  # the smallest noise block (noise.py draws larger blocks for small batches)
 ROWS = 32  # trials integrated together: a chunk's transforms stay in cache (128 rows ran 1.1-1.2x slower)
-
-
-def default_noise_method(spec: ModelSpec | None = None) -> str:
-    """The model file's `noise_method`, else $DEIXIS_FIELDS_NOISE, else "convolved"."""
-    method = (spec.data.get("noise_method") if spec is not None else None) or os.environ.get(
-        "DEIXIS_FIELDS_NOISE") or "convolved"
-    if method not in NOISE_METHODS:
-        raise SpecError(f"unknown noise method {method!r} (known: {', '.join(NOISE_METHODS)})")
-    return method
 
 
 class Engine(Dynamics):

@@ -9,7 +9,7 @@ model (tests compare a step with explicit convolution matrices).
 Sources are (field, mask) pairs, so a masked projection (a -> s through the foveal mask) is its own source.
 
 The "spectral" noise's synthesis has its own, shorter transform (noise_length: σ_q = 2 needs n + 9 samples,
-not n + 201), applied to whole blocks of pre-drawn noise (noise_spectral.py), outside the per-step work.
+not n + 201), applied to whole blocks of pre-drawn noise (noise/spectral.py), outside the per-step work.
 """
 
 from __future__ import annotations

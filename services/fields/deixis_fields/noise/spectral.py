@@ -28,9 +28,9 @@ import threading
 
 import numpy as np
 
-from . import kernels
-from .noise import BlockNoise, Smoothed
-from .spectra import irfft_into, noise_length, wrapped_spectrum
+from .. import kernels
+from ..spectra import irfft_into, noise_length, wrapped_spectrum
+from .block import BlockNoise, Smoothed
 
 NOISE_MODE_TOLERANCE = 1e-3  # share of a smoothed field's noise variance the dropped modes may carry
 

@@ -1,4 +1,4 @@
-"""The engine's noise: per-trial random numbers drawn in blocks of steps ahead of the dynamics, two methods.
+"""The noise blocks every method shares: per-trial random numbers drawn in blocks of steps ahead of the dynamics.
 
 Why blocks: a trial-step needs fresh noise for every field unit and node, from one `default_rng([seed, trial])`
 per trial (the model's noise convention). *When* it is drawn is free: a generator's standard_normal fills its
@@ -6,7 +6,7 @@ output sequentially, so one (C, Z) draw gives exactly the numbers of C successiv
 steps is drawn and turned into noise at once (vectorized over steps and trials, the per-step work only adds
 it), and trial k of a batch still sees exactly the noise of trial k run alone, whatever the block lengths.
 
-Drawn ahead, off the critical path: `refill(horizon)` draws the steps of the current `Engine.step(n)` request in
+Drawn ahead, off the critical path: `refill(horizon)` draws the steps of the current `Simulator.step(n)` request in
 blocks, the next block on a thread while the engine integrates this one; and when the request ends inside the
 current block, one more block of LOOKAHEAD_STEPS steps (fewer for a big batch) is drawn ahead on the thread,
 for the next request. Why: run_condition steps a trial 25 steps at a time and the live service 33 a frame, so
@@ -20,14 +20,7 @@ before each block drawn ahead), so it too gives what an engine that never drew a
 free (a drawn-ahead block not ready and the wait as long as its drawing), blocks are drawn when needed for a
 while (SERIAL_BLOCKS), as the hand-over costs CPU that only a free core repays (BlockNoise._wait_timed).
 
-The two methods (`NOISE_METHODS`; the engine's `noise_method`):
-
-* `"convolved"` (the default, every published result): D float64 white normals per step, one per unit and node; the
-  smoothed fields' parts convolved with G_σq's taps in space (ConvolvedNoise, here).
-* `"spectral"` (selectable, not the default: its onsets agree over seeds 1-7, but every seed-level table of
-  docs/results is a convolved one, see engine.py): smoothed fields synthesised from float32 normals on only the
-  spectral modes the Gaussian keeps (noise_spectral.py), ~2.5x fewer normals, no forward transform; same
-  variance per unit (edges included) and the same spatial correlation up to 1e-3 of the variance.
+A method is a subclass (`Z`, `raw_dtype`, `_derive`); the methods and their registry: __init__.py.
 """
 
 from __future__ import annotations
@@ -270,84 +263,3 @@ class BlockNoise:
             for i in range(lo, hi):
                 self.rngs[i].standard_normal((s, self.Z), dtype=self.raw_dtype, out=raw[i, :s])
             self._derive(raw[lo:hi, :s], block[lo:hi, :s])
-
-
-class ConvolvedNoise(BlockNoise):
-    """The first method: D float64 white normals per step; smoothed fields get q·√Δt·(G_σq ∗ ξ) directly.
-
-    The smoothing is the zero-padded linear convolution with the 2·round(4σ_q) + 1 taps (17 for σ_q = 2), the
-    amplitude folded into the taps, in one compiled loop per block (compiled_step.smooth_noise; without numba
-    the same sums in the same order by numpy, slower). Why not an FFT of the block, as before: 17 taps cost a
-    few µs a step, the transforms twice that, and pocketfft on this thread slowed the integrating thread's own
-    transforms by a fifth (a process of its own did not: contention inside the one process).
-    """
-
-    method = "convolved"
-
-    def __init__(self, rngs: list[np.random.Generator], D: int, dtype: type, prefetch: bool = True,
-                 lookahead: int | None = None) -> None:
-        super().__init__(rngs, D, dtype, prefetch, lookahead)
-        self.white_runs = [slice(0, D)]  # the white units as runs of adjacent ones (slices, not a fancy index)
-        self.smooth: list[tuple[int, int, np.ndarray]] = []  # runs of fields: first unit, size n, taps × q
-
-    def _layout(self, smoothed: Smoothed) -> None:
-        """Runs of adjacent fields of one size and kernel width share one loop, each field's q in its taps."""
-        white = np.ones(self.D, bool)
-        runs: list[tuple[int, int, list[np.ndarray]]] = []
-        for sl, g in sorted(smoothed, key=lambda p: p[0].start):
-            white[sl] = False
-            n, taps = sl.stop - sl.start, g * float(self.amp[sl.start])
-            s0, n0, prev = runs[-1] if runs else (0, 0, [])
-            if runs and s0 + n0 * len(prev) == sl.start and n0 == n and prev[0].size == taps.size:
-                prev.append(taps)
-            else:
-                runs.append((sl.start, n, [taps]))
-        edges = np.flatnonzero(np.diff(np.r_[0, white.astype(np.int8), 0]))  # white runs' starts and stops
-        self.white_runs = [slice(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2], strict=True)]
-        self.smooth = [(s0, n, np.array(taps, self.dtype)) for s0, n, taps in runs]
-
-    def _derive(self, raw: np.ndarray, out: np.ndarray) -> None:
-        """out = q·√Δt · (G ∗ raw) for smoothed fields, q·√Δt · raw elsewhere."""
-        for st in self.white_runs:
-            np.multiply(raw[..., st], self.amp[st], out=out[..., st])
-        compiled = _compiled_smooth()
-        for s0, n, taps in self.smooth:
-            if compiled is not None:
-                compiled(raw, out, s0, n, taps)
-            else:
-                smooth_noise_numpy(raw, out, s0, n, taps)
-
-
-def smooth_noise_numpy(raw: np.ndarray, out: np.ndarray, s0: int, n: int, taps: np.ndarray) -> None:
-    """compiled_step.smooth_noise by numpy: per field, y = 0, then y[i] += taps[k]·x[i + k − h], k ascending."""
-    K = taps.shape[1]
-    h = K // 2
-    for f in range(taps.shape[0]):
-        x, y = raw[..., s0 + f * n:s0 + (f + 1) * n], out[..., s0 + f * n:s0 + (f + 1) * n]
-        y[...] = 0.0
-        for k in range(K):
-            d = k - h
-            lo, hi = max(0, -d), min(n, n - d)
-            y[..., lo:hi] += taps[f, k] * x[..., lo + d:hi + d]
-
-
-def _compiled_smooth() -> Any:
-    """compiled_step.smooth_noise, or None where numba cannot be imported (the numpy sums, same bits)."""
-    from .dynamics import _compiled_step
-
-    cs = _compiled_step()
-    return None if cs is None else cs.smooth_noise
-
-
-def make_noise(method: str, rngs: list[np.random.Generator], D: int, dtype: type,
-               prefetch: bool = True, lookahead: int | None = None) -> BlockNoise:
-    """The noise blocks of `method` (one of NOISE_METHODS)."""
-    from .noise_spectral import SpectralNoise
-
-    classes: dict[str, type[BlockNoise]] = {"convolved": ConvolvedNoise, "spectral": SpectralNoise}
-    if method not in classes:
-        raise ValueError(f"unknown noise method {method!r} (known: {', '.join(NOISE_METHODS)})")
-    return classes[method](rngs, D, dtype, prefetch, lookahead)
-
-
-NOISE_METHODS = ("spectral", "convolved")
