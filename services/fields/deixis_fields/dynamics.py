@@ -51,7 +51,7 @@ class SaccadeEvent:
 
 
 class Dynamics:
-    """The stepping half of Engine (engine.py builds the arrays it reads; see the module docstring)."""
+    """The stepping half of Engine (builder/ builds the arrays it reads; see the module docstring)."""
 
     # what Engine builds and this half reads (declared for the type checker; engine.py sets them)
     D: int

@@ -27,38 +27,20 @@ one).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from . import kernels
+from .builder import MS_PER_S, STEP_MS, CompiledModel, build
 from .dynamics import Dynamics, SaccadeEvent
-from .model import (
-    BoxInput,
-    GaussInput,
-    Input,
-    KernelCoupling,
-    LevelInput,
-    PatternCoupling,
-    PreshapeCoupling,
-    ScalarCoupling,
-    SumCoupling,
-)
 from .noise import NOISE_METHODS, BlockNoise, default_noise_method, make_noise
 from .protocol import Saccade, Stimulus
 from .spec import ModelSpec, SpecError
-from .spectra import KernelCouplings, compile_spectra
-from .traces import compile_traces
 
 __all__ = ["MS_PER_S", "NOISE_CHUNK_STEPS", "NOISE_METHODS", "ROWS", "STEP_MS", "Engine", "SaccadeEvent",
            "default_noise_method"]
 
-# The time step, in one place: a step is STEP_MS ms of the robot's sim time. Every τ of a model file and every
-# protocol time is in these steps (1 ms, as in IOWA); the driver maps sim seconds to steps by Engine.steps_in.
-STEP_MS = 1.0
-MS_PER_S = 1000.0
 
 NOISE_CHUNK_STEPS = 8  # the smallest noise block (noise.py draws larger blocks for small batches)
 ROWS = 32  # trials integrated together: a chunk's transforms stay in cache (128 rows ran 1.1-1.2x slower)
@@ -71,6 +53,27 @@ class Engine(Dynamics):
     dtype: type[np.floating[Any]]
     ext_supp: np.ndarray | None
     MEMORY_TRACES = True  # whether this back end steps memory traces (traces.py); one that cannot refuses them
+    # what compile() takes from the built model (builder/model.py: CompiledModel)
+    built: CompiledModel
+    n: int
+    x_min: float
+    x_max: float
+    coords: np.ndarray
+    fields: list[str]
+    nodes: list[str]
+    node_idx: np.ndarray
+    rate: np.ndarray
+    h: np.ndarray
+    beta: np.ndarray
+    neg_beta: np.ndarray
+    amp: np.ndarray
+    noise_smoothed: list[tuple[slice, np.ndarray]]
+    convs: list[tuple[str, str, np.ndarray, np.ndarray | None]]
+    node_w: np.ndarray
+    sum_w: np.ndarray
+    pool_w: np.ndarray
+    W_const: np.ndarray
+    fft_len: int
 
     def __init__(self, spec: ModelSpec, seeds: Sequence[int], trials: Sequence[int] | None = None,
                  saccade: Saccade | None = None, first_saccade: bool = True, dt: float = STEP_MS,
@@ -86,117 +89,33 @@ class Engine(Dynamics):
         if len(self.trial_ids) != len(seeds) or not seeds:
             raise ValueError("need one seed per trial and at least one trial")
         self.rngs = [np.random.default_rng([int(s), int(k)]) for s, k in zip(seeds, self.trial_ids, strict=True)]
-        self._layout()
         self.compile()
         self.reset()
 
     # ---------------------------------------------------------------- build
     def _layout(self) -> None:
-        model = self.spec.model()
-        self.n = model.space.samples
-        self.x_min, self.x_max = model.space.min, model.space.max
-        self.coords = np.linspace(self.x_min, self.x_max, self.n)
-        self.slices: dict[str, slice] = {}
-        start = 0
-        # fields first, then nodes: the field block reshapes to (batch, fields, samples) for the sums
-        ordered = sorted(model.elements.items(), key=lambda kv: not kv[1].is_field)
-        for name, el in ordered:
-            size = self.n if el.is_field else 1
-            self.slices[name] = slice(start, start + size)
-            start += size
-        self.D = start
-        self.fields = [k for k, e in model.elements.items() if e.is_field]
-        self.nodes = [k for k, e in model.elements.items() if not e.is_field]
-        self.node_idx = np.array([self.slices[k].start for k in self.nodes], dtype=np.intp)
-        for role in ("node", "motor"):
-            name = getattr(self.saccade, role)
-            if name not in self.slices:
-                raise SpecError(f"{self.spec.source}: saccade.{role} {name!r} is not an element")
+        self.compile()
 
     def steps_in(self, seconds: float) -> int:
         """The model step a sim time falls on (step 0 at time 0): round(seconds · 1000 / Δt)."""
-        return round(seconds * MS_PER_S / self.dt)
+        return self.built.steps_in(seconds)
 
     def index_of(self, position: float) -> float:
         """Fractional sample index of a position in model coordinates."""
-        return (position - self.x_min) / (self.x_max - self.x_min) * (self.n - 1)
+        return self.built.index_of(position)
 
     def compile(self) -> None:
-        """Resolve the spec's numbers into the coefficient arrays; the state is kept (live parameter change)."""
-        self.model = model = self.spec.model()
-        dt, D, n = self.dt, self.D, self.n
-        self.inputs_spec: Mapping[str, Input] = model.inputs
-        tau, h, beta, amp = (np.zeros(D) for _ in range(4))
-        smoothed: list[tuple[slice, np.ndarray]] = []  # field, σ_q kernel (q may be 0: the layout stays)
-        for name, el in model.elements.items():
-            sl = self.slices[name]
-            if not el.tau >= dt:  # Euler is stable only for Δt/τ <= 1 (NaN fails too)
-                raise SpecError(f"{self.spec.source}: elements.{name}.tau must be >= the time step {dt:g}, "
-                                f"got {el.tau!r}")
-            tau[sl], h[sl], beta[sl] = el.tau, el.h, el.beta
-            q = el.noise * math.sqrt(dt)
-            sigma = el.noise_sigma if el.is_field else 0.0
-            if sigma > 0:
-                smoothed.append((sl, kernels.gauss_normalized(sigma, kernels.support_of(sigma))))
-            amp[sl] = q  # every step adds q·√Δt·ξ (nodes, unsmoothed fields) or q·√Δt·(G ∗ ξ)
-        self.rate = (dt / tau).astype(self.dtype)
-        self.decay = (1.0 - dt / tau).astype(self.dtype)
-        self.h, self.beta, self.amp = h.astype(self.dtype), beta.astype(self.dtype), amp.astype(self.dtype)
-        self.neg_beta = (-beta).astype(self.dtype)
-        self.noise_smoothed = smoothed
+        """Build the spec into a CompiledModel (builder/) and take its arrays; the state is kept (live change)."""
+        self.built = m = build(self.spec, self.dt, self.dtype, self.saccade, self.noise_method)
+        self.model, self.inputs_spec = m.declared, m.inputs
+        for name in ("n", "x_min", "x_max", "coords", "slices", "D", "fields", "nodes", "node_idx", "rate",
+                     "decay", "h", "beta", "neg_beta", "half_beta", "amp", "noise_smoothed", "convs", "node_w",
+                     "sum_w", "pool_starts", "pool_w", "W_const", "fft_len", "kernel_couplings", "traces",
+                     "sacc_x", "sacc_units"):
+            setattr(self, name, getattr(m, name))
+        self.W = m.W.copy()
         if getattr(self, "noise", None) is not None:
-            self.noise.configure(self.amp, smoothed)
-        convs: list[tuple[str, str, np.ndarray, np.ndarray | None]] = []
-        sums = np.zeros((len(self.fields), D))  # Σ f(field) -> global terms and field -> node sums
-        node_w = np.zeros((len(self.nodes), D))
-        for c in model.couplings:
-            src, tgt = c.source, c.target
-            if isinstance(c, KernelCoupling):
-                k = kernels.mexican_hat(c.c_exc, c.sigma_exc, c.c_inh, c.sigma_inh, c.support)
-                mask = kernels.foveal_mask(n, c.mask_sigma) if c.mask_sigma > 0 else None
-                convs.append((src, tgt, k, mask))
-                if c.c_glob:
-                    if mask is not None:
-                        raise SpecError(f"{self.spec.source}: a masked kernel coupling cannot have c_glob")
-                    sums[self.fields.index(src), self.slices[tgt]] -= c.c_glob
-            elif isinstance(c, SumCoupling):
-                sums[self.fields.index(src), self.slices[tgt]] += c.weight
-            elif isinstance(c, PatternCoupling):
-                centre = self.index_of(c.position) if c.position is not None else (n - 1) / 2
-                node_w[self.nodes.index(src), self.slices[tgt]] += kernels.pattern(
-                    n, c.offset, c.amplitude, c.sigma, centre)
-            elif isinstance(c, ScalarCoupling):
-                node_w[self.nodes.index(src), self.slices[tgt]] += c.weight
-            elif isinstance(c, PreshapeCoupling):
-                continue  # a memory trace's feedback: traces.py
-            else:  # a coupling kind model.py declares but the engine does not compile
-                raise SpecError(f"{self.spec.source}: cannot compile a {c.KIND!r} coupling")
-        self.node_w = node_w.astype(self.dtype)
-        self.sum_w = sums.astype(self.dtype)
-        # one product for both: [Σ f of each field | f of each node] (a reduceat of the state) · [sum_w; node_w]
-        self.pool_starts = np.array([self.slices[k].start for k in self.fields] + list(self.node_idx), np.intp)
-        self.pool_w = np.vstack([sums, node_w]).astype(self.dtype)
-        # The step works on t = tanh(β·u/2), f = (1 + t)/2, so every linear use of f takes t with half the
-        # weight plus a constant (dynamics.py): the product [pooled t | 1 | gate] · W with
-        # W = [pool_w/2; h + stimuli + the constant parts; gated stimuli] · Δt/τ, and kernel spectra × Δt/τ / 2.
-        rate = dt / tau
-        self.half_beta = (0.5 * beta).astype(self.dtype)
-        sizes = np.diff([*self.pool_starts, D])
-        self.W = np.zeros((len(self.pool_starts) + 2, D), self.dtype)
-        self.W[:-2] = 0.5 * np.vstack([sums, node_w]) * rate
-        self.convs = convs
-        sp = compile_spectra(convs, self.slices, n, self.dtype)
-        self.fft_len = sp.length
-        self.kernel_couplings = KernelCouplings(sp, n, self.dtype, scale=0.5 * rate)
-        # the pooled sums' and outputs' (1 + ...)/2, in a fixed order (no BLAS: kernels.ordered_dot says why)
-        const = 0.5 * kernels.ordered_dot(sizes, np.vstack([sums, node_w])) * rate
-        ones, coupled = np.ones((1, D), self.dtype), np.zeros((1, D), self.dtype)
-        self.kernel_couplings.add_to(ones, coupled)  # K ∗ (mask · 1/2) · Δt/τ: the couplings' constant part
-        self.W_const = const + coupled[0]
-        self.sacc_x = self.coords.astype(self.dtype)
-        self.sacc_units = kernels.offsets(n).astype(self.dtype) * self.saccade.gain
-        self.traces = compile_traces(model, self.slices, dt / tau, dt, n, self.dtype,
-                                    self.spec.source)
+            self.noise.configure(self.amp, self.noise_smoothed)
         if self.traces is not None and not self.MEMORY_TRACES:
             raise SpecError(f"{self.spec.source}: {type(self).__name__} cannot integrate memory traces "
                             f"(traces.{', traces.'.join(self.traces.names)}): use the numpy engine")
@@ -288,25 +207,7 @@ class Engine(Dynamics):
     def set_stimuli(self, stimuli: Sequence[Stimulus]) -> None:
         """The external input from now on: the sum of these stimuli (replacing the previous set)."""
         self.stimuli = list(stimuli)
-        fixed, supp = np.zeros(self.D), np.zeros(self.D)
-        for s in self.stimuli:
-            if s.input not in self.inputs_spec:
-                raise SpecError(f"{self.spec.source}: unknown input {s.input!r} "
-                                f"(known: {', '.join(self.inputs_spec)})")
-            c = self.inputs_spec[s.input]
-            sl = self.slices[c.target]
-            size = sl.stop - sl.start
-            if isinstance(c, LevelInput) or size == 1:
-                pat = np.full(size, s.amplitude * (c.amplitude if isinstance(c, GaussInput) else 1.0))
-            elif isinstance(c, GaussInput):
-                pat = kernels.gauss_stimulus(size, s.amplitude * c.amplitude, c.sigma, self.index_of(s.position))
-            elif isinstance(c, BoxInput):
-                support = c.support if c.support is not None else kernels.support_of(c.sigma_smooth)
-                smooth = c.c_smooth * kernels.gauss_normalized(c.sigma_smooth, support)
-                pat = kernels.box_stimulus(size, round(self.index_of(s.position)), s.width, s.amplitude, smooth)
-            else:  # an input shape model.py declares but the engine does not draw
-                raise SpecError(f"{self.spec.source}: cannot draw a {c.SHAPE!r} input")
-            (supp if c.suppress_in_saccade else fixed)[sl] += pat
+        fixed, supp = self.built.stimuli(self.stimuli)
         self.ext_fixed = (self.h + fixed).astype(self.dtype)
         self.ext_supp = supp.astype(self.dtype) if supp.any() else None
         self.W[-2] = self.ext_fixed * self.rate + self.W_const
