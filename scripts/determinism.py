@@ -42,13 +42,15 @@ import pickle, sys
 sys.path.insert(0, "tests/fields")
 import numpy as np
 import test_golden as g
-from deixis_fields.engine import Engine
+from deixis_fields.builder import build
+from deixis_fields.simulator import Simulator
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec
 out = {}
 for model_name, variant, proto_name in g._combinations():
     model, protocols = ModelSpec.load(model_name, variant=variant), ProtocolSpec.load(proto_name)
-    eng = Engine(model, list(g.SEEDS), list(range(len(g.SEEDS))), protocols.saccade(), protocols.first_saccade)
+    eng = Simulator(build(model, saccade=protocols.saccade()), list(g.SEEDS), list(range(len(g.SEEDS))),
+                    protocols.first_saccade)
     for name in protocols.names:
         cond = protocols.condition(name)
         eng.reseed(list(g.SEEDS), list(range(len(g.SEEDS))))
@@ -95,7 +97,7 @@ def main() -> int:
         f"numpy {np.__version__}, Python {platform.python_version()}.",
         "",
         "Each row: the golden schedule (tests/fields/test_golden.py) in a fresh process under settings that",
-        "make this machine compute as another would; compared with the plain run. States: the final `Engine.u` of",
+        "make this machine compute as another would; compared with the plain run. States: the final `Simulator.u` of",
         "every (model, variant, protocol, condition), two trials each; events: every saccade's trial, onset and",
         "offset; full runs: the golden test's four first-saccade runs.",
         "",

@@ -84,7 +84,7 @@ def window_steps(cfg: ExperimentConfig, scenario: str) -> int:
     """The one censoring window of a scenario, in model steps (1 step = 1 ms of sim time): --duration-s where
     given, else the fields model's protocol t_max for the scenario, else (two_objects, which has no protocol)
     its scene file's length. robot_sim's trial lasts this long and the field model's trials are cut there."""
-    from deixis_fields.engine import STEP_MS
+    from deixis_fields.builder import STEP_MS
     from deixis_fields.protocol import ProtocolSpec
     from deixis_fields.spec import SpecError
 

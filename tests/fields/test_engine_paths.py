@@ -10,17 +10,17 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields import dynamics, kernels
-from deixis_fields import engine as engine_module
+from deixis_fields import kernels
 from deixis_fields.engine import Engine
 from deixis_fields.protocol import Saccade, Stimulus
+from deixis_fields.simulator.backends import numba_backend, numpy_backend
 from deixis_fields.spec import ModelSpec
 
 STIMULI = [Stimulus("object", -2 * math.pi / 3), Stimulus("edge", -0.5), Stimulus("gaze_drive", 0, 4.0)]
 
 
 def test_a_large_chunked_batch_equals_single_trials_across_noise_blocks(monkeypatch):
-    monkeypatch.setattr(engine_module, "ROWS", 7)  # 20 trials: chunks of 7, 7, 6 (large-chunk products)
+    monkeypatch.setattr(numpy_backend, "ROWS", 7)  # 20 trials: chunks of 7, 7, 6 (large-chunk products)
     model = ModelSpec.load("paper")
     eng = Engine(model, [5] * 20, list(range(20)))
     eng.set_stimuli(STIMULI)
@@ -44,14 +44,14 @@ def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch
     eng.set_stimuli(STIMULI)
     eng.u[:] = np.random.default_rng(0).normal(-2, 3, eng.u.shape)
     eng.u[:, eng.slices["r"]] = -10.0  # no saccade starts: every input is on
-    u0, f = eng.u.copy(), eng.outputs()
-    want = eng.ext_fixed + eng.ext_supp + f[:, eng.node_idx] @ eng.node_w  # no saccade runs: inputs on
-    want = want + np.stack([f[:, eng.slices[k]].sum(axis=1) for k in eng.fields], axis=1) @ eng.sum_w
-    for src, tgt, k, mask in eng.convs:
+    u0, f, m = eng.u.copy(), eng.outputs(), eng.model
+    want = eng.ext_fixed + eng.ext_supp + f[:, m.node_idx] @ m.node_w  # no saccade runs: inputs on
+    want = want + np.stack([f[:, eng.slices[k]].sum(axis=1) for k in eng.fields], axis=1) @ m.sum_w
+    for src, tgt, k, mask in m.convs:
         x = f[:, eng.slices[src]] * (1 if mask is None else mask)
         want[:, eng.slices[tgt]] += x @ kernels.conv_matrix(k, eng.n)
     eng.step(1)
-    assert np.allclose(eng.u, u0 + eng.rate * (want - u0), rtol=0, atol=1e-12)
+    assert np.allclose(eng.u, u0 + m.rate * (want - u0), rtol=0, atol=1e-12)
 
 
 def test_a_reseeded_engine_is_a_new_engine_of_those_seeds():
@@ -105,17 +105,16 @@ def test_a_live_noise_change_applies_to_the_rest_of_the_drawn_block():
 
 @pytest.mark.parametrize("batch, dtype", [(1, np.float64), (3, np.float64), (1, np.float32), (3, np.float32),
                                           (20, np.float64)])
-def test_the_compiled_step_is_the_numpy_step_bit_for_bit(monkeypatch, batch, dtype):
-    """A chunk takes compiled_step.py's loops: the same bits as the numpy calls, saccades included."""
+def test_the_compiled_step_is_the_numpy_step_bit_for_bit(batch, dtype):
+    """A chunk takes numba_loops.py's loops (the numba back end): the same bits as numpy's, saccades included."""
     pytest.importorskip("numba")
-    assert dynamics._compiled_step() is not None
-    assert dynamics._compiled_step().FUSED  # rocket-fft is a dependency: float64 chunks take compiled_step.step
+    assert numba_backend._loops().FUSED  # rocket-fft is a dependency: float64 chunks take numba_loops.step
     model = ModelSpec.load("paper")
     stimuli = [*STIMULI, Stimulus("flow", -0.5)]
 
     def run(compiled: bool, chunks=(1, 254, 300, 645)):  # across noise blocks, one step and many at a time
-        monkeypatch.setattr(dynamics, "COMPILED", compiled)
-        eng = Engine(model, [3] * batch, list(range(1, batch + 1)), first_saccade=False, dtype=dtype)
+        eng = Engine(model, [3] * batch, list(range(1, batch + 1)), first_saccade=False, dtype=dtype,
+                     backend="numba" if compiled else "numpy")
         eng.set_stimuli(stimuli)
         events = [ev for n in chunks for ev in eng.step(n)]
         return eng, events
@@ -142,17 +141,18 @@ def test_a_lone_trial_is_its_row_of_a_batch_bit_for_bit():
 
 
 def test_the_compiled_couplings_are_the_ufunc_transforms_bit_for_bit():
-    """compiled_step.couplings (numpy.fft inside numba, rows in groups; what `step` and the bench's couplings
+    """numba_loops.couplings (numpy.fft inside numba, rows in groups; what `step` and the bench's couplings
     bound use) gives the ufunc transforms' and spectral product's bits, for a chunk that is not a whole group."""
-    cs = dynamics._compiled_step()
-    if cs is None or not cs.FUSED:
-        pytest.skip("numba or rocket-fft missing")
+    pytest.importorskip("numba")
+    cs = numba_backend._loops()
+    if not cs.FUSED:
+        pytest.skip("rocket-fft missing")
     model = ModelSpec.load("paper")
     eng = Engine(model, [2] * 11, list(range(11)), first_saccade=False)
     eng.set_stimuli(STIMULI)
     eng.step(40)
     f = 2.0 * eng.outputs() - 1.0
-    c = dynamics._Couple(eng.kernel_couplings, f, np.zeros_like(f))
+    c = numpy_backend.Couple(eng.model.kernel_couplings, f, np.zeros_like(f), cs)
     c.gather()
     c.rfft(c.x, c.spec)
     cs.spectral(c.sv, *c.pairs, c.w, c.av)

@@ -60,7 +60,7 @@ def test_inputs_are_off_while_the_eyes_move():
 
 def test_the_perception_and_pointing_fields_are_released_on_landing():
     d = driver(seed=2)
-    h = d.trial.engine.h[d.trial.engine.slices["p"]][0]
+    h = d.trial.engine.model.h[d.trial.engine.slices["p"]][0]
     for seq in range(200):
         out = frame(d, seq, 80.0 if not d.flight.saccades else 3.0, edge=BALL if not d.flight.saccades else None)
         if out.landed:

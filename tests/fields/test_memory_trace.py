@@ -12,7 +12,6 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields import dynamics
 from deixis_fields.engine import Engine
 from deixis_fields.protocol import Stimulus
 from deixis_fields.spec import ModelSpec, SpecError
@@ -87,15 +86,15 @@ def test_a_trace_fed_back_is_a_preshape_of_its_field():
     assert not eng.memory()["m"].any()  # a new trial starts with no trace
 
 
-def test_the_compiled_and_numpy_paths_give_the_same_bits_with_a_trace(monkeypatch):
+def test_the_compiled_and_numpy_paths_give_the_same_bits_with_a_trace():
     pytest.importorskip("numba")
     model = ModelSpec.load("cueing")
     stimuli = [Stimulus("edge", -5 * math.pi / 6), Stimulus("flow", -5 * math.pi / 6),
                Stimulus("gaze_drive", 0, 4.0)]
 
     def run(compiled: bool, batch: int):
-        monkeypatch.setattr(dynamics, "COMPILED", compiled)
-        eng = Engine(model, [3] * batch, list(range(batch)), first_saccade=False)
+        eng = Engine(model, [3] * batch, list(range(batch)), first_saccade=False,
+                     backend="numba" if compiled else "numpy")
         eng.set_stimuli(stimuli)
         eng.step(120)
         eng.set_stimuli(stimuli[2:])
@@ -117,10 +116,8 @@ def test_a_model_file_states_its_traces_and_the_torch_engine_refuses_them():
     with pytest.raises(SpecError, match=r"a preshape coupling cannot go from a field to a field"):
         ModelSpec(wrong)
     pytest.importorskip("torch")
-    from deixis_fields.torch_engine import TorchEngine
-
-    with pytest.raises(SpecError, match=r"TorchEngine cannot integrate memory traces \(traces.m\)"):
-        TorchEngine(ModelSpec.load("cueing"), [0])
+    with pytest.raises(SpecError, match=r"the torch back end cannot integrate memory traces \(traces.m\)"):
+        Engine(ModelSpec.load("cueing"), [0], backend="torch")
 
 
 def ptr_peak(stimuli: list[Stimulus], steps: int = 300) -> float:

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from deixis_fields import kernels
-from deixis_fields.engine import Engine, default_noise_method
-from deixis_fields.noise import make_noise
+from deixis_fields.engine import Engine
+from deixis_fields.noise import default_noise_method, make_noise
 from deixis_fields.noise.spectral import NOISE_MODE_TOLERANCE, edge_envelope, mode_amplitudes
 from deixis_fields.protocol import ProtocolSpec, Saccade
 from deixis_fields.spec import ModelSpec
@@ -196,7 +196,7 @@ def test_the_method_is_chosen_by_argument_then_environment(monkeypatch):
 def _no_lookahead(eng: Engine, prefetch: bool = True) -> Engine:
     """eng with noise drawn only within each request (the engine before the lookahead), or inline."""
     eng.noise = make_noise(eng.noise_method, eng.rngs, eng.D, eng.dtype, prefetch=prefetch, lookahead=0)
-    eng.noise.configure(eng.amp, eng.noise_smoothed)
+    eng.noise.configure(eng.model.amp, eng.model.noise_smoothed)
     return eng
 
 

@@ -26,10 +26,10 @@ def test_an_absurd_value_is_refused_with_its_range_and_nothing_changes(name):
     value, shown = ABSURD[name]
     spec = ModelSpec.load("paper")
     eng = Engine(spec, [0])
-    before, rate = spec.params(), eng.rate.copy()
+    before, rate = spec.params(), eng.model.rate.copy()
     with pytest.raises(SpecError, match=re.escape(f"parameter '{name}' = {value:g} is outside its range {shown}")):
         eng.set_param(name, value)
-    assert spec.params() == before and np.array_equal(eng.rate, rate)
+    assert spec.params() == before and np.array_equal(eng.model.rate, rate)
 
 
 def test_the_message_names_the_range_and_the_keys_that_use_it():

@@ -6,6 +6,7 @@ import pytest
 from spec_files import mutated_copy
 
 from deixis_fields import kernels
+from deixis_fields.builder import build
 from deixis_fields.engine import Engine
 from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.spec import ModelSpec, SpecError
@@ -34,7 +35,7 @@ def test_iowa_ages_are_the_published_vectors(age, values):
 
 
 def test_iowa_compiles_to_the_published_geometry():
-    eng = Engine(ModelSpec.load("iowa"), [0])
+    eng = build(ModelSpec.load("iowa"))
     a, s = eng.slices["a"], eng.slices["s"]
     a_to_s = next((k, m) for src, tgt, k, m in eng.convs if (src, tgt) == ("a", "s"))
     assert a_to_s[1][150] == 0.0 and a_to_s[0].size == 81  # foveal mask on a's output, support ±40
@@ -57,13 +58,14 @@ def test_the_spectral_step_is_the_direct_convolution_with_zero_padding():
     rng = np.random.default_rng(0)
     eng.u[:] = rng.normal(-2, 3, eng.u.shape)
     u0, f = eng.u[0].copy(), eng.outputs()[0]
-    want = eng.ext_fixed + f[eng.node_idx] @ eng.node_w
-    want = want + np.array([f[eng.slices[k]].sum() for k in eng.fields]) @ eng.sum_w
-    for src, tgt, k, mask in eng.convs:
+    m = eng.model
+    want = eng.ext_fixed + f[m.node_idx] @ m.node_w
+    want = want + np.array([f[eng.slices[k]].sum() for k in eng.fields]) @ m.sum_w
+    for src, tgt, k, mask in m.convs:
         x = f[eng.slices[src]] * (1 if mask is None else mask)
         want[eng.slices[tgt]] += x @ kernels.conv_matrix(k, eng.n)
     eng.step(1)
-    assert np.allclose(eng.u[0], u0 + eng.rate * (want - u0), rtol=0, atol=1e-12)
+    assert np.allclose(eng.u[0], u0 + m.rate * (want - u0), rtol=0, atol=1e-12)
 
 
 def test_protocol_conditions_of_iowa():

@@ -8,8 +8,8 @@ import pytest
 
 from deixis_fields.engine import Engine
 from deixis_fields.protocol import ProtocolSpec, Stimulus
+from deixis_fields.simulator.backends.torch_backend import torch_device
 from deixis_fields.spec import ModelSpec
-from deixis_fields.torch_engine import TorchEngine, torch_device
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_runtime.cli import main
 
@@ -29,8 +29,8 @@ def _one_thread():
 def _pair(n_trials=6, **kw):
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     out = []
-    for cls, extra in ((Engine, {}), (TorchEngine, {"device": "cpu"})):
-        eng = cls(model, [5] * n_trials, saccade=protocols.saccade(), first_saccade=False, **extra, **kw)
+    for extra in ({}, {"backend": "torch", "device": "cpu"}):
+        eng = Engine(model, [5] * n_trials, saccade=protocols.saccade(), first_saccade=False, **extra, **kw)
         eng.set_stimuli(STIMULI)
         out.append(eng)
     return out

@@ -126,7 +126,7 @@ def _fields_cueing_entry(args: argparse.Namespace) -> int:
 
 
 def cmd_fields_cueing(args: argparse.Namespace) -> int:
-    from deixis_fields.engine import default_noise_method
+    from deixis_fields.noise import default_noise_method
 
     from .study import HANDS, plot_cueing, run_cueing
 

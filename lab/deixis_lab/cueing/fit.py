@@ -42,9 +42,10 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.engine import Engine
+from deixis_fields.builder import build
 from deixis_fields.executor import Executor, RayUnreachable, StreamMismatch, Task
 from deixis_fields.protocol import ProtocolSpec, Stimulus
+from deixis_fields.simulator import Simulator
 from deixis_fields.spec import ModelSpec
 from deixis_lab.cueing.study import CueCell, CueEffect, run_cueing
 from deixis_lab.fields import calibration
@@ -113,7 +114,7 @@ def pointing_peaks(model: ModelSpec, steps: int = 300) -> dict[str, float]:
              "both": [Stimulus("edge", CUED), Stimulus("flow", CUED)]}
     out = {}
     for case, stimuli in cases.items():
-        eng = Engine(quiet, [0])
+        eng = Simulator(build(quiet), [0])
         eng.set_stimuli([*stimuli, Stimulus("gaze_drive", 0, 4.0)])
         sl, top = eng.slices["ptr"], -math.inf
         for _ in range(steps // 10):

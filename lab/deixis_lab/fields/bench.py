@@ -2,21 +2,21 @@
 
 Figures: single-trial steps/s (the best and the median of --repeats fresh trials, after a 1-s warm-up) and batched
 trial-steps/s (batch 1000), each in float64 (the default) and float32, with the default noise method (`step`:
-"compiled" where the step runs compiled_step.py's numba loops, else "numpy"); then, per noise method ("convolved",
-the default, and "spectral", the faster synthesis from 2.5x fewer normals) in the same run, so that they compare as
-ratios on a shared machine: the `paper` and `iowa` models' single and batched rates (float64) and what bounds them,
-each measured alone on one core: the draw (numpy's normals/s over the normals a trial-step needs; beside every rate,
-`*_draw_bound_*`: the step's draws alone, each trial's generator filling its block in the engine's buffer as the
-engine draws it, and the rate as a share of that, `*_of_draw_bound`), the noise blocks (draw + smoothing or
-synthesis, which the engine runs on a second thread), the kernel couplings of one batch step (the transforms and the
-spectral product) and the rest of the step; and how much noise a stopping trial draws per step it integrates (the
-lookahead's price: what it draws past the trial's end, on the thread). `paired_single` and `paired_batch` set the
-engine beside its draw bound alternated in short windows (`_paired`: the ratio within one run that a shared
-machine's load does not tilt), a single trial also in requests of 25 and 33 steps (run_condition's, a live
-frame's) with the noise drawn ahead past each request and, beside it, only within it. The machine's load average
-is printed too (the CPU is shared, so the second thread only helps when a core is free). `--device cpu` (or cuda)
-adds the torch back end's figures on that device, float64 and float32, with the numpy figures of the same run beside
-them."""
+"compiled" where the step runs the numba back end's loops, else "numpy"; `backend`: its name); then, per noise
+method ("convolved", the default, and "spectral", the faster synthesis from 2.5x fewer normals) in the same run, so
+that they compare as ratios on a shared machine: the `paper` and `iowa` models' single and batched rates (float64)
+and what bounds them, each measured alone on one core: the draw (numpy's normals/s over the normals a trial-step
+needs; beside every rate, `*_draw_bound_*`: the step's draws alone, each trial's generator filling its block in the
+engine's buffer as the engine draws it, and the rate as a share of that, `*_of_draw_bound`), the noise blocks (draw
++ smoothing or synthesis, which the engine runs on a second thread), the kernel couplings of one batch step (the
+transforms and the spectral product) and the rest of the step; and how much noise a stopping trial draws per step it
+integrates (the lookahead's price: what it draws past the trial's end, on the thread). `paired_single` and
+`paired_batch` set the engine beside its draw bound alternated in short windows (`_paired`: the ratio within one run
+that a shared machine's load does not tilt), a single trial also in requests of 25 and 33 steps (run_condition's, a
+live frame's) with the noise drawn ahead past each request and, beside it, only within it. The machine's load
+average is printed too (the CPU is shared, so the second thread only helps when a core is free). `--device cpu` (or
+cuda) adds the torch back end's figures on that device, float64 and float32, with the numpy figures of the same run
+beside them."""
 
 from __future__ import annotations
 
@@ -28,18 +28,28 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields import dynamics
 from deixis_fields import noise as noise_mod
-from deixis_fields.engine import NOISE_CHUNK_STEPS, NOISE_METHODS, ROWS, Engine
+from deixis_fields.builder import build
+from deixis_fields.noise import NOISE_METHODS
 from deixis_fields.noise import block as noise_block
 from deixis_fields.protocol import ProtocolSpec, Stimulus
+from deixis_fields.simulator import ROWS, Simulator
+from deixis_fields.simulator.backends.numpy_backend import Couple
+from deixis_fields.simulator.backends.torch_backend import torch_device
 from deixis_fields.spec import ModelSpec
-from deixis_fields.torch_engine import torch_device
 from deixis_fields.trial import make_engine
 
 GOAL_SINGLE = 25_000
+NOISE_CHUNK_STEPS = 8  # steps taken before timing: the noise's first block drawn, the loops loaded
 GOAL_BATCH = 250_000
 WARM_UP_S = 1.0
+
+
+def _sim(model: ModelSpec, seeds: list[int], saccade: Any = None, first_saccade: bool = True,
+         dtype: type = np.float64, noise_method: str | None = None) -> Simulator:
+    """A simulator of the built model on the default back end (numba where installed)."""
+    return Simulator(build(model, dtype=dtype, saccade=saccade, noise_method=noise_method), seeds,
+                     first_saccade=first_saccade)
 
 
 def _stimuli(model: ModelSpec) -> list[Stimulus]:
@@ -55,7 +65,7 @@ def _rates(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, 
     """steps/s of `repeats` fresh engines of `batch` trials (saccades on: the detector runs too)."""
     rates = []
     for r in range(repeats):
-        eng = (Engine(model, [r] * batch, first_saccade=False, dtype=dtype, noise_method=noise_method)
+        eng = (_sim(model, [r] * batch, first_saccade=False, dtype=dtype, noise_method=noise_method)
                if noise_method else make_engine(model, [r] * batch, first_saccade=False, dtype=dtype, device=device))
         eng.set_stimuli(_stimuli(model))
         eng.step(NOISE_CHUNK_STEPS)
@@ -74,7 +84,7 @@ def _rate(model: ModelSpec, batch: int, steps: int, dtype: type, repeats: int, d
 def _warm_up(model: ModelSpec, seconds: float = WARM_UP_S) -> None:
     """Step a trial for a while before timing: the first second of a process measured 20-25 % slow here
     (the headline figure, measured first, came out below the same engine's per-method figures)."""
-    eng = Engine(model, [0], first_saccade=False)
+    eng = _sim(model, [0], first_saccade=False)
     eng.set_stimuli(_stimuli(model))
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -102,8 +112,8 @@ def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
     requests of each of `requests` steps, as run_condition's 25 and a live frame's 33, with each `lookahead`)
     and then one block of the bound's draws (the engine's noise thread idle meanwhile); the best of `rounds`
     of each is the rate when the machine gives it both cores, so `of_draw_bound` compares like with like."""
-    def engine(la: int) -> Engine:
-        eng = Engine(model, list(range(batch)), first_saccade=False, dtype=dtype, noise_method=noise_method)
+    def engine(la: int) -> Simulator:
+        eng = _sim(model, list(range(batch)), first_saccade=False, dtype=dtype, noise_method=noise_method)
         eng.noise.lookahead = la
         eng.set_stimuli(_stimuli(model))
         eng.step(NOISE_CHUNK_STEPS)
@@ -194,10 +204,10 @@ def bench(argv: list[str]) -> dict[str, Any]:
         from deixis_lab.fields.retina_bench import bench_retina
 
         return bench_retina(model, args)
-    eng = Engine(model, [0])
+    eng = _sim(model, [0])
     out: dict[str, Any] = {"model": model.name, "noise_method": eng.noise_method, "state_size_D": eng.D,
-                           "fft_length": eng.fft_len,
-                           "step": "compiled" if dynamics.COMPILED and dynamics._compiled_step() else "numpy",
+                           "fft_length": eng.model.fft_len,
+                           "step": "compiled" if eng.backend.name == "numba" else "numpy", "backend": eng.backend.name,
                            "batch": args.batch, "cpu_count": os.cpu_count(),
                            "load_average_1min": round(os.getloadavg()[0], 2),
                            "OPENBLAS_NUM_THREADS": os.environ.get("OPENBLAS_NUM_THREADS", "(unset)")}
@@ -291,7 +301,7 @@ def _draw_bound(model: ModelSpec, batch: int, dtype: type, noise_method: str | N
     the noise method's dtype into the engine's own buffer, one core, the best of `repeats`. No engine of this
     model and batch can integrate faster while it draws this noise on one core: the measured bound each rate
     is set beside (its `_of_draw_bound`)."""
-    eng = Engine(model, list(range(batch)), first_saccade=False, dtype=dtype, noise_method=noise_method)
+    eng = _sim(model, list(range(batch)), first_saccade=False, dtype=dtype, noise_method=noise_method)
     eng.set_stimuli(_stimuli(model))
     eng.step(1)  # the engine's own buffers, allocated and faulted in
     eng.noise._wait()
@@ -319,7 +329,7 @@ def _method_figures(paper: ModelSpec, method: str, args: argparse.Namespace) -> 
 
 def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
     """Per batch step of `batch` trials, each part alone on one core: draw, noise blocks, couplings, the rest."""
-    big = Engine(model, list(range(batch)), first_saccade=False, noise_method=method)
+    big = _sim(model, list(range(batch)), first_saccade=False, noise_method=method)
     big.set_stimuli(_stimuli(model))
     noise = big.noise
     rng = np.random.default_rng(0)
@@ -334,10 +344,10 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
     noise.n_block, noise.k = noise.C, 0
     m = min(8, noise.C)
     with np.errstate(over="ignore"):
-        big._advance(1, [])  # warm, as above (the step's loops, the spectral product's among them)
+        big.backend.advance(1, [])  # warm, as above (the step's loops, the spectral product's among them)
         conv_s = _couplings_s(big)
         t0 = time.perf_counter()
-        big._advance(m, [])
+        big.backend.advance(m, [])
         step_s = (time.perf_counter() - t0) / m
     rest_s = max(step_s - conv_s, 1e-9)
     return {
@@ -354,7 +364,7 @@ def _bounds(model: ModelSpec, method: str, batch: int) -> dict[str, Any]:
     }
 
 
-def _couplings_s(eng: Engine) -> float:
+def _couplings_s(eng: Simulator) -> float:
     """Seconds of one batch step's kernel couplings as the step makes them, chunk by chunk: the two transforms
     and the spectral product (compiled: in float64 inside numba, in step's groups of rows), or the numpy
     path's whole call."""
@@ -364,10 +374,11 @@ def _couplings_s(eng: Engine) -> float:
     return total
 
 
-def _couplings_pass(eng: Engine, f: np.ndarray, inp: np.ndarray) -> float:
+def _couplings_pass(eng: Simulator, f: np.ndarray, inp: np.ndarray) -> float:
     total = 0.0
     for lo in range(0, eng.batch, ROWS):
-        c = dynamics._Couple(eng.kernel_couplings, f[lo:lo + ROWS].copy(), inp[lo:lo + ROWS].copy())
+        c = Couple(eng.model.kernel_couplings, f[lo:lo + ROWS].copy(), inp[lo:lo + ROWS].copy(),
+                   getattr(eng.backend, "loops", None))
         if c.compiled is not None:
             c.gather()  # the transform's input rows, as `pre` leaves them
             t0 = time.perf_counter()
@@ -385,7 +396,7 @@ def _waste(model: ModelSpec, method: str) -> float:
     protocols = ProtocolSpec.load(model.name)
     name = "object" if "object" in protocols.names else "none"
     cond = protocols.condition(name)
-    eng = Engine(model, [0], saccade=protocols.saccade(), noise_method=method)
+    eng = _sim(model, [0], saccade=protocols.saccade(), noise_method=method)
     eng.set_stimuli(cond.active(1))
     while not eng.done.any() and eng.t < cond.t_max:
         eng.step(25)

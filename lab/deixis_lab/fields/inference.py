@@ -32,7 +32,7 @@ contraction alone overstates. `--null` (x shuffled across the simulations) measu
 (the nearest 5% of the simulations, no network) errs the other way; the held-out coverage of the 90%
 intervals says how over-confident the flow is.
 
-Speed: one engine per simulator (compiled once, `Engine.compile` after the new values, `Engine.reseed` per
+Speed: one engine per simulator (compiled once, `Simulator.rebuild` after the new values, `Simulator.reseed` per
 trial: no rebuild), the batch-of-one compiled step, a trial stopped at its onset. Simulations are appended to
 `--cache` (JSON lines) as they run, so an interrupted run resumes; the paper model's files are untouched.
 
@@ -104,15 +104,16 @@ class Simulator:
     """The paper's three scenarios at given values of the free parameters, on one reused engine."""
 
     def __init__(self, model: ModelSpec, protocols: ProtocolSpec, seed: int) -> None:
-        from deixis_fields.engine import Engine
+        from deixis_fields import simulator
+        from deixis_fields.builder import build
 
         self.model, self.protocols, self.seed = copy.deepcopy(model), protocols, seed
-        self.engine = Engine(self.model, [seed], [0], protocols.saccade(), True)
+        self.engine = simulator.Simulator(build(self.model, saccade=protocols.saccade()), [seed], [0], True)
 
     def set(self, params: dict[str, float]) -> None:
         for k, v in params.items():
             self.model.set_param(k, float(v))
-        self.engine.compile()
+        self.engine.rebuild()
 
     def onset(self, name: str, trial: int) -> int:
         """One trial's first-saccade onset (-1: none in the window), run until the onset only."""

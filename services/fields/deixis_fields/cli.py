@@ -176,7 +176,7 @@ def _check_run(args: argparse.Namespace) -> None:
     if getattr(args, "chunk", None) is not None and args.chunk < 1:
         raise SpecError("--chunk must be >= 1")
     if args.device != "numpy":
-        from .torch_engine import torch_device
+        from .simulator.backends.torch_backend import torch_device
 
         try:
             torch_device(args.device, args.torch_threads)
@@ -185,7 +185,7 @@ def _check_run(args: argparse.Namespace) -> None:
 
 
 def _replay(args: argparse.Namespace, model: ModelSpec, protocols: ProtocolSpec) -> int:
-    from .engine import default_noise_method
+    from .noise import default_noise_method
     from .record import replay
 
     events, last, data = replay(args.inputs, model, protocols, seed=args.seed if args.seed_given else None)

@@ -1,7 +1,7 @@
 """Frame-driven integration: the pure core of the fields service (no bus), testable on its own.
 
-Model time follows the inputs' stamps: a frame with sim time t is model step round(t · 1000 / Δt) (Engine.steps_in;
-Δt = engine.STEP_MS, 1 ms).
+Model time follows the inputs' stamps: a frame with sim time t is model step round(t · 1000 / Δt) (Simulator.steps_in;
+Δt = builder.STEP_MS, 1 ms).
 When frame N is complete, the driver integrates from the current step up to frame N's step with the inputs
 held from frame N−1, then takes frame N's inputs and holds them until the next frame. So the inputs of a frame
 act on the steps after it, and the acknowledgement of frame N says "model time has reached frame N".
@@ -54,9 +54,9 @@ import numpy as np
 
 from deixis_proto import EyeState, Objects, PointingEstimate, SourceRuns, Stamp, head_angle
 
-from .engine import SaccadeEvent
 from .eyes import EyeRules, Flight
 from .record import InputRecord
+from .simulator import SaccadeEvent
 from .trial import LiveTrial, TrialSetup
 
 
@@ -316,7 +316,7 @@ class FrameDriver:
             except Exception:
                 spec.overrides.clear()
                 spec.overrides.update(before)
-                self.trial.engine.compile()
+                self.trial.rebuild()
                 raise
 
     def params(self) -> dict[str, float]:

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .engine import Engine
+from .builder import build
 from .protocol import ProtocolSpec
+from .simulator import Simulator
 from .spec import ModelSpec
 
 
@@ -43,7 +44,7 @@ def record_trial(model: ModelSpec, protocols: ProtocolSpec, name: str, seed: int
                  extra_steps: int = 100) -> TrialHistory:
     """Run one trial of `name` step by step, keeping every activation, until `extra_steps` past the offset."""
     cond = protocols.condition(name)
-    eng = Engine(model, [seed], [trial], protocols.saccade(), protocols.first_saccade)
+    eng = Simulator(build(model, saccade=protocols.saccade()), [seed], [trial], protocols.first_saccade)
     changes = set(cond.change_steps())
     rows: list[np.ndarray] = []
     stop_at = cond.t_max

@@ -11,8 +11,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .engine import SaccadeEvent
 from .protocol import ProtocolSpec
+from .simulator import SaccadeEvent
 from .spec import ModelSpec, SpecError
 from .trial import LIVE_INPUTS, LiveTrial, TrialSetup
 

@@ -7,7 +7,8 @@ and serves the live parameters on `<prefix>/fields/params`:
     request {}                          -> {"model", "variant", "trial", "step", "params": {name: value}, "live"}
     request {"set": {"c_pa": 5.5}}      -> the same, after the change (any unknown name or bad value: an error)
 
-Every parameter of the model file may change live: the engine recompiles its coefficients and keeps its state.
+Every parameter of the model file may change live: the model is rebuilt and swapped into the simulator, which
+keeps its state.
 """
 
 from __future__ import annotations

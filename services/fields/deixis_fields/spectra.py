@@ -110,7 +110,7 @@ class KernelCouplings:
         self.dense_pairs: np.ndarray | None = (np.ascontiguousarray(
             np.repeat(self.dense.real[..., None], 2, -1).reshape(*self.dense.shape[:2], 2 * F).astype(dtype))
             if self.real else None)
-        # the (source, target) pairs that carry a coupling, by target then source (compiled_step.spectral's order)
+        # the (source, target) pairs that carry a coupling, by target then source (numba_loops.spectral's order)
         pair_t, pair_g = np.nonzero(np.abs(self.dense).max(axis=2).T)
         self.pairs = (np.ascontiguousarray(pair_g, np.intp), np.ascontiguousarray(pair_t, np.intp))
         self._bufs: dict[int, tuple[np.ndarray, ...]] = {}

@@ -10,12 +10,12 @@ every other input, like the fields' own Euler step):
 
 A `preshape` coupling adds weight·m to its target field's input (the trace as it was at the step's start).
 
-Why a separate state and not more samples of the engine's state vector: the step (dynamics.py,
-compiled_step.py) is laid out as fields then nodes, pooled sums and kernel spectra over them; a trace is none
-of those (it has no resting level, no sigmoid, no noise). So it is its own array, (batch, traces, samples),
-stepped by the same few numpy calls on both the numpy and the compiled path (the same bits either way), and
-its feedback added to the state after the fields' update: u ← ((u·(1 − Δt/τ) + inputs) + noise) + Δt/τ·w·m,
-the Euler step with the preshape as one more input. A model without traces takes none of these calls.
+Why a separate state and not more samples of the simulator's state vector: the step (simulator/backends/) is laid
+out as fields then nodes, pooled sums and kernel spectra over them; a trace is none of those (it has no resting
+level, no sigmoid, no noise). So it is its own array, (batch, traces, samples), stepped by the same few numpy calls
+on both the numpy and the compiled path (the same bits either way), and its feedback added to the state after the
+fields' update: u ← ((u·(1 − Δt/τ) + inputs) + noise) + Δt/τ·w·m, the Euler step with the preshape as one more
+input. A model without traces takes none of these calls.
 """
 
 from __future__ import annotations

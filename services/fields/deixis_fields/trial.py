@@ -31,8 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from .engine import STEP_MS, Engine, SaccadeEvent, default_noise_method
+from .builder import STEP_MS, build
+from .noise import default_noise_method
 from .protocol import ProtocolSpec, Stimulus
+from .simulator import SaccadeEvent, Simulator
+from .simulator.backends.base import HostBackend
 from .spec import ModelSpec
 
 LIVE_INPUTS = ("object", "edge", "flow", "fixation")
@@ -55,13 +58,14 @@ class TrialSetup:
     first_saccade: bool | None = None  # stop a trial at its first saccade's offset; None: the protocol's [stop]
     batch: int = 500  # trials integrated at once (run_condition)
     dtype: type = np.float64
-    device: str = "numpy"  # or a torch device (torch_engine.py)
-    dt: float = STEP_MS  # the Euler step in ms (engine.py): τ and protocol times are in steps of 1 ms
+    device: str = "numpy"  # the host, or a torch device ("cpu", "cuda", "cuda:N"): the torch back end
+    dt: float = STEP_MS  # the Euler step in ms (builder/): τ and protocol times are in steps of 1 ms
     background: str = "background"  # the condition whose stimuli a live trial holds throughout
+    backend: str | None = None  # the host's back end by name (numpy, numba; None: the default, numba where installed)
 
     @property
     def noise_method(self) -> str:
-        """The noise method its engines take (engine.default_noise_method): results name it, so a seed's
+        """The noise method its engines take (noise.default_noise_method): results name it, so a seed's
         trials can be told apart from another method's with the same seed."""
         return default_noise_method(self.model)
 
@@ -69,11 +73,11 @@ class TrialSetup:
     def stops_at_first_saccade(self) -> bool:
         return self.protocols.first_saccade if self.first_saccade is None else self.first_saccade
 
-    def engine(self, trials: Sequence[int], seeds: Sequence[int] | None = None) -> Engine:
-        """An engine for these trials (noise `default_rng([seed, trial])`), on the setup's device."""
+    def engine(self, trials: Sequence[int], seeds: Sequence[int] | None = None) -> Simulator:
+        """A simulator for these trials (noise `default_rng([seed, trial])`), on the setup's device."""
         seeds = [self.seed] * len(trials) if seeds is None else seeds
         return make_engine(self.model, list(seeds), list(trials), self.protocols.saccade(),
-                           self.stops_at_first_saccade, self.dtype, self.device, self.dt)
+                           self.stops_at_first_saccade, self.dtype, self.device, self.dt, self.backend)
 
 
 @dataclass
@@ -88,7 +92,7 @@ class BatchResult:
     amplitude: np.ndarray
     landing: np.ndarray
     t_max: int
-    noise_method: str  # the engines' (Engine.noise_method): the same seed gives other trials under another
+    noise_method: str  # the simulators' (Simulator.noise_method): the same seed gives other trials under another
     landing_y: np.ndarray | None = None  # a 2-D model's: the landing's second coordinate (retina: elevation)
 
 
@@ -98,11 +102,11 @@ def run_condition(setup: TrialSetup, name: str, trials: int,
     """Trials first..first+trials-1 of condition `name` (first: 0), `setup.batch` at a time; trial k uses noise
     `default_rng([setup.seed, k])`, so a run split in chunks of trials (executor.py) gives the same trials.
 
-    `setup.device` is "numpy" (the default) or a torch device ("cpu", "cuda", "cuda:N"; torch_engine.py): the
-    same trials, the same noise, the same saccades up to the devices' rounding.
+    `setup.device` is "numpy" (the default: the host's back end) or a torch device ("cpu", "cuda", "cuda:N";
+    the torch back end): the same trials, the same noise, the same saccades up to the devices' rounding.
 
     Finished trials (first saccade over, when the stop rule says so) are dropped from the batch as it goes.
-    At `setup.batch` 1 one numpy engine runs every trial, reseeded for each (Engine.reseed: what a new engine
+    At `setup.batch` 1 one host simulator runs every trial, reseeded for each (Simulator.reseed: what a new one
     would be, without building one per trial). `progress(n)` is called with the number of trials finished in
     each batch. `t_max`: the window in place of the condition's (the experiment's trials and the model's must
     share one, else a slow pairing side is censored where the other is not).
@@ -113,7 +117,7 @@ def run_condition(setup: TrialSetup, name: str, trials: int,
     keys = ("onset", "offset", "amplitude", "landing") + (("landing_y",) if setup.model.data["space"].get(
         "samples_y") else ())
     out: dict[str, list[np.ndarray]] = {k: [] for k in keys}
-    kept: Engine | None = None  # batch 1: the one engine, reseeded for each trial
+    kept: Simulator | None = None  # batch 1: the one simulator, reseeded for each trial
     for lo in range(first, first + trials, batch):
         ids = list(range(lo, min(first + trials, lo + batch)))
         if kept is not None and len(ids) == 1:
@@ -121,7 +125,7 @@ def run_condition(setup: TrialSetup, name: str, trials: int,
             eng.reseed([setup.seed], ids)
         else:
             eng = setup.engine(ids)
-        single = len(ids) == 1 and type(eng) is Engine
+        single = len(ids) == 1 and isinstance(eng, Simulator) and isinstance(eng.backend, HostBackend)
         res = {k: np.full(len(ids), -1 if k in ("onset", "offset") else np.nan) for k in out}
         changes = [*cond.change_steps(), cond.t_max + 1]
         over = False  # a single trial's first saccade is over (its engine is kept whole for the next trial)
@@ -156,22 +160,22 @@ def run_condition(setup: TrialSetup, name: str, trials: int,
 
 def make_engine(model: ModelSpec, seeds: list[int], trials: list[int] | None = None, saccade=None,
                 first_saccade: bool = True, dtype: type = np.float64, device: str = "numpy",
-                dt: float = STEP_MS) -> Engine:
-    """The numpy engine, or the torch one on `device` (ValueError naming the problem if it cannot run)."""
+                dt: float = STEP_MS, backend: str | None = None) -> Simulator:
+    """A Simulator of the built model: on the host by `backend` (None: the default), or the torch back end
+    on `device` when it names one (ValueError naming the problem if it cannot run)."""
     if model.data["space"].get("samples_y"):  # a 2-D retinotopic model (retina_engine.py)
         from .retina_engine import RetinaEngine
 
         if device != "numpy":
             raise ValueError(f"{model.name}: a 2-D model runs on the numpy device only")
         return RetinaEngine(model, seeds, trials, saccade, first_saccade, dt=dt, dtype=dtype)  # type: ignore
+    built = build(model, dt, dtype, saccade)
     if device == "numpy":
-        return Engine(model, seeds, trials, saccade, first_saccade, dt=dt, dtype=dtype)
-    from .torch_engine import TorchEngine
-
-    return TorchEngine(model, seeds, trials, saccade, first_saccade, dt=dt, dtype=dtype, device=device)
+        return Simulator(built, seeds, trials, first_saccade, backend)
+    return Simulator(built, seeds, trials, first_saccade, "torch", device)
 
 
-def _harvest(eng: Engine, res: dict[str, np.ndarray], lo: int, mask: np.ndarray) -> None:
+def _harvest(eng: Simulator, res: dict[str, np.ndarray], lo: int, mask: np.ndarray) -> None:
     rows = np.flatnonzero(mask)
     idx = eng.trial_ids[rows] - lo
     for k in res:
@@ -301,3 +305,11 @@ class LiveTrial:
 
     def set_param(self, name: str, value: float) -> None:
         self.engine.set_param(name, value)
+
+    def rebuild(self) -> None:
+        """Build the model again from its spec as it is now (after a refused change was rolled back)."""
+        eng = self.engine
+        if isinstance(eng, Simulator):
+            eng.rebuild()
+        else:  # the 2-D engine (retina_engine.py), not yet in the builder/simulator layout, calls it compile
+            eng.compile()

@@ -1,7 +1,7 @@
 """The step's pointwise work in compiled loops (numba), bit-identical to the numpy calls, for any chunk.
 
 Why: one trial's step is bound by the number of calls, not by flops, and a chunk's by passes over memory
-(dynamics.py). Between the calls that stay in numpy (tanh and the two transforms) every other term of a step
+(numpy_backend.py). Between the calls that stay in numpy (tanh and the two transforms) every other term of a step
 is one jitted loop over the chunk's rows, each row's work done while it is in cache:
 
 * `pre`: Σ f(s) for the saccade integrator, the pools (np.add.reduceat's own pairwise summation, to the bit),
