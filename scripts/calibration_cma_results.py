@@ -36,8 +36,7 @@ def _best_so_far(lines: list[dict]) -> list[float]:
 def _validate(runs: dict[str, list[dict]], trials: int, seed: int, ray: str | None) -> dict[str, str]:
     """Each fit's best candidate scored on fresh noise (another seed, more trials): loss and medians."""
     from deixis_fields.executor import Executor
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import ModelSpec
+    from deixis_fields.spec import ModelSpec, ProtocolSpec
     from deixis_lab.fields.calibration import evaluate_many, loss
 
     models = []

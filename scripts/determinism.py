@@ -44,7 +44,7 @@ import numpy as np
 import test_golden as g
 from deixis_fields.builder import build
 from deixis_fields.simulator import Simulator
-from deixis_fields.protocol import ProtocolSpec
+from deixis_fields.spec import ProtocolSpec
 from deixis_fields.spec import ModelSpec
 out = {}
 for model_name, variant, proto_name in g._combinations():

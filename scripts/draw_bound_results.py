@@ -27,8 +27,7 @@ from deixis_lab import provenance
 
 def _batch_one(trials: int, rounds: int) -> dict:
     from deixis_fields import noise
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import ModelSpec
+    from deixis_fields.spec import ModelSpec, ProtocolSpec
     from deixis_fields.trial import TrialSetup, run_condition
 
     setup = TrialSetup(ModelSpec.load("paper"), ProtocolSpec.load("paper"), seed=0, batch=1)

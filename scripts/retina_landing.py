@@ -21,8 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.summary import describe
 from deixis_fields.trial import TrialSetup, run_condition
 

@@ -24,9 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.retina import polar_to_degrees
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.summary import onset_summary
 from deixis_fields.trial import TrialSetup, run_condition
 

@@ -154,9 +154,8 @@ def _state(path: Path) -> None:
     stopping a trial): their final states and saccade events, with this process's OPENBLAS_CORETYPE."""
     import numpy as np
 
-    from deixis_fields.protocol import ProtocolSpec
     from deixis_fields.retina_engine import RetinaEngine
-    from deixis_fields.spec import ModelSpec
+    from deixis_fields.spec import ModelSpec, ProtocolSpec
 
     protocols = ProtocolSpec.load("retina")
     cond = protocols.condition("incongruent")

@@ -37,10 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.retina import polar_to_degrees
 from deixis_fields.retina_engine import RetinaEngine
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 
 log = logging.getLogger("retina_two_objects")
 

@@ -72,7 +72,7 @@ def aim_errors(trial: TrialRecord) -> dict[str, Any]:
 def scene_protocols(model: str, scenario: str, ball: tuple[float, float], pointed: float | None) -> Any:
     """The model's protocol file with the scenario's object at `ball` (degrees) and its rays in the direction
     `pointed` (an image angle; None: as the file has them)."""
-    from deixis_fields.protocol import ProtocolSpec
+    from deixis_fields.spec import ProtocolSpec
 
     base = ProtocolSpec.load(model)
     data = copy.deepcopy(base.data)
@@ -88,8 +88,7 @@ def compare(model: str, scenario: str, trials: list[TrialRecord], rows: list[dic
             window: int, settings: dict[str, Any] | None = None) -> dict[str, Any]:
     """The field model alone on the same trials (the module docstring): its onsets and landing errors beside the
     pipeline's, the paired onset difference with its sign-test CI, and every trial's pair."""
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import ModelSpec, SpecError
+    from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
     from deixis_fields.trial import TrialSetup, run_condition
 
     from .scoring import pointed_angle

@@ -79,7 +79,7 @@ def counterfactual_onset(path: Path, window: int, still_from: int, ball: float |
     recorded). Returns (onset or None, how): "saccade" (within the record), "extended" (after the record's
     pre-saccade inputs, held), "censored" (none by the window), "not_replayable" (the scene still moved when
     the pipeline saccaded, and this replay had not saccaded by then)."""
-    from deixis_fields.record import hold, start
+    from deixis_fields.service.record import hold, start
 
     live, data = start(path, first_saccade=True)
     segments = data["segments"]
@@ -110,8 +110,7 @@ def model_onsets(meta: dict[str, Any], scenario: str, trials: list[int], window:
                  scene: dict[str, float | None], noise_method: str | None) -> tuple[list[int | None] | None, dict]:
     """The field model's onsets of these trials on the scenario's protocol (the model, variant and params the
     fields service ran, from its record), and a note of what was paired: (None, note) where it cannot be."""
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import ModelSpec, SpecError
+    from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
     from deixis_fields.trial import TrialSetup, run_condition
 
     model = ModelSpec.load(meta["model"], variant=meta.get("variant"))

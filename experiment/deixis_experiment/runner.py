@@ -85,8 +85,7 @@ def window_steps(cfg: ExperimentConfig, scenario: str) -> int:
     given, else the fields model's protocol t_max for the scenario, else (two_objects, which has no protocol)
     its scene file's length. robot_sim's trial lasts this long and the field model's trials are cut there."""
     from deixis_fields.builder import STEP_MS
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import SpecError
+    from deixis_fields.spec import ProtocolSpec, SpecError
 
     if cfg.duration_s is not None:
         return round(cfg.duration_s * 1000 / STEP_MS)
@@ -299,7 +298,7 @@ def summarise(name: str, trials: list[TrialRecord], wall_s: float,
 
 def replay_check(record_dir: Path, trials: list[TrialRecord]) -> dict[str, Any]:
     """Replay each recorded trial through the engine alone; the onset must equal the bus run's."""
-    from deixis_fields.record import replay
+    from deixis_fields.service.record import replay
 
     same, checked, mismatches = 0, 0, []
     for t in trials:

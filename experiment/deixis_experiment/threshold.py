@@ -15,7 +15,7 @@ from pathlib import Path
 
 def first_crossing(path: str | Path, field: str = "s", limit_steps: int = 20_000) -> int | None:
     """The first model step at which `field` is above 0 anywhere, replaying the recorded file; None if never."""
-    from deixis_fields.record import hold, start
+    from deixis_fields.service.record import hold, start
 
     live, data = start(path, first_saccade=True)
     for seg in data["segments"]:

@@ -17,8 +17,7 @@ from deixis_experiment.model_alone import aim_errors, compare, is_2d, scene_prot
 from deixis_experiment.observer import TrialRecord
 from deixis_experiment.report import landing_table, model_alone_table
 from deixis_experiment.runner import LANDING_IS, summarise
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_proto import EyeState, SaccadeCommand, SceneTruth, Stamp
 

@@ -17,9 +17,8 @@ from pipeline_run import run_scenarios
 from deixis_experiment.observer import TrialRecord
 from deixis_experiment.paired import counterfactual_onset, still_from_step
 from deixis_experiment.report import table
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.record import InputRecord, replay
-from deixis_fields.spec import ModelSpec
+from deixis_fields.service.record import InputRecord, replay
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_proto import SceneTruth, Stamp
 

@@ -12,7 +12,7 @@ from deixis_experiment.report import table
 from deixis_experiment.runner import median_trial, summarise
 from deixis_experiment.threshold import first_crossing
 from deixis_fields.figure import first_region
-from deixis_fields.record import InputRecord, replay
+from deixis_fields.service.record import InputRecord, replay
 from deixis_proto import SaccadeCommand, SceneTruth, Stamp
 
 

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.summary import median_ci
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_lab.fields.calibration import TARGETS, evaluate, loss

@@ -6,8 +6,7 @@ import json
 import pytest
 
 from deixis_fields.executor import Executor, read_stream
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_lab.fields import calibration
 from deixis_lab.fields.calibration import FREE, evaluate, evaluate_many, loss, search_cma
 

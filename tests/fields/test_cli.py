@@ -64,9 +64,8 @@ def test_bench_reports_its_figures():  # (test_bench_paired.py, test_bench_devic
 def test_simulate_replays_recorded_inputs(tmp_path, capsys):
     import math
 
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.record import InputRecord
-    from deixis_fields.spec import ModelSpec
+    from deixis_fields.service.record import InputRecord
+    from deixis_fields.spec import ModelSpec, ProtocolSpec
     from deixis_fields.trial import LiveTrial, TrialSetup
 
     live = LiveTrial(TrialSetup(ModelSpec.load("paper"), ProtocolSpec.load("paper"), 9), trial=2)
@@ -102,7 +101,7 @@ def test_results_name_their_noise_method(monkeypatch, capsys):
 
 
 def test_a_replay_under_another_noise_method_is_refused(tmp_path, monkeypatch, capsys):
-    from deixis_fields.record import InputRecord
+    from deixis_fields.service.record import InputRecord
 
     path = tmp_path / "rec.json"
     InputRecord("paper", 9, 2, noise_method="convolved").write(path)

@@ -7,8 +7,7 @@ import json
 import pytest
 
 from deixis_fields.cue_inputs import coincidence_trace, gate_edge_by_flow
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import MODELS_DIR, SpecError
+from deixis_fields.spec import MODELS_DIR, ProtocolSpec, SpecError
 from deixis_runtime.cli import main
 
 

@@ -5,9 +5,8 @@ import math
 
 import pytest
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.record import InputRecord, start
-from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.service.record import InputRecord, start
+from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
 from deixis_lab.cueing.study import HANDS, KINDS, MIRRORED, SOAS, pattern, protocol_name, run_cueing, with_mirrors
 from deixis_runtime.cli import main
 

@@ -5,9 +5,8 @@ import time
 
 import numpy as np
 
-from deixis_fields.driver import FrameDriver, FrameRules
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.service.driver import FrameDriver, FrameRules
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup
 from deixis_proto import DetectedObject, EyeState, Objects, PointingEstimate, Stamp
 

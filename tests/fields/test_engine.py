@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from deixis_fields.engine import Engine
-from deixis_fields.protocol import ProtocolSpec, Saccade, Stimulus
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Saccade, Stimulus
 from deixis_fields.trial import LiveTrial, TrialSetup, run_condition
 
 

@@ -12,9 +12,8 @@ import pytest
 
 from deixis_fields import kernels
 from deixis_fields.engine import Engine
-from deixis_fields.protocol import Saccade, Stimulus
 from deixis_fields.simulator.backends import numba_backend, numpy_backend
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, Saccade, Stimulus
 
 STIMULI = [Stimulus("object", -2 * math.pi / 3), Stimulus("edge", -0.5), Stimulus("gaze_drive", 0, 4.0)]
 

@@ -17,8 +17,7 @@ from deixis_fields.executor import (
     run_header,
     trial_tasks,
 )
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_lab.fields.sweep import sweep
 
@@ -130,7 +129,7 @@ def test_a_sweep_on_a_local_ray_is_the_sweep(setup, tmp_path):
         assert ex.cpus() == 2
         assert sweep(setup, OBJECTS, POINTINGS, 5, executor=ex, chunk=2, stream=tmp_path / "s.jsonl") == plain
         scored = evaluate_many([setup.model, b], setup.protocols, 2, 100, ex, chunk=1)  # a fit's generation
-        from deixis_fields.protocol import ProtocolSpec
+        from deixis_fields.spec import ProtocolSpec
         from deixis_lab.cueing.study import run_cueing
 
         cue = ModelSpec.load("paper", variant="7"), ProtocolSpec.load("cueing")

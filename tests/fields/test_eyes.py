@@ -5,10 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.driver import FrameDriver, FrameRules
-from deixis_fields.eyes import EyeRules
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.service.driver import FrameDriver, FrameRules
+from deixis_fields.service.eyes import EyeRules
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup
 from deixis_proto import DetectedObject, EyeState, Objects, PointingEstimate, Stamp
 
@@ -317,7 +316,7 @@ def test_a_held_point_keeps_the_eyes_off_the_other_object_and_the_next_gesture_i
 
 
 def test_a_record_with_the_lowered_drive_replays_to_the_same_saccades(tmp_path):
-    from deixis_fields.record import replay
+    from deixis_fields.service.record import replay
     path = tmp_path / "trial{trial}.json"
     live: list = []
     second_gesture_saccades(3, live, FrameRules(record_path=str(path)))

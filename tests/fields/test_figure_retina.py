@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 
 from deixis_fields.figure import parse_plot_steps, plot_retina, record_retina_trial
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_runtime.cli import main
 
 

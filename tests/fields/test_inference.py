@@ -9,8 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_lab.fields import inference
 from deixis_lab.fields.inference import (

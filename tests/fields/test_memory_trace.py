@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 
 from deixis_fields.engine import Engine
-from deixis_fields.protocol import Stimulus
-from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.spec import ModelSpec, SpecError, Stimulus
 
 N = 41
 

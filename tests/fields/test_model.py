@@ -5,10 +5,9 @@ from dataclasses import FrozenInstanceError, fields
 import pytest
 from spec_files import mutated_copy
 
-from deixis_fields import model as m
-from deixis_fields.keys import describe, table_keys
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
+from deixis_fields.spec import model as m
+from deixis_fields.spec.keys import describe, table_keys
 
 
 @pytest.mark.parametrize("mutate,where,near", [

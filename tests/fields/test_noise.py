@@ -16,8 +16,7 @@ from deixis_fields import kernels
 from deixis_fields.engine import Engine
 from deixis_fields.noise import default_noise_method, make_noise
 from deixis_fields.noise.spectral import NOISE_MODE_TOLERANCE, edge_envelope, mode_amplitudes
-from deixis_fields.protocol import ProtocolSpec, Saccade
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Saccade
 from deixis_fields.trial import TrialSetup, run_condition
 
 N, Q = 301, 0.9

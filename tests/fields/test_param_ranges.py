@@ -9,10 +9,10 @@ import pytest
 from spec_files import mutated_copy
 
 from deixis_fields.engine import Engine
-from deixis_fields.keys import Range, SpecError
-from deixis_fields.model import COUPLINGS, INPUTS, Element
-from deixis_fields.service import FieldsService
+from deixis_fields.service.service import FieldsService
 from deixis_fields.spec import ModelSpec
+from deixis_fields.spec.keys import Range, SpecError
+from deixis_fields.spec.model import COUPLINGS, INPUTS, Element
 from deixis_proto import params_key
 from deixis_runtime.params_service import params_request
 from deixis_runtime.testing import loopback, running, wait_for

@@ -10,8 +10,7 @@ import numpy as np
 import pytest
 from ray_nodes import RayNodes, available
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup
 from deixis_lab.fields.sweep import sweep, to_json
 

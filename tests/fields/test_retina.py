@@ -14,11 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.retina import Grid, polar_to_degrees
 from deixis_fields.retina_engine import RetinaEngine
 from deixis_fields.retina_patterns import shifted
-from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError, Stimulus
 from deixis_fields.trial import TrialSetup, make_engine, run_condition
 
 BALL = polar_to_degrees(-2 * math.pi / 3, 80.0)  # the paper's ball: (-8.8, -15.1) degrees

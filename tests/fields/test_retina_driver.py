@@ -13,10 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.driver import FrameRules
-from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.retina_driver import ImageGeometry, RetinaDriver
-from deixis_fields.spec import ModelSpec
+from deixis_fields.service.driver import FrameRules
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup
 from deixis_proto import DetectedObject, EyeState, Objects, PointingEstimate, Stamp
 

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from deixis_fields.protocol import ProtocolSpec, Stimulus
+from deixis_fields.spec import ProtocolSpec, Stimulus
 from deixis_fields.retina_engine import RetinaEngine
 from deixis_fields.spec import ModelSpec
 

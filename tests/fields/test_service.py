@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from deixis_fields.record import replay
-from deixis_fields.service import FieldsService
+from deixis_fields.service.record import replay
+from deixis_fields.service.service import FieldsService
 from deixis_proto import (
     ACK,
     ACTIVATION,
@@ -114,7 +114,7 @@ def test_params_get_and_set_over_the_bus(capsys):
 
 
 def test_a_bad_model_is_a_config_error_naming_it():
-    from deixis_fields.service import FieldsConfig
+    from deixis_fields.service.service import FieldsConfig
 
     with pytest.raises(ValueError, match="unknown variant"):
         FieldsConfig(model="iowa", variant="12")

@@ -8,8 +8,7 @@ from spec_files import mutated_copy
 from deixis_fields import kernels
 from deixis_fields.builder import build
 from deixis_fields.engine import Engine
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
 
 
 @pytest.mark.parametrize("name", ["iowa", "paper"])

@@ -9,7 +9,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from deixis_fields.protocol import Scoring
+from deixis_fields.spec import Scoring
 from deixis_fields.summary import (
     median_ci,
     median_ci_indices,

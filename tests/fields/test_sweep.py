@@ -6,8 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec, SpecError
+from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_lab.fields.sweep import cell_name, parse_positions, sweep, sweep_protocols
 from deixis_runtime.cli import main

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from deixis_fields.engine import Engine
-from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.simulator.backends.torch_backend import torch_device
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 from deixis_fields.trial import TrialSetup, run_condition
 from deixis_runtime.cli import main
 

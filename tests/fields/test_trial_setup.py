@@ -6,10 +6,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from deixis_fields.driver import FrameDriver, FrameRules
 from deixis_fields.engine import STEP_MS, Engine
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.service.driver import FrameDriver, FrameRules
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import LiveTrial, TrialSetup, run_condition
 from deixis_lab.fields.sweep import cell_name, sweep, sweep_protocols
 

@@ -104,6 +104,6 @@ def test_a_warm_spare_prewarms_before_it_waits_and_a_failing_prewarm_does_not_en
 
 
 def test_fields_prewarms_without_a_config_or_a_session():
-    from deixis_fields.service import FieldsService
+    from deixis_fields.service.service import FieldsService
 
     FieldsService.prewarm()  # the default model, one step: the jitted step loaded in this process

@@ -44,9 +44,8 @@ import numpy as np
 
 from deixis_fields.builder import build
 from deixis_fields.executor import Executor, RayUnreachable, StreamMismatch, Task
-from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.simulator import Simulator
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 from deixis_lab.cueing.study import CueCell, CueEffect, run_cueing
 from deixis_lab.fields import calibration
 

@@ -199,8 +199,7 @@ def run_task(run: Run, trials: int, seed: int, kinds: tuple[str, ...] = KINDS, s
 def field_model(trials: int, seed: int, age: str | None, kinds: tuple[str, ...] = KINDS,
                 soas: tuple[int, ...] = SOAS, model_name: str = MODEL) -> tuple[list[CueCell], list[CueEffect]]:
     """The field model's own table for the same cells, trials and seeds (its protocols, idealised inputs)."""
-    from deixis_fields.protocol import ProtocolSpec
-    from deixis_fields.spec import ModelSpec
+    from deixis_fields.spec import ModelSpec, ProtocolSpec
     from deixis_lab.cueing.study import run_cueing
 
     model = ModelSpec.load(model_name, variant=age or None)

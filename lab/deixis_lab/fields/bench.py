@@ -32,11 +32,10 @@ from deixis_fields import noise as noise_mod
 from deixis_fields.builder import build
 from deixis_fields.noise import NOISE_METHODS
 from deixis_fields.noise import block as noise_block
-from deixis_fields.protocol import ProtocolSpec, Stimulus
 from deixis_fields.simulator import ROWS, Simulator
 from deixis_fields.simulator.backends.numpy_backend import Couple
 from deixis_fields.simulator.backends.torch_backend import torch_device
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 from deixis_fields.trial import make_engine
 
 GOAL_SINGLE = 25_000
@@ -152,7 +151,7 @@ def _paired(model: ModelSpec, batch: int, dtype: type, steps: int, rounds: int,
                            "draws_cpu_us_per_trial_step": round(bound_cpu / batch * 1e6, 2),
                            "of_draw_bound_cpu": round(bound_cpu / cpu[main], 3),
                            "window_steps": steps, "rounds": rounds,
-                           # how often drawing ahead was found to run serially (no free core; noise.py)
+                           # how often drawing ahead was found to run serially (no free core; noise/block.py)
                            "serial_switches": runs[main].noise.serial_switches}
     for (req, la), t in best.items():
         if req != steps:

@@ -34,8 +34,7 @@ from typing import Any
 import numpy as np
 
 from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import BatchResult, TrialSetup, run_condition
 
 log = logging.getLogger(__name__)

@@ -54,8 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 
 # the engine, the trials and sbi are imported where used: `deixis` registers this command at every start
 

@@ -26,9 +26,8 @@ from typing import Any
 import numpy as np
 
 from deixis_fields.figure import save_figure
-from deixis_fields.protocol import ProtocolSpec
 from deixis_fields.retina import image_to_degrees
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import TrialSetup, run_condition
 
 WIDTH_PX, HEIGHT_PX = 320, 240  # robot_sim's camera (the paper's image size)

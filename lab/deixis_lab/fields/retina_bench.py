@@ -17,10 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.protocol import Stimulus
 from deixis_fields.retina import polar_to_degrees
 from deixis_fields.retina_engine import RetinaEngine
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, Stimulus
 
 GOAL_SINGLE = 3_000  # a single trial at 3x real time, so it keeps up live with room (1,000 steps/s at 1 ms a step)
 WARM_UP_S = 1.0

@@ -23,8 +23,7 @@ import numpy as np
 
 from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
 from deixis_fields.figure import save_figure
-from deixis_fields.protocol import ProtocolSpec
-from deixis_fields.spec import SpecError, evaluate
+from deixis_fields.spec import ProtocolSpec, SpecError, evaluate
 from deixis_fields.summary import median_ci
 from deixis_fields.trial import TrialSetup, run_condition
 

@@ -27,8 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from .protocol import ProtocolSpec
-from .spec import ModelSpec, SpecError
+from .spec import ModelSpec, ProtocolSpec, SpecError
 
 
 def _model(args: argparse.Namespace) -> tuple[ModelSpec, ProtocolSpec]:
@@ -186,7 +185,7 @@ def _check_run(args: argparse.Namespace) -> None:
 
 def _replay(args: argparse.Namespace, model: ModelSpec, protocols: ProtocolSpec) -> int:
     from .noise import default_noise_method
-    from .record import replay
+    from .service.record import replay
 
     events, last, data = replay(args.inputs, model, protocols, seed=args.seed if args.seed_given else None)
     first = events[0] if events else None

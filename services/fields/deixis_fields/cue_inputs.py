@@ -17,8 +17,7 @@ import copy
 from collections.abc import Iterable
 from typing import Any
 
-from .protocol import ProtocolSpec
-from .spec import SpecError
+from .spec import ProtocolSpec, SpecError
 
 
 def merged(spans: Iterable[tuple[int, int]]) -> list[tuple[int, int]]:

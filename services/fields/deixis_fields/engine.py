@@ -14,9 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .builder import MS_PER_S, STEP_MS, build
-from .protocol import Saccade
 from .simulator import ROWS, SaccadeEvent, Simulator
-from .spec import ModelSpec
+from .spec import ModelSpec, Saccade
 
 __all__ = ["MS_PER_S", "ROWS", "STEP_MS", "Engine", "SaccadeEvent"]
 

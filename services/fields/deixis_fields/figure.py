@@ -21,9 +21,8 @@ from typing import Any
 import numpy as np
 
 from .builder import build
-from .protocol import ProtocolSpec
 from .simulator import Simulator
-from .spec import ModelSpec
+from .spec import ModelSpec, ProtocolSpec
 
 
 @dataclass
@@ -217,7 +216,7 @@ def record_retina_trial(model: ModelSpec, protocols: ProtocolSpec, name: str, se
     """Run one trial of a 2-D model step by step and keep its fields at the steps `at` (parse_plot_steps). The
     `onset` snapshot is the state the saccade's target was read from (the fields as the step that fired the
     reset node found them); a step past the trial's end is dropped."""
-    from .model import FovealCoupling
+    from .spec.model import FovealCoupling
     from .trial import make_engine
 
     at = at if at is not None else parse_plot_steps(None)

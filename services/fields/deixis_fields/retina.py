@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kernels
-from .model import Space
 from .spec import SpecError
+from .spec.model import Space
 
 # robot_sim's camera (scene.xml `left_eye`: fovy 50°, 320 × 240 px): its focal length in pixels, what turns an
 # image position into degrees of visual angle (retina.toml's space spans this camera's field of view)

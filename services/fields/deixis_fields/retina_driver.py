@@ -64,12 +64,12 @@ import numpy as np
 from deixis_proto import DetectedObject, FieldActivation, Objects, PointingEstimate, SaccadeCommand, Stamp
 
 from .builder import MS_PER_S
-from .driver import FrameDriver, FrameOutput, FrameRules, _Pending
-from .eyes import EyeRules
-from .protocol import Stimulus
 from .retina import CAMERA_FOVY_DEG, CAMERA_HEIGHT_PX, image_to_degrees
 from .retina_engine import RetinaEngine
+from .service.driver import FrameDriver, FrameOutput, FrameRules, _Pending
+from .service.eyes import EyeRules
 from .simulator import SaccadeEvent
+from .spec import Stimulus
 from .trial import TrialSetup
 
 # robot_sim's eye camera as shipped (320 x 240): the image centre taken until a frame's objects say otherwise

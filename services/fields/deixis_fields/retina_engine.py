@@ -23,12 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import retina_step
-from .model import FovealCoupling, KernelCoupling, PatternCoupling, ScalarCoupling, SumCoupling
-from .protocol import Saccade, Stimulus
 from .retina import Grid, gauss_taps
 from .retina_noise import noise_block, noise_pool
 from .simulator import SaccadeEvent
-from .spec import ModelSpec, SpecError
+from .spec import ModelSpec, Saccade, SpecError, Stimulus
+from .spec.model import FovealCoupling, KernelCoupling, PatternCoupling, ScalarCoupling, SumCoupling
 
 CHUNK_STEPS = 32  # steps per compiled call: the noise of a chunk of 32 trials (~3.6 MB) stays in cache
 

@@ -15,9 +15,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .model import BoxInput, GaussInput, LevelInput, RayInput
-from .protocol import Stimulus
-from .spec import SpecError
+from .spec import SpecError, Stimulus
+from .spec.model import BoxInput, GaussInput, LevelInput, RayInput
 
 if TYPE_CHECKING:
     from .retina_engine import RetinaEngine

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .protocol import Scoring
+from .spec import Scoring
 from .trial import BatchResult
 
 

@@ -33,10 +33,9 @@ import numpy as np
 
 from .builder import STEP_MS, build
 from .noise import default_noise_method
-from .protocol import ProtocolSpec, Stimulus
 from .simulator import SaccadeEvent, Simulator
 from .simulator.backends.base import HostBackend
-from .spec import ModelSpec
+from .spec import ModelSpec, ProtocolSpec, Stimulus
 
 LIVE_INPUTS = ("object", "edge", "flow", "fixation")
 # the model input each live input drives: `fixation` is the fixation node's drive I_x

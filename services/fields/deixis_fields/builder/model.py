@@ -29,7 +29,9 @@ from typing import Any
 import numpy as np
 
 from .. import kernels
-from ..model import (
+from ..noise import NOISE_METHODS, default_noise_method
+from ..spec import ModelSpec, Saccade, SpecError, Stimulus
+from ..spec.model import (
     BoxInput,
     GaussInput,
     Input,
@@ -41,11 +43,8 @@ from ..model import (
     ScalarCoupling,
     SumCoupling,
 )
-from ..noise import NOISE_METHODS, default_noise_method
-from ..protocol import Saccade, Stimulus
-from ..spec import ModelSpec, SpecError
 from ..spectra import KernelCouplings, compile_spectra
-from ..traces import Traces, compile_traces
+from .traces import Traces, compile_traces
 
 # The time step, in one place: a step is STEP_MS ms of the robot's sim time. Every τ of a model file and every
 # protocol time is in these steps (1 ms, as in IOWA); the driver maps sim seconds to steps by steps_in.

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..keys import SpecError
+from ..spec.keys import SpecError
 from .block import LOOKAHEAD_STEPS, MAX_BLOCK_BYTES, BlockNoise, Smoothed, block_steps
 from .convolved import ConvolvedNoise
 from .spectral import SpectralNoise

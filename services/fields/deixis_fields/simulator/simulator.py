@@ -26,10 +26,9 @@ from typing import Any
 import numpy as np
 
 from ..builder import CompiledModel, build
-from ..model import Input
 from ..noise import BlockNoise, make_noise
-from ..protocol import Saccade, Stimulus
-from ..spec import ModelSpec, SpecError
+from ..spec import ModelSpec, Saccade, SpecError, Stimulus
+from ..spec.model import Input
 from .backends import Backend, make_backend
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ...traces import Traces
+from ...builder.traces import Traces
 from .numpy_backend import Couple, NumpyBackend
 
 _LOOPS: Any = None

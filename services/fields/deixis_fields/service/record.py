@@ -11,10 +11,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from .protocol import ProtocolSpec
-from .simulator import SaccadeEvent
-from .spec import ModelSpec, SpecError
-from .trial import LIVE_INPUTS, LiveTrial, TrialSetup
+from ..simulator import SaccadeEvent
+from ..spec import ModelSpec, ProtocolSpec, SpecError
+from ..trial import LIVE_INPUTS, LiveTrial, TrialSetup
 
 
 class InputRecord:

@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import MemoryTrace, PreshapeCoupling
-from .spec import SpecError
+from ..spec import SpecError
+from ..spec.model import MemoryTrace, PreshapeCoupling
 
 
 @dataclass(frozen=True)

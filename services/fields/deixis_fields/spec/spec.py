@@ -29,7 +29,7 @@ ANY_PARAM = Range(-1e15, 1e15, "a model parameter: no key of this model takes it
 
 __all__ = ["MODELS_DIR", "ModelSpec", "SpecError", "check_keys", "evaluate", "read_table", "write_table"]
 
-MODELS_DIR = Path(__file__).parent / "models"
+MODELS_DIR = Path(__file__).parent.parent / "models"
 MODEL_KEYS = {"name", "doc", "variant", "space", "params", "variants", "elements", "couplings", "inputs", "traces"}
 
 
@@ -184,7 +184,7 @@ class ModelSpec:
 
     def set_param(self, name: str, value: float) -> None:
         """A live override, refused (nothing changed) outside the parameter's range (`param_range`) or where
-        an expression of it takes a key out of that key's range; the caller recompiles (Engine.set_param)."""
+        an expression of it takes a key out of that key's range; the caller rebuilds (Simulator.set_param)."""
         if name not in self.data.get("params", {}):
             raise SpecError(f"{self.source}: unknown parameter {name!r}")
         if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):

@@ -31,13 +31,12 @@ from deixis_proto import (
 )
 from deixis_runtime import Service, ServiceConfig
 
+from ..retina import CAMERA_FOVY_DEG
+from ..retina_driver import RetinaDriver, RetinaOutput, is_2d
+from ..spec import ModelSpec, ProtocolSpec
+from ..trial import LiveTrial, TrialSetup
 from .driver import FrameDriver, FrameOutput, FrameRules
 from .eyes import EyeRules
-from .protocol import ProtocolSpec
-from .retina import CAMERA_FOVY_DEG
-from .retina_driver import RetinaDriver, RetinaOutput, is_2d
-from .spec import ModelSpec
-from .trial import LiveTrial, TrialSetup
 
 
 @dataclass(frozen=True)

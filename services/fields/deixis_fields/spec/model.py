@@ -3,7 +3,7 @@
 Why here: each key of a model file is declared once, as a dataclass field with its type, default and meaning
 (keys.py's `key(...)`); the allowed keys, the required ones and the defaults the engine compiles with are all
 read off these declarations (keys.build), so adding a key is one line and the check cannot drift from the
-engine. spec.py reads the file and evaluates the numbers through `build`; engine.py compiles a `Model`.
+engine. spec.py reads the file and evaluates the numbers through `build`; builder/ compiles a `Model`.
 """
 
 from __future__ import annotations

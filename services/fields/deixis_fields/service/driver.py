@@ -54,10 +54,10 @@ import numpy as np
 
 from deixis_proto import EyeState, Objects, PointingEstimate, SourceRuns, Stamp, head_angle
 
+from ..simulator import SaccadeEvent
+from ..trial import LiveTrial, TrialSetup
 from .eyes import EyeRules, Flight
 from .record import InputRecord
-from .simulator import SaccadeEvent
-from .trial import LiveTrial, TrialSetup
 
 
 @dataclass
