@@ -1,11 +1,13 @@
-"""The engine's dynamics: peaks form, hold and relax; saccades are detected and reset; batches are loops."""
+"""The simulator's dynamics: peaks form, hold and relax; saccades are detected and reset; batches are loops.
+
+The tests that take `simulate` run on every back end installed here (conftest.py).
+"""
 
 import math
 
 import numpy as np
 import pytest
 
-from deixis_fields.engine import Engine
 from deixis_fields.spec import ModelSpec, ProtocolSpec, Saccade, Stimulus
 from deixis_fields.trial import LiveTrial, TrialSetup, run_condition
 
@@ -22,8 +24,8 @@ def one_field(c_exc=10.0, noise=0.0):
     })
 
 
-def test_peak_forms_under_strong_input_holds_and_relaxes_without_it():
-    eng = Engine(one_field(), [0], saccade=Saccade(node="u", motor="u"))
+def test_peak_forms_under_strong_input_holds_and_relaxes_without_it(simulate):
+    eng = simulate(one_field(), [0], saccade=Saccade(node="u", motor="u"))
     eng.set_stimuli([Stimulus("spot", position=10.0)])
     eng.step(300)
     u = eng.activations()["u"]
@@ -36,9 +38,9 @@ def test_peak_forms_under_strong_input_holds_and_relaxes_without_it():
     assert eng.activations()["u"].max() < -4.0  # no self-sustained peak at this strength: back to rest
 
 
-def test_iowa_saccade_is_detected_and_the_system_resets():
+def test_iowa_saccade_is_detected_and_the_system_resets(simulate):
     model, protocols = ModelSpec.load("iowa"), ProtocolSpec.load("iowa")
-    eng = Engine(model, [3], saccade=protocols.saccade(), first_saccade=False)
+    eng = simulate(model, [3], saccade=protocols.saccade(), first_saccade=False)
     eng.set_stimuli([Stimulus("visual", 110.0, 1.0, 46), Stimulus("gaze_drive", 0, 4.0)])
     events = []
     for _ in range(40):
@@ -54,7 +56,7 @@ def test_iowa_saccade_is_detected_and_the_system_resets():
     assert f[eng.slices["r"]][0] < 0.05  # reset node back off
     assert eng.integ[0] == 0.0 or abs(eng.integ[0]) < 1.0  # integrator restarted at offset
     assert eng.activations()["s"].max() < 0  # the motor peak was erased
-    batch = Engine(model, [3] * 16, saccade=protocols.saccade())
+    batch = simulate(model, [3] * 16, saccade=protocols.saccade())
     batch.set_stimuli(eng.stimuli)
     batch.step(600)
     assert np.median(batch.landing) == pytest.approx(110, abs=8)  # one trial's landing scatters by SD ~9
@@ -66,11 +68,15 @@ def test_a_batch_equals_a_loop_of_single_trials():
     for k in range(4):
         single = live_trial_onset(model, protocols, "congruent", seed=11, trial=k)
         assert single == batch.onset[k]
-    eng = Engine(model, [5, 5, 5], [0, 1, 2])
+
+
+def test_a_simulated_batch_is_a_loop_of_single_trials(simulate):
+    model = ModelSpec.load("paper")
+    eng = simulate(model, [5, 5, 5], [0, 1, 2])
     eng.set_stimuli([Stimulus("object", -2 * math.pi / 3), Stimulus("gaze_drive", 0, 4.0)])
     eng.step(120)
     for k in range(3):
-        one = Engine(model, [5], [k])
+        one = simulate(model, [5], [k])
         one.set_stimuli(eng.stimuli)
         one.step(120)
         assert np.allclose(one.u[0], eng.u[k], rtol=0, atol=1e-9)
@@ -126,14 +132,14 @@ def test_live_parameter_change_keeps_state():
         live.set_param("nope", 1.0)
 
 
-def test_field_noise_is_smoothed_white_noise_scaled_with_sqrt_dt():
+def test_field_noise_is_smoothed_white_noise_scaled_with_sqrt_dt(simulate):
     """One step from u = 0 with τ → ∞ leaves exactly q·√Δt·(G_σq ∗ ξ): per-unit SD ≈ 0.376·q (σ_q = 2)."""
     spec = ModelSpec({"name": "noise", "space": {"samples": 301, "min": 0, "max": 300},
                       "elements": {"u": {"kind": "field", "tau": 1e15, "h": 0.0, "beta": 1.0, "noise": 2.0,
                                          "noise_sigma": 2.0}}})
     for dt, want in ((1.0, 0.376 * 2.0), (0.25, 0.376 * 2.0 * 0.5)):
-        eng = Engine(spec, [1] * 400, saccade=Saccade(node="u", motor="u"), dt=dt)
-        eng.u[:] = 0.0
+        eng = simulate(spec, [1] * 400, saccade=Saccade(node="u", motor="u"), dt=dt)
+        eng.u = np.zeros_like(eng.u)
         eng.step(1)
         inner = eng.u[:, 20:-20]
         assert inner.std() == pytest.approx(want, rel=0.03)

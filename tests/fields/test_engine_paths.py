@@ -10,8 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields import kernels
-from deixis_fields.engine import Engine
+from deixis_fields import Simulator, build, kernels
 from deixis_fields.simulator.backends import numba_backend, numpy_backend
 from deixis_fields.spec import ModelSpec, Saccade, Stimulus
 
@@ -21,12 +20,12 @@ STIMULI = [Stimulus("object", -2 * math.pi / 3), Stimulus("edge", -0.5), Stimulu
 def test_a_large_chunked_batch_equals_single_trials_across_noise_blocks(monkeypatch):
     monkeypatch.setattr(numpy_backend, "ROWS", 7)  # 20 trials: chunks of 7, 7, 6 (large-chunk products)
     model = ModelSpec.load("paper")
-    eng = Engine(model, [5] * 20, list(range(20)))
+    eng = Simulator(build(model), [5] * 20, list(range(20)))
     eng.set_stimuli(STIMULI)
     assert eng.noise.C < 256  # the batch's noise blocks are shorter than a single trial's: boundaries differ
     eng.step(300)
     for k in (0, 6, 7, 19):
-        one = Engine(model, [5], [k])
+        one = Simulator(build(model), [5], [k])
         assert one.noise.C == 256
         one.set_stimuli(STIMULI)
         for _ in range(3):
@@ -35,14 +34,15 @@ def test_a_large_chunked_batch_equals_single_trials_across_noise_blocks(monkeypa
 
 
 @pytest.mark.parametrize("batch", [1, 12, 20])
-def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch):
+def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch, simulate):
     model = ModelSpec.load("paper")
     for name in ("q_a", "q_s", "q_r", "q_x", "q_p", "q_r_field"):
         model.set_param(name, 0.0)
-    eng = Engine(model, list(range(batch)))
+    eng = simulate(model, list(range(batch)))
     eng.set_stimuli(STIMULI)
-    eng.u[:] = np.random.default_rng(0).normal(-2, 3, eng.u.shape)
-    eng.u[:, eng.slices["r"]] = -10.0  # no saccade starts: every input is on
+    u = np.random.default_rng(0).normal(-2, 3, eng.u.shape)
+    u[:, eng.slices["r"]] = -10.0  # no saccade starts: every input is on
+    eng.u = u
     u0, f, m = eng.u.copy(), eng.outputs(), eng.model
     want = eng.ext_fixed + eng.ext_supp + f[:, m.node_idx] @ m.node_w  # no saccade runs: inputs on
     want = want + np.stack([f[:, eng.slices[k]].sum(axis=1) for k in eng.fields], axis=1) @ m.sum_w
@@ -53,17 +53,17 @@ def test_a_paper_step_is_the_direct_convolution_for_small_and_large_chunks(batch
     assert np.allclose(eng.u, u0 + m.rate * (want - u0), rtol=0, atol=1e-12)
 
 
-def test_a_reseeded_engine_is_a_new_engine_of_those_seeds():
-    """A live trial restarts its engine in place (no recompiling); it must run as a fresh one would."""
+def test_a_reseeded_engine_is_a_new_engine_of_those_seeds(simulate):
+    """A live trial restarts its simulator in place (no rebuilding); it must run as a fresh one would."""
     model = ModelSpec.load("paper")
-    eng = Engine(model, [1], [4])
+    eng = simulate(model, [1], [4])
     eng.set_stimuli(STIMULI)
     eng.step(300)
     buffers = [a for pair in eng.noise._pairs for a in pair]
     eng.reseed([2], [5])
     after = [a for pair in eng.noise._pairs for a in pair]
     assert all(a is b for a, b in zip(after, buffers, strict=True))  # the same blocks, already faulted in
-    fresh = Engine(model, [2], [5])
+    fresh = simulate(model, [2], [5])
     for e in (eng, fresh):
         assert e.t == 0 and not e.events
         e.set_stimuli(STIMULI)
@@ -82,15 +82,15 @@ def field_and_node(q_node=0.3):
     })
 
 
-def test_node_noise_is_white_and_scaled_with_sqrt_dt():
+def test_node_noise_is_white_and_scaled_with_sqrt_dt(simulate):
     for dt in (1.0, 0.25):
-        eng = Engine(field_and_node(), list(range(500)), saccade=Saccade(node="n", motor="u"), dt=dt)
+        eng = simulate(field_and_node(), list(range(500)), saccade=Saccade(node="n", motor="u"), dt=dt)
         eng.step(1)
         assert eng.u[:, eng.slices["n"]].std() == pytest.approx(0.3 * math.sqrt(dt), rel=0.1)
 
 
-def test_a_live_noise_change_applies_to_the_rest_of_the_drawn_block():
-    eng = Engine(field_and_node(), [1], saccade=Saccade(node="n", motor="u"))
+def test_a_live_noise_change_applies_to_the_rest_of_the_drawn_block(simulate):
+    eng = simulate(field_and_node(), [1], saccade=Saccade(node="n", motor="u"))
     eng.step(3)  # a block of 256 steps is drawn (and the next one ahead)
     eng.set_param("q_u", 0.0)
     eng.set_param("q_n", 0.0)
@@ -112,8 +112,8 @@ def test_the_compiled_step_is_the_numpy_step_bit_for_bit(batch, dtype):
     stimuli = [*STIMULI, Stimulus("flow", -0.5)]
 
     def run(compiled: bool, chunks=(1, 254, 300, 645)):  # across noise blocks, one step and many at a time
-        eng = Engine(model, [3] * batch, list(range(1, batch + 1)), first_saccade=False, dtype=dtype,
-                     backend="numba" if compiled else "numpy")
+        eng = Simulator(build(model, dtype=dtype), [3] * batch, list(range(1, batch + 1)), first_saccade=False,
+                        backend="numba" if compiled else "numpy")
         eng.set_stimuli(stimuli)
         events = [ev for n in chunks for ev in eng.step(n)]
         return eng, events
@@ -129,10 +129,10 @@ def test_a_lone_trial_is_its_row_of_a_batch_bit_for_bit():
     """Same noise stream, same operations in the same order: trial k alone is row k of a batch, to the bit."""
     model = ModelSpec.load("paper")
     stimuli = [*STIMULI, Stimulus("flow", -0.5)]
-    batch = Engine(model, [3] * 3, [0, 1, 2], first_saccade=False)
+    batch = Simulator(build(model), [3] * 3, [0, 1, 2], first_saccade=False)
     batch.set_stimuli(stimuli)
     batch_events = batch.step(1200)
-    one = Engine(model, [3], [1], first_saccade=False)
+    one = Simulator(build(model), [3], [1], first_saccade=False)
     one.set_stimuli(stimuli)
     one_events = [ev for n in (1, 254, 300, 645) for ev in one.step(n)]
     assert [e for e in batch_events if e.trial == 1] == one_events and one_events
@@ -147,7 +147,7 @@ def test_the_compiled_couplings_are_the_ufunc_transforms_bit_for_bit():
     if not cs.FUSED:
         pytest.skip("rocket-fft missing")
     model = ModelSpec.load("paper")
-    eng = Engine(model, [2] * 11, list(range(11)), first_saccade=False)
+    eng = Simulator(build(model), [2] * 11, list(range(11)), first_saccade=False)
     eng.set_stimuli(STIMULI)
     eng.step(40)
     f = 2.0 * eng.outputs() - 1.0

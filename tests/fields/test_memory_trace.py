@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.engine import Engine
+from deixis_fields import Simulator, build
 from deixis_fields.spec import ModelSpec, SpecError, Stimulus
 
 N = 41
@@ -33,12 +33,12 @@ def one_field(tau_build: float = 20.0, tau_decay: float = 50.0, c_mem: float = 0
     })
 
 
-def outputs(eng: Engine) -> np.ndarray:
+def outputs(eng: Simulator) -> np.ndarray:
     return 0.5 * (1.0 + np.tanh(0.5 * eng.u[0, eng.slices["u"]]))
 
 
 def test_a_trace_builds_where_the_output_exceeds_the_threshold_and_decays_elsewhere():
-    eng = Engine(one_field(), [0])
+    eng = Simulator(build(one_field()), [0])
     tb, td = 20.0, 50.0
     ref = np.zeros(N)
     eng.set_stimuli([Stimulus("bump", 10.0)])
@@ -72,7 +72,7 @@ def test_a_trace_builds_where_the_output_exceeds_the_threshold_and_decays_elsewh
 
 def test_a_trace_fed_back_is_a_preshape_of_its_field():
     """With the peak gone and the trace held, the field relaxes to h + c_mem·m: the trace as an input."""
-    eng = Engine(one_field(c_mem=3.0), [0])
+    eng = Simulator(build(one_field(c_mem=3.0)), [0])
     eng.set_stimuli([Stimulus("bump", 20.0)])
     eng.step(200)
     eng.set_stimuli([])
@@ -92,8 +92,8 @@ def test_the_compiled_and_numpy_paths_give_the_same_bits_with_a_trace():
                Stimulus("gaze_drive", 0, 4.0)]
 
     def run(compiled: bool, batch: int):
-        eng = Engine(model, [3] * batch, list(range(batch)), first_saccade=False,
-                     backend="numba" if compiled else "numpy")
+        eng = Simulator(build(model), [3] * batch, list(range(batch)), first_saccade=False,
+                        backend="numba" if compiled else "numpy")
         eng.set_stimuli(stimuli)
         eng.step(120)
         eng.set_stimuli(stimuli[2:])
@@ -116,7 +116,7 @@ def test_a_model_file_states_its_traces_and_the_torch_engine_refuses_them():
         ModelSpec(wrong)
     pytest.importorskip("torch")
     with pytest.raises(SpecError, match=r"the torch back end cannot integrate memory traces \(traces.m\)"):
-        Engine(ModelSpec.load("cueing"), [0], backend="torch")
+        Simulator(build(ModelSpec.load("cueing")), [0], backend="torch")
 
 
 def ptr_peak(stimuli: list[Stimulus], steps: int = 300) -> float:
@@ -124,7 +124,7 @@ def ptr_peak(stimuli: list[Stimulus], steps: int = 300) -> float:
     model = ModelSpec.load("cueing", variant="7")
     for q in ("q_p", "q_r_field", "q_a", "q_s", "q_r", "q_x"):
         model.set_param(q, 0.0)
-    eng = Engine(model, [0])
+    eng = Simulator(build(model), [0])
     eng.set_stimuli([*stimuli, Stimulus("gaze_drive", 0, 4.0)])
     top = -math.inf
     for _ in range(steps):

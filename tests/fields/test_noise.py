@@ -12,8 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields import kernels
-from deixis_fields.engine import Engine
+from deixis_fields import Simulator, build, kernels
 from deixis_fields.noise import default_noise_method, make_noise
 from deixis_fields.noise.spectral import NOISE_MODE_TOLERANCE, edge_envelope, mode_amplitudes
 from deixis_fields.spec import ModelSpec, ProtocolSpec, Saccade
@@ -165,8 +164,8 @@ def test_the_spectral_stream_is_float32_normals_on_the_modes():
 def test_a_trial_is_the_same_in_any_batch_and_draws_little_past_what_it_integrates(method):
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     one = [run_condition(TrialSetup(model, protocols, 6 + k, batch=1), "congruent", 1) for k in range(2)]
-    eng = Engine(model, [6, 7, 6], [0, 0, 0], saccade=Saccade(), noise_method=method)
-    alone = Engine(model, [7], [0], saccade=Saccade(), noise_method=method)
+    eng = Simulator(build(model, saccade=Saccade(), noise_method=method), [6, 7, 6], [0, 0, 0])
+    alone = Simulator(build(model, saccade=Saccade(), noise_method=method), [7], [0])
     for e in (eng, alone):
         e.set_stimuli(protocols.condition("congruent").active(1))
     for n in (3, 250, 40, 1):  # requests across block lengths (256 alone, 256//3 … in the batch)
@@ -183,16 +182,16 @@ def test_a_trial_is_the_same_in_any_batch_and_draws_little_past_what_it_integrat
 def test_the_method_is_chosen_by_argument_then_environment(monkeypatch):
     model = ModelSpec.load("iowa")
     monkeypatch.delenv("DEIXIS_FIELDS_NOISE", raising=False)
-    assert Engine(model, [0]).noise_method == "convolved"  # the published results' method stays the default
+    assert Simulator(build(model), [0]).noise_method == "convolved"  # the published results' method stays the default
     monkeypatch.setenv("DEIXIS_FIELDS_NOISE", "spectral")
-    assert Engine(model, [0]).noise_method == "spectral"
-    assert Engine(model, [0]).noise.Z < Engine(model, [0], noise_method="convolved").noise.Z
+    assert Simulator(build(model), [0]).noise_method == "spectral"
+    assert Simulator(build(model), [0]).noise.Z < Simulator(build(model, noise_method="convolved"), [0]).noise.Z
     monkeypatch.setenv("DEIXIS_FIELDS_NOISE", "pink")
     with pytest.raises(ValueError, match="unknown noise method"):
-        Engine(model, [0])
+        Simulator(build(model), [0])
 
 
-def _no_lookahead(eng: Engine, prefetch: bool = True) -> Engine:
+def _no_lookahead(eng: Simulator, prefetch: bool = True) -> Simulator:
     """eng with noise drawn only within each request (the engine before the lookahead), or inline."""
     eng.noise = make_noise(eng.noise_method, eng.rngs, eng.D, eng.dtype, prefetch=prefetch, lookahead=0)
     eng.noise.configure(eng.model.amp, eng.model.noise_smoothed)
@@ -208,13 +207,13 @@ def test_drawing_ahead_gives_the_same_trials_to_the_bit(method, batch):
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     seeds = [3, 4, 5][:batch]
 
-    def build():
-        eng = Engine(model, seeds, list(range(batch)), saccade=protocols.saccade(), first_saccade=False,
-                     noise_method=method)
+    def make():
+        eng = Simulator(build(model, saccade=protocols.saccade(), noise_method=method), seeds,
+                        list(range(batch)), first_saccade=False)
         eng.set_stimuli(protocols.condition("congruent").active(1))
         return eng
 
-    ahead, within, inline = build(), _no_lookahead(build()), _no_lookahead(build(), prefetch=False)
+    ahead, within, inline = make(), _no_lookahead(make()), _no_lookahead(make(), prefetch=False)
     assert ahead.noise.lookahead > 0
     for i, n in enumerate((25, 25, 3, 1, 250, 64, 33, 33, 300, 7)):
         if i == 5:
@@ -268,7 +267,7 @@ def test_a_big_batch_is_drawn_on_several_threads_with_the_same_stream(monkeypatc
     for parts in (1, 3):
         monkeypatch.setattr(noise_mod, "PARALLEL_TRIALS", 4)
         monkeypatch.setattr(noise_mod, "_workers", lambda parts=parts: parts + 1)
-        eng = Engine(model, [2] * 10, first_saccade=False, noise_method="spectral")
+        eng = Simulator(build(model, noise_method="spectral"), [2] * 10, first_saccade=False)
         assert len(eng.noise._parts()) == parts
         eng.step(2 * eng.noise.C)  # the second block was drawn ahead, by `parts` threads
         blocks.append((eng.noise.block.copy(), eng.u.copy()))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from spec_files import mutated_copy
 
-from deixis_fields.engine import Engine
+from deixis_fields import Simulator, build
 from deixis_fields.service.service import FieldsService
 from deixis_fields.spec import ModelSpec
 from deixis_fields.spec.keys import Range, SpecError
@@ -25,7 +25,7 @@ ABSURD = {"c_pa": (1e300, "[0, 1000]"), "tau": (1e300, "(0, 1e+15]"), "sigma_pa"
 def test_an_absurd_value_is_refused_with_its_range_and_nothing_changes(name):
     value, shown = ABSURD[name]
     spec = ModelSpec.load("paper")
-    eng = Engine(spec, [0])
+    eng = Simulator(build(spec), [0])
     before, rate = spec.params(), eng.model.rate.copy()
     with pytest.raises(SpecError, match=re.escape(f"parameter '{name}' = {value:g} is outside its range {shown}")):
         eng.set_param(name, value)

@@ -5,9 +5,7 @@ import numpy as np
 import pytest
 from spec_files import mutated_copy
 
-from deixis_fields import kernels
-from deixis_fields.builder import build
-from deixis_fields.engine import Engine
+from deixis_fields import Simulator, build, kernels
 from deixis_fields.spec import ModelSpec, ProtocolSpec, SpecError
 
 
@@ -53,7 +51,7 @@ def test_the_spectral_step_is_the_direct_convolution_with_zero_padding():
     model = ModelSpec.load("iowa")
     for name in ("q_a", "q_s", "q_r", "q_x"):
         model.set_param(name, 0.0)
-    eng = Engine(model, [0])
+    eng = Simulator(build(model), [0])
     rng = np.random.default_rng(0)
     eng.u[:] = rng.normal(-2, 3, eng.u.shape)
     u0, f = eng.u[0].copy(), eng.outputs()[0]

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from deixis_fields.engine import Engine
+from deixis_fields import Simulator, build
 from deixis_fields.simulator.backends.torch_backend import torch_device
 from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 from deixis_fields.trial import TrialSetup, run_condition
@@ -29,7 +29,7 @@ def _pair(n_trials=6, **kw):
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     out = []
     for extra in ({}, {"backend": "torch", "device": "cpu"}):
-        eng = Engine(model, [5] * n_trials, saccade=protocols.saccade(), first_saccade=False, **extra, **kw)
+        eng = Simulator(build(model, saccade=protocols.saccade(), **kw), [5] * n_trials, first_saccade=False, **extra)
         eng.set_stimuli(STIMULI)
         out.append(eng)
     return out

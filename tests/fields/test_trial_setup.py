@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from deixis_fields.engine import STEP_MS, Engine
+from deixis_fields import STEP_MS, Simulator, build
 from deixis_fields.service.driver import FrameDriver, FrameRules
 from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import LiveTrial, TrialSetup, run_condition
@@ -53,5 +53,5 @@ def test_a_driver_from_a_setup_and_rules(setup):
 
 def test_sim_time_maps_to_steps_by_the_engine_time_step():
     model = ModelSpec.load("iowa")
-    assert Engine(model, [0]).dt == STEP_MS == 1.0
-    assert Engine(model, [0]).steps_in(1.2345) == 1234 and Engine(model, [0], dt=2.0).steps_in(1.2345) == 617
+    assert Simulator(build(model), [0]).dt == STEP_MS == 1.0
+    assert build(model).steps_in(1.2345) == 1234 and Simulator(build(model, dt=2.0), [0]).steps_in(1.2345) == 617
