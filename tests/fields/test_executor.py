@@ -171,3 +171,16 @@ def test_an_address_where_no_ray_listens_fails_at_once():
 
     with pytest.raises(RayUnreachable, match=r"no Ray cluster at 127\.0\.0\.1:1"):
         Executor("127.0.0.1:1")
+
+
+def test_simulate_and_sweep_map_the_executor_s_errors_to_one_pair_of_exit_codes(tmp_path, capsys):
+    """Both commands run their trials through cli.on_executor: a stream of another run is exit 2 and one line."""
+    from deixis_runtime.cli import main
+
+    stream = tmp_path / "other.jsonl"
+    stream.write_text('{"header": {"what": "something else"}}\n')
+    for argv in (["simulate", "--protocol", "object", "--trials", "2"],
+                 ["sweep", "--objects=-2*pi/3", "--pointing=none", "--trials", "2"]):
+        assert main(["fields", *argv, "--no-progress", "--stream", str(stream)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"deixis fields {argv[0]}: --stream ") and len(err.splitlines()) == 1

@@ -78,19 +78,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if args.ray is None and args.stream is None:
             cells = sweep(setup, objects, pointings, args.trials, args.template, bar.update)
         else:
-            from deixis_fields.executor import RayUnreachable, StreamMismatch
-
-            try:
-                with fcli._executor(args) as ex:
-                    cells = sweep(setup, objects, pointings, args.trials, args.template, bar.update, ex,
-                                  args.chunk, args.stream)
-                    ran = ex.describe()
-            except StreamMismatch as exc:
-                sys.stderr.write(f"deixis fields sweep: --stream {exc}\n")
-                return 2
-            except RayUnreachable as exc:
-                sys.stderr.write(f"deixis fields sweep: --ray {exc}\n")
-                return 3
+            done = fcli.on_executor("sweep", args, lambda ex: sweep(
+                setup, objects, pointings, args.trials, args.template, bar.update, ex, args.chunk, args.stream))
+            if isinstance(done, int):
+                return done
+            cells, ran = done
     out: dict[str, Any] = {"model": model.name, "template": args.template, "trials": args.trials,
                            "seed": args.seed, "noise_method": setup.noise_method, "objects": objects,
                            "pointing": pointings, "cells": to_json(cells)}

@@ -25,9 +25,11 @@ import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from .spec import ModelSpec, ProtocolSpec, SpecError
+
+T = TypeVar("T")
 
 
 def _model(args: argparse.Namespace) -> tuple[ModelSpec, ProtocolSpec]:
@@ -90,21 +92,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.ray is None and args.stream is None:
             result = run_condition(setup, args.protocol, args.trials, bar.update)
         else:
-            from .executor import RayUnreachable, StreamMismatch, run_condition_on, run_header
+            from .executor import run_condition_on, run_header
 
-            try:
-                with _executor(args) as ex:
-                    result = run_condition_on(ex, setup, args.protocol, args.trials, args.chunk, args.stream,
-                                              run_header(setup, what="simulate", protocol=args.protocol,
-                                                         trials=args.trials, chunk=args.chunk or args.batch),
-                                              bar.update)
-                    ran = ex.describe()
-            except StreamMismatch as exc:
-                sys.stderr.write(f"deixis fields simulate: --stream {exc}\n")
-                return 2
-            except RayUnreachable as exc:
-                sys.stderr.write(f"deixis fields simulate: --ray {exc}\n")
-                return 3
+            header = run_header(setup, what="simulate", protocol=args.protocol, trials=args.trials,
+                                chunk=args.chunk or args.batch)
+            done = on_executor("simulate", args, lambda ex: run_condition_on(
+                ex, setup, args.protocol, args.trials, args.chunk, args.stream, header, bar.update))
+            if isinstance(done, int):
+                return done
+            result, ran = done
     summary = summarize(result, cond.scoring)
     if ran is not None:
         summary["executor"] = ran
@@ -154,6 +150,23 @@ def _executor(args: argparse.Namespace) -> Any:
     from .executor import Executor
 
     return Executor(args.ray, num_cpus=args.ray_cpus)
+
+
+def on_executor(command: str, args: argparse.Namespace, work: Callable[[Any], T]) -> tuple[T, dict] | int:
+    """work(executor) on the executor --ray names: (its result, where it ran), or, for the executor's two
+    errors, one line on stderr and the exit code (2: --stream holds another run's results; 3: no Ray cluster
+    answered). `deixis fields simulate` and the lab's `deixis fields sweep` both run their trials through it."""
+    from .executor import RayUnreachable, StreamMismatch
+
+    try:
+        with _executor(args) as ex:
+            return work(ex), ex.describe()
+    except StreamMismatch as exc:
+        sys.stderr.write(f"deixis fields {command}: --stream {exc}\n")
+        return 2
+    except RayUnreachable as exc:
+        sys.stderr.write(f"deixis fields {command}: --ray {exc}\n")
+        return 3
 
 
 def _executor_args(p: argparse.ArgumentParser) -> None:
