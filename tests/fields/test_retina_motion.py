@@ -12,9 +12,8 @@ import math
 
 import numpy as np
 
-from deixis_fields.spec import ProtocolSpec, Stimulus
 from deixis_fields.retina_engine import RetinaEngine
-from deixis_fields.spec import ModelSpec
+from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 
 QUIET = ("q_p", "q_r_field", "q_a", "q_s", "q_r", "q_x", "q_m", "q_hab")
 HAND_OUT = (8.8, 15.1)  # the hand seen from the paper's ball: the head's straight-ahead point, 17 degrees out

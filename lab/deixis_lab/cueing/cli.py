@@ -148,19 +148,11 @@ def cmd_fields_cueing(args: argparse.Namespace) -> int:
         if args.ray is None and args.stream is None:
             cells, effects = run_cueing(model, protocols, args.trials, args.seed, **run)
         else:
-            from deixis_fields.executor import RayUnreachable, StreamMismatch
-
-            try:
-                with fcli._executor(args) as ex:
-                    cells, effects = run_cueing(model, protocols, args.trials, args.seed, **run, executor=ex,
-                                                chunk=args.chunk, stream=args.stream)
-                    ran = ex.describe()
-            except StreamMismatch as exc:
-                sys.stderr.write(f"deixis fields cueing: --stream {exc}\n")
-                return 2
-            except RayUnreachable as exc:
-                sys.stderr.write(f"deixis fields cueing: --ray {exc}\n")
-                return 3
+            done = fcli.on_executor("cueing", args, lambda ex: run_cueing(
+                model, protocols, args.trials, args.seed, **run, executor=ex, chunk=args.chunk, stream=args.stream))
+            if isinstance(done, int):
+                return done
+            (cells, effects), ran = done
     age = model.variant or "default"
     out = {"model": model.name, "age": age, "hand": args.hand, "trials": args.trials, "seed": args.seed,
            "noise_method": default_noise_method(model), **to_json(cells, effects)}
