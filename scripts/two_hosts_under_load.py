@@ -31,8 +31,8 @@ ROOT = Path(__file__).resolve().parents[1]
 WATCH = str(ROOT / "scripts" / "two_hosts_watch.py")
 DEIXIS = [sys.executable, "-m", "deixis_runtime.cli"]
 ON_B = ("perception", "features", "gesture_nets", "fields")
-SACCADE_KEY = "deixis/fields/saccade"
-CAMERA_KEY = "deixis/robot_sim/camera/left"
+SACCADE_KEY = "deixis/attention/saccade"
+CAMERA_KEY = "deixis/camera/left"
 
 
 def _harness():

@@ -5,7 +5,7 @@ judges the deployment the way an operator's own tool would, by the wire contract
 
     python two_hosts_watch.py --connect tls/10.231.20.1:7447 --certs CERTS --identity operator --seconds 120
 
-It subscribes to robot_sim's eye state (`robot_sim/gaze`) and ground truth (`robot_sim/truth`) and the fields'
+It subscribes to robot_sim's eye state (`eyes/state`) and ground truth (`scene/truth`) and the fields'
 saccades, and queries every service's info (`info/*`) at the start, every `--every-s` and at the end. Per trial
 that began and ended inside the window (its frame 0 and a later trial's frame 0 seen): the first eye movement
 (the first frame the eyes are not settled), where it settled (the next settled frame) and that frame's
@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         infos = [_info(session, a.prefix)]
         start = time.time()
-        for kind, key in (("truth", "robot_sim/truth"), ("gaze", "robot_sim/gaze"), ("saccade", "fields/saccade")):
+        for kind, key in (("truth", "scene/truth"), ("gaze", "eyes/state"), ("saccade", "attention/saccade")):
             session.declare_subscriber(f"{a.prefix}/{key}", on(kind))
         while time.time() - start < a.seconds:
             time.sleep(min(a.every_s, max(0.0, a.seconds - (time.time() - start))))

@@ -28,6 +28,7 @@ from .params import ParamsReply, ParamsRequest
 from .topics import (
     ACK,
     ACTIVATION,
+    ALIASES,
     CAMERA,
     DEFAULT_PREFIX,
     EDGES,
@@ -40,6 +41,7 @@ from .topics import (
     TRUTH,
     Topic,
     alive_key,
+    current_key,
     info_key,
     params_key,
     ready_key,
@@ -48,6 +50,7 @@ from .topics import (
 __all__ = [
     "ACK",
     "ACTIVATION",
+    "ALIASES",
     "CAMERA",
     "DEFAULT_PREFIX",
     "EDGES",
@@ -86,6 +89,7 @@ __all__ = [
     "StepAck",
     "Topic",
     "alive_key",
+    "current_key",
     "decode",
     "encode",
     "encoding_of",

@@ -23,7 +23,7 @@ from .base import Message
 from .codec import encoding_of
 from .messages import ENCODINGS, FLOW_FEATURES
 from .params import ParamsReply, ParamsRequest
-from .topics import DEFAULT_PREFIX, TOPICS
+from .topics import ALIASES, DEFAULT_PREFIX, TOPICS
 
 RULES = {
     "CameraFrame": ["len(data) == width * height * channels[encoding]"],
@@ -72,6 +72,10 @@ def schema() -> dict[str, Any]:
                 "doc": t.doc,
             }
             for suffix, t in sorted(TOPICS.items())
+        },
+        # the keys named after their producer, read for one release beside the new ones (topics.py)
+        "x-deprecated-keys": {
+            f"{DEFAULT_PREFIX}/{old}": f"{DEFAULT_PREFIX}/{new}" for old, new in sorted(ALIASES.items())
         },
         "x-queryables": {
             f"{DEFAULT_PREFIX}/<service>/params": {

@@ -4,9 +4,12 @@ Why at the router: a client is whoever holds a certificate our CA signed, and th
 certificate common name, so it can refuse a message before it reaches anyone. The policy is deny by default;
 each identity gets only what its service does:
 - publish (put) the topics its service class declares (`publishes`, dataflow.py) only: only fields may publish
-  `fields/saccade` (move the eyes), only robot_sim and the camera service may publish camera frames;
+  `attention/saccade` (move the eyes), only robot_sim and the camera service may publish camera frames;
 - declare the subscribers its class declares (`subscribes`), its own info and params queryables, and its own
   liveliness tokens (alive, and ready once it answers);
+- for one release, the same on each topic's deprecated key (proto's `Topic.alias`, the name it had while keys
+  were named after their producer): a put there by the identity that may put the new key, the subscriber the
+  runtime declares there beside the new one;
 - hold its source token `source/<identity>/*` (who published a sample: sources.py; only X may say it is X) and
   watch every identity's source tokens (each stage follows one publisher per key);
 - query nothing but its own info and liveliness tokens (its container's healthcheck, `deixis status --check`
@@ -29,7 +32,7 @@ from typing import Any
 from deixis_proto import ACK, alive_key, info_key, params_key, ready_key
 
 from .certs import OPERATOR, REPLAY
-from .dataflow import Declares, subscriber_suffixes
+from .dataflow import Declares, alias_publishes, alias_subscribes, subscriber_suffixes
 from .sources import SOURCE
 
 
@@ -49,29 +52,31 @@ def _declared(identity: str) -> Declares | None:
 
 def _robot_sim_publishes() -> tuple[str, ...]:
     robot = _declared("robot_sim")
-    return () if robot is None else tuple(t.suffix for t in robot.publishes)
+    return () if robot is None else (*(t.suffix for t in robot.publishes), *alias_publishes(robot))
 
 
 # The identities that are tools, not services: `deixis replay` stands in for the robot as a whole (what a
 # recording feeds the stages) and, with `--fast`, waits for each frame's acknowledgement; the operator reads all.
 TOOL_PUBLISHES: dict[str, Callable[[], tuple[str, ...]]] = {REPLAY: _robot_sim_publishes}
-TOOL_SUBSCRIBES: dict[str, tuple[str, ...]] = {REPLAY: (ACK.suffix,), OPERATOR: ("**",)}
+TOOL_SUBSCRIBES: dict[str, tuple[str, ...]] = {REPLAY: (ACK.suffix, ACK.alias), OPERATOR: ("**",)}
 
 
 def publishes(identity: str) -> tuple[str, ...]:
-    """Key suffixes `identity` may put: the topics its service class declares (a tool's: TOOL_PUBLISHES)."""
+    """Key suffixes `identity` may put: the topics its service class declares (a tool's: TOOL_PUBLISHES), and
+    their deprecated keys for one release."""
     if identity in TOOL_PUBLISHES:
         return TOOL_PUBLISHES[identity]()
     cls = _declared(identity)
-    return () if cls is None else tuple(t.suffix for t in cls.publishes)
+    return () if cls is None else (*(t.suffix for t in cls.publishes), *alias_publishes(cls))
 
 
 def subscribes(identity: str) -> tuple[str, ...]:
-    """Key expressions (suffixes) `identity` may declare subscribers on: its class's `subscribes`."""
+    """Key expressions (suffixes) `identity` may declare subscribers on: its class's `subscribes`, and the
+    subscribers on their deprecated keys that the bus declares beside them for one release."""
     if identity in TOOL_SUBSCRIBES:
         return TOOL_SUBSCRIBES[identity]
     cls = _declared(identity)
-    return () if cls is None else subscriber_suffixes(cls)
+    return () if cls is None else (*subscriber_suffixes(cls), *alias_subscribes(cls))
 
 # Who asks for other services' alive and ready tokens: robot_sim, whose first trial waits for its `stages`.
 WATCHES_STAGES = ("robot_sim",)

@@ -3,6 +3,11 @@
 Why a wrapper: every service must reject a malformed payload the same way (a counter and a rate-limited log
 line, never a crash), frames must reach a slow consumer newest-only, and nobody should write key strings by
 hand. A `Bus` is the only object a service shell talks to.
+
+A topic's deprecated key (proto's `Topic.alias`: the name it had while keys were named after their producer) is
+read beside the new one for one release, so a user's own service that still publishes there keeps working: its
+samples are decoded, followed and handed over as the topic's, counted under the old key, and the first one logs
+one warning line naming the new key. Publishers publish the new key only.
 """
 
 from __future__ import annotations
@@ -104,15 +109,20 @@ class Mailbox(Generic[M]):
         self._bus, self.topic, self.key = bus, topic, topic.key(bus.prefix)
         self._cond = threading.Condition()
         self._payload: bytes | None = None
-        self._sub = bus.session.declare_subscriber(self.key, self._on_sample)
+        self._sub = bus.session.declare_subscriber(self.key, lambda sample: self._on_sample(sample, self.key))
+        old = topic.alias_key(bus.prefix)
+        self._subs = [self._sub] + ([bus.session.declare_subscriber(
+            old, lambda sample: self._on_sample(sample, old))] if old else [])
 
-    def _on_sample(self, sample: zenoh.Sample) -> None:
-        self._bus.counters.add(self.key, "in")
+    def _on_sample(self, sample: zenoh.Sample, key: str) -> None:
+        self._bus.counters.add(key, "in")
+        if key != self.key:
+            self._bus.deprecated(key, self.key)
         if not self._bus.gate.admit(self.key, self.topic.publisher, sample):
             # another publisher's frame displaces nothing; it is counted as what it is, malformed (rejected)
             # whoever sent it, or well-formed and foreign (a decode of a frame costs microseconds: no copy)
-            if self._bus._decode(self.key, self.topic.type, sample.payload.to_bytes()) is not None:
-                self._bus.counters.add(self.key, "foreign")
+            if self._bus._decode(key, self.topic.type, sample.payload.to_bytes()) is not None:
+                self._bus.counters.add(key, "foreign")
             return
         payload = sample.payload.to_bytes()
         with self._cond:
@@ -134,7 +144,8 @@ class Mailbox(Generic[M]):
         return self._bus._decode(self.key, self.topic.type, payload)
 
     def close(self) -> None:
-        self._sub.undeclare()
+        for sub in self._subs:
+            sub.undeclare()
 
 
 class Bus:
@@ -161,6 +172,7 @@ class Bus:
         # subscriber; a service's declared dataflow is checked against it (service.py, dataflow.py)
         self.opened: list[tuple[str, str]] = []
         self._closed = False
+        self._warned: set[str] = set()  # the deprecated keys a sample arrived on (one warning line each)
 
     @classmethod
     def open(cls, cfg: BusConfig, name: str = "deixis") -> Bus:
@@ -181,11 +193,21 @@ class Bus:
                 self.gate.start(self.session)
 
     def admit(self, key: str, topic: Topic[Any], sample: zenoh.Sample) -> bool:
-        """Whether `sample` of `key` comes from the publisher this bus follows there; else counted `foreign`."""
-        if self.gate.admit(key, topic.publisher, sample):
+        """Whether `sample` of `key` comes from the publisher this bus follows for `topic`; else counted
+        `foreign` under `key`. The gate follows one publisher per topic, over its new and its deprecated key."""
+        if self.gate.admit(topic.key(self.prefix), topic.publisher, sample):
             return True
         self.counters.add(key, "foreign")
         return False
+
+    def deprecated(self, old_key: str, new_key: str) -> None:
+        """One warning line per deprecated key a sample arrived on, naming the key to publish instead."""
+        with self._source_lock:
+            if old_key in self._warned:
+                return
+            self._warned.add(old_key)
+        log.warning("%s: a sample on the deprecated key %s; publish %s instead (the old key is read for one "
+                    "release)", self.name, old_key, new_key)
 
     def key(self, topic: Topic) -> str:
         return topic.key(self.prefix)
@@ -207,6 +229,8 @@ class Bus:
         """One sample of `topic` on `key`: counted, decoded (a bad one rejected), handed over; a handler that
         raises is counted and logged, and the service goes on."""
         self.counters.add(key, "in")
+        if key != topic.key(self.prefix):
+            self.deprecated(key, topic.key(self.prefix))
         msg = self._decode(key, topic.type, sample.payload.to_bytes())
         # decoded first: a malformed payload is counted as rejected whoever sent it (the decoders stay what a
         # fuzz from outside reaches); a well-formed one from a publisher not followed is counted as foreign
@@ -229,6 +253,10 @@ class Bus:
         self.opened.append(("in", topic.suffix))
         sub = self.session.declare_subscriber(key, lambda sample: self._deliver(key, topic, sample, callback))
         self._declared.append(sub)
+        old = topic.alias_key(self.prefix)
+        if old:
+            self._declared.append(self.session.declare_subscriber(
+                old, lambda sample: self._deliver(old, topic, sample, callback)))
         return sub
 
     def subscribe_ordered(self, topics: Sequence[Topic[Any]], callback: Callable[[Any], None]) -> zenoh.Subscriber:
@@ -237,12 +265,15 @@ class Bus:
         Why one subscriber: Zenoh calls each subscriber's callback on its own thread, so two subscriptions
         race, and a stage that must see one publisher's messages in publication order (robot_sim: a saccade
         before the ack that follows it) needs them from one. The key expression is the narrowest one over the
-        topics' keys (`prefix/fields/*` for fields' saccade and ack); messages of other keys under it are
-        ignored, each topic's are decoded, counted and rejected as `subscribe` does.
+        topics' keys (`prefix/attention/*` for the saccade and the ack); messages of other keys under it are
+        ignored, each topic's are decoded, counted and rejected as `subscribe` does. The deprecated keys are
+        read the same way, through a second subscriber over them (`prefix/fields/*`).
         """
         by_key = {t.key(self.prefix): t for t in topics}
         if not by_key:
             raise ValueError("subscribe_ordered needs at least one topic")
+        old_keys = {t.alias_key(self.prefix): t for t in topics if t.alias}
+        by_key.update(old_keys)
 
         def on_sample(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
@@ -252,15 +283,17 @@ class Bus:
 
         self._watch_sources()
         self.opened.append(("in", covering_expr([t.suffix for t in topics])))
-        sub = self.session.declare_subscriber(covering_expr(list(by_key)), on_sample)
+        sub = self.session.declare_subscriber(covering_expr([t.key(self.prefix) for t in topics]), on_sample)
         self._declared.append(sub)
+        if old_keys:
+            self._declared.append(self.session.declare_subscriber(covering_expr(list(old_keys)), on_sample))
         return sub
 
     def mailbox(self, topic: Topic[M]) -> Mailbox[M]:
         self._watch_sources()
         self.opened.append(("in", topic.suffix))
         box = Mailbox(self, topic)
-        self._declared.append(box._sub)
+        self._declared.extend(box._subs)
         return box
 
     def queryable(self, key: str, handler: Callable[[dict[str, Any]], dict[str, Any]]) -> None:

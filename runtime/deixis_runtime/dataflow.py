@@ -2,7 +2,7 @@
 
 A `Service` subclass says `publishes = (SACCADE, ...)` and `subscribes = (OBJECTS, ...)`; an entry of
 `subscribes` that is a tuple of topics is one subscriber over all of them, in arrival order
-(`Bus.subscribe_ordered`: robot_sim reads fields' saccade and ack that way, under `fields/*`). Everything else
+(`Bus.subscribe_ordered`: robot_sim reads the saccade and the ack that way, under `attention/*`). Everything else
 reads that declaration rather than restating it: the secured router's access policy (access.py), the check that
 `setup()` opens what the class declares and nothing more (service.py), the in/out tables of the service READMEs
 and compose's service list (tests/runtime/test_dataflow.py), and the contract test's check of what each service
@@ -69,6 +69,21 @@ def subscriber_suffixes(cls: Declares) -> tuple[str, ...]:
     return tuple(
         covering_expr([t.suffix for t in entry]) if isinstance(entry, tuple) else entry.suffix
         for entry in cls.subscribes
+    )
+
+
+def alias_publishes(cls: Declares) -> tuple[str, ...]:
+    """The deprecated keys (proto's `Topic.alias`) of the service's outputs: the router admits a put there for
+    one release (a user's own build of the service may still publish them); the service itself does not."""
+    return tuple(t.alias for t in cls.publishes if t.alias)
+
+
+def alias_subscribes(cls: Declares) -> tuple[str, ...]:
+    """The key expressions of the subscribers `Bus` declares on the deprecated keys of the service's inputs."""
+    return tuple(
+        covering_expr([t.alias for t in entry if t.alias]) if isinstance(entry, tuple) else entry.alias
+        for entry in cls.subscribes
+        if any(t.alias for t in (entry if isinstance(entry, tuple) else (entry,)))
     )
 
 

@@ -51,19 +51,19 @@ def test_topics_echo_hz_on_a_live_bus(capsys):
         ep = net.endpoint
         assert main(["topics", "--connect", ep, "--seconds", "1.5", "--json"]) == 0
         rows = {r["key"]: r for r in json.loads(capsys.readouterr().out)}
-        cam = rows["deixis/robot_sim/camera/left"]
+        cam = rows["deixis/camera/left"]
         assert cam["type"] == f"CameraFrame/v{CameraFrame.VERSION}" and 20 < cam["rate_hz"] < 60
-        assert rows["deixis/fields/saccade"]["type"].startswith("SaccadeCommand")
+        assert rows["deixis/attention/saccade"]["type"].startswith("SaccadeCommand")
 
-        assert main(["echo", "robot_sim/camera/left", "--connect", ep, "--count", "3"]) == 0
+        assert main(["echo", "camera/left", "--connect", ep, "--count", "3"]) == 0
         lines = capsys.readouterr().out.splitlines()
         assert len(lines) == 3 and "<2304 bytes>" in lines[0] and '"width": 32' in lines[0]
 
-        assert main(["echo", "fields/saccade", "--connect", ep, "--count", "1", "--json"]) == 0
+        assert main(["echo", "attention/saccade", "--connect", ep, "--count", "1", "--json"]) == 0
         msg = json.loads(capsys.readouterr().out)["msg"]
         assert msg["angle_rad"] == -2.0
 
-        assert main(["hz", "robot_sim/camera/left", "--connect", ep, "--count", "1", "--json"]) == 0
+        assert main(["hz", "camera/left", "--connect", ep, "--count", "1", "--json"]) == 0
         hz = json.loads(capsys.readouterr().out)
         assert 20 < hz["rate_hz"] < 60 and hz["jitter_ms"] >= 0
 
@@ -72,8 +72,8 @@ def test_tools_say_clearly_when_nothing_is_there(capsys):
     with loopback() as net:
         assert main(["topics", "--connect", net.endpoint, "--seconds", "0.5"]) == 1
         assert "no messages under deixis/**" in capsys.readouterr().out
-        assert main(["echo", "fields/saccade", "--connect", net.endpoint, "--timeout-msg-s", "0.5"]) == 1
-        assert "nothing on deixis/fields/saccade" in capsys.readouterr().err
+        assert main(["echo", "attention/saccade", "--connect", net.endpoint, "--timeout-msg-s", "0.5"]) == 1
+        assert "nothing on deixis/attention/saccade" in capsys.readouterr().err
     with pytest.raises(SystemExit) as e:
         main(["hz", "x", "--connect", "tcp/127.0.0.1:1", "--timeout-s", "0.5"])
     assert e.value.code == 3 and "cannot reach" in capsys.readouterr().err
@@ -86,7 +86,7 @@ def test_record_then_replay_gives_the_same_bytes_in_order(tmp_path: Path):
             wait_for(lambda: src.n > 2, 5, what="the source")
             assert main(["record", "--out", str(out), "--connect", net.endpoint, "--seconds", "1.5"]) == 0
     recorded = list(bag.read(out))
-    assert len(recorded) > 30 and {r.key for r in recorded} == {"deixis/robot_sim/camera/left", "deixis/fields/saccade"}
+    assert len(recorded) > 30 and {r.key for r in recorded} == {"deixis/camera/left", "deixis/attention/saccade"}
     assert all(a.log_time_ns <= b.log_time_ns for a, b in itertools.pairwise(recorded))
     with loopback() as net:
         got: list[tuple[str, bytes]] = []

@@ -14,7 +14,7 @@ from deixis_runtime.bustools import bag
 from deixis_runtime.cli import main
 from deixis_runtime.testing import Recorder, loopback, wait_for
 
-ROBOT_KEYS = "robot_sim/camera/left,robot_sim/gaze,robot_sim/truth"
+ROBOT_KEYS = "camera/left,eyes/state,scene/truth"
 
 
 def _saccades(items: list[SaccadeCommand]) -> list[tuple[int, int, int, float]]:
@@ -42,7 +42,7 @@ def test_a_recorded_run_replayed_into_the_stages_gives_the_same_saccades(tmp_pat
             sub.undeclare()
             with lock:
                 writer.close()
-    original = _saccades([decode(m.payload, SaccadeCommand, m.key) for m in bag.read(rec, ["fields/saccade"])])
+    original = _saccades([decode(m.payload, SaccadeCommand, m.key) for m in bag.read(rec, ["attention/saccade"])])
     assert original, "the recorded run made no saccade"
 
     with loopback() as net:

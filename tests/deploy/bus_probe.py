@@ -26,9 +26,9 @@ import msgpack
 import zenoh
 
 STREAMS = {
-    "frames": "robot_sim/camera/left",
-    "pointing": "gesture_nets/pointing",
-    "saccades": "fields/saccade",
+    "frames": "camera/left",
+    "pointing": "pointing",
+    "saccades": "attention/saccade",
 }
 
 

@@ -33,8 +33,8 @@ def test_fuzz_of_every_subscribed_key_is_rejected_counted_and_crashes_nothing(sy
     out = fuzz(sut, probe)
     assert out["died"] == []
     assert out["short"] == {}, out["counted"]
-    assert set(out["counted"]) >= {"robot_sim/camera/left", "perception/objects", "features/edges",
-                                   "features/flow", "gesture_nets/pointing", "fields/saccade"}
+    assert set(out["counted"]) >= {"camera/left", "objects", "features/edges",
+                                   "features/flow", "pointing", "attention/saccade"}
     t0 = time.monotonic()
     assert poll(lambda: probe.fresh_since(t0), DEADLINE_S), "the pipeline stopped answering"
 

@@ -22,8 +22,8 @@ from deixis_proto import TOPICS
 from deixis_runtime.testing import loopback
 
 TYPES = {f"deixis/{suffix}": t.type.__name__ for suffix, t in TOPICS.items()}
-STAGE_KEYS = ("robot_sim/truth", "perception/objects", "features/edges", "features/flow",
-              "gesture_nets/pointing", "fields/ack")
+STAGE_KEYS = ("scene/truth", "objects", "features/edges", "features/flow",
+              "pointing", "attention/ack")
 
 
 class Tap:
@@ -89,7 +89,7 @@ def test_every_stage_saw_the_same_trials(two_trials):
 def test_every_payload_on_the_bus_fits_the_schema(two_trials):
     _, tap = two_trials
     assert all(tap.checked[f"deixis/{k}"] > 50 for k in STAGE_KEYS), dict(tap.checked)
-    assert tap.checked["deixis/robot_sim/camera/left"] > 50 and tap.checked["deixis/fields/saccade"] >= 2
+    assert tap.checked["deixis/camera/left"] > 50 and tap.checked["deixis/attention/saccade"] >= 2
     assert tap.invalid == []
 
 

@@ -88,7 +88,7 @@ def test_random_bytes_never_crash_the_decoder(blob):
 def test_keys_are_prefixed_and_unique():
     keys = [t.key("lab1") for t in p.TOPICS.values()]
     assert len(set(keys)) == len(keys) and all(k.startswith("lab1/") for k in keys)
-    assert p.CAMERA.key() == "deixis/robot_sim/camera/left"
+    assert p.CAMERA.key() == "deixis/camera/left"
     assert p.alive_key("fields") == "deixis/alive/fields"
 
 

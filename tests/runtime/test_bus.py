@@ -78,7 +78,7 @@ def test_mailbox_is_newest_only():
             wait_for(lambda: pub.matched, 5)
             for i in range(10):
                 pub.put(frame(i))
-            key = "deixis/robot_sim/camera/left"
+            key = "deixis/camera/left"
             wait_for(lambda: svc.bus.counters.get(key, "in") == 10, 5)
             assert svc.frames.get(1.0).stamp.seq == 9
             assert svc.frames.get(0.05) is None
@@ -145,9 +145,9 @@ def test_rejections_are_logged_rate_limited_but_all_counted(caplog):
 def test_covering_expr_is_the_narrowest_over_the_keys():
     from deixis_runtime.bus import covering_expr
 
-    assert covering_expr(["deixis/fields/ack", "deixis/fields/saccade"]) == "deixis/fields/*"
-    assert covering_expr(["deixis/fields/ack", "deixis/robot_sim/camera/left"]) == "deixis/**"
-    assert covering_expr(["deixis/fields/ack"]) == "deixis/fields/ack"
+    assert covering_expr(["deixis/attention/ack", "deixis/attention/saccade"]) == "deixis/attention/*"
+    assert covering_expr(["deixis/attention/ack", "deixis/camera/left"]) == "deixis/**"
+    assert covering_expr(["deixis/attention/ack"]) == "deixis/attention/ack"
 
 
 def test_an_ordered_subscription_delivers_several_topics_in_publication_order():
@@ -164,9 +164,9 @@ def test_an_ordered_subscription_delivers_several_topics_in_publication_order():
         for n in range(50):
             saccades.put(SaccadeCommand(stamp=Stamp(n, n / 30), angle_rad=-1.0, onset_step=n))
             acks.put(StepAck(stamp=Stamp(n, n / 30), service="fields", model_step=n))
-        a.session.put("deixis/fields/ack", b"\x00junk")
-        a.session.put("deixis/fields/activation", b"not ours")  # under the expression, not a topic asked for
-        wait_for(lambda: len(got) == 100 and b.counters.get("deixis/fields/ack", "rejected") == 1, 5,
+        a.session.put("deixis/attention/ack", b"\x00junk")
+        a.session.put("deixis/attention/other", b"not ours")  # under the expression, not a topic asked for
+        wait_for(lambda: len(got) == 100 and b.counters.get("deixis/attention/ack", "rejected") == 1, 5,
                  what="every message and the rejection")
         assert [(type(m).__name__, m.stamp.seq) for m in got] == \
             [(kind, n) for n in range(50) for kind in ("SaccadeCommand", "StepAck")]

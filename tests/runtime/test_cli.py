@@ -202,5 +202,5 @@ def test_certs_makes_a_ca_and_one_certificate_per_identity_and_keeps_them(tmp_pa
     r = run("certs", "--out", str(out))
     assert "all already there" in r.stdout and (out / "fields.pem").read_bytes() == before
     policy = run("certs", "--policy").stdout
-    movers = [ln.split()[0] for ln in policy.splitlines() if "deixis/fields/saccade" in ln and " put " in ln]
+    movers = [ln.split()[0] for ln in policy.splitlines() if "deixis/attention/saccade" in ln and " put " in ln]
     assert movers == ["fields"]

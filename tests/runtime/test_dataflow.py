@@ -31,11 +31,16 @@ def declared_keys(cls) -> dict[str, set[str]]:
 
 @pytest.mark.parametrize("name", ALL)
 def test_the_policy_grants_what_the_class_declares(name):
+    """What the class declares, and for one release the same on each topic's deprecated key (proto's alias)."""
     cls = registry.load_service(name)
-    assert access.publishes(name) == tuple(t.suffix for t in cls.publishes)
-    assert access.subscribes(name) == dataflow.subscriber_suffixes(cls)
+    old_out = tuple(t.alias for t in cls.publishes if t.alias)
+    assert access.publishes(name) == (*(t.suffix for t in cls.publishes), *old_out)
+    assert access.subscribes(name) == (*dataflow.subscriber_suffixes(cls), *dataflow.alias_subscribes(cls))
     rules = {r["id"]: r["key_exprs"] for r in access.access_control([name])["rules"]}
-    assert rules.get(f"{name}:declare_subscriber", []) == [f"deixis/{s}" for s in dataflow.subscriber_suffixes(cls)]
+    assert rules.get(f"{name}:declare_subscriber", []) == [f"deixis/{s}" for s in access.subscribes(name)]
+    for entry in dataflow.alias_subscribes(cls):
+        assert any(t.alias and (entry == t.alias or entry == t.alias.rsplit("/", 1)[0] + "/*")
+                   for t in dataflow.inputs(cls)), entry
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -99,15 +104,16 @@ def test_a_new_service_gets_its_policy_and_readme_rows_from_its_declaration(monk
     known = access._declared
     monkeypatch.setattr(access, "_declared", lambda n: Echo if n == "echo" else known(n))
     rules = {r["id"]: r["key_exprs"] for r in access.access_control(["echo"])["rules"]}
-    assert rules["echo:declare_subscriber"] == ["deixis/perception/objects", "deixis/gesture_nets/pointing"]
+    assert rules["echo:declare_subscriber"] == ["deixis/objects", "deixis/pointing",  # and, for one release,
+                                                "deixis/perception/objects", "deixis/gesture_nets/pointing"]
     assert "echo:put" not in rules  # it declares no output, so it may put nothing
-    assert dataflow.readme_rows(Echo)[0].startswith("| in | `deixis/perception/objects` | `Objects` |")
+    assert dataflow.readme_rows(Echo)[0].startswith("| in | `deixis/objects` | `Objects` |")
 
 
 def test_ordered_inputs_are_one_subscriber_over_their_keys():
     cls = registry.load_service("robot_sim")
-    assert dataflow.subscriber_suffixes(cls)[0] == "fields/*"
-    assert {t.suffix for t in dataflow.inputs(cls)} == {"fields/ack", "fields/saccade", "perception/objects"}
+    assert dataflow.subscriber_suffixes(cls)[0] == "attention/*"
+    assert {t.suffix for t in dataflow.inputs(cls)} == {"attention/ack", "attention/saccade", "objects"}
 
 
 @pytest.mark.contract
@@ -118,7 +124,7 @@ def test_setup_opens_only_what_the_class_declares():
         echo.stop()
         assert echo.bus.opened == [("in", OBJECTS.suffix), ("in", POINTING.suffix)]
         sneaky = Sneaky(Sneaky.config_cls(), net.bus("sneaky"))
-        with pytest.raises(RuntimeError, match=r"publishes fields/saccade without declaring it.*`publishes`"):
+        with pytest.raises(RuntimeError, match=r"publishes attention/saccade without declaring it.*`publishes`"):
             sneaky.start()
     assert CAMERA not in Echo.publishes
 

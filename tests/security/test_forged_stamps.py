@@ -68,7 +68,7 @@ def test_the_gate_follows_the_key_s_own_publisher_over_others_and_a_new_one_once
     gate = SourceGate("deixis", hold_s=2.0, clock=lambda: t[0])
     gate.token("robot_sim", "sim1", True)
     gate.token("replay", "rp", True)
-    key = "deixis/robot_sim/camera/left"
+    key = "deixis/camera/left"
     assert gate.admit_from(key, "robot_sim", "rp")  # the first heard is followed
     assert gate.admit_from(key, "robot_sim", "sim1")  # the key's own publisher outranks it
     assert not gate.admit_from(key, "robot_sim", "rp")
@@ -192,32 +192,32 @@ def test_the_live_pipeline_keeps_acknowledging_after_the_forged_stamps():
     with system_running(services, extra=("--no-standby",)) as (_system, probe):
         acks: list[dict] = []
         camera: list[bytes] = []
-        subs = [probe.session.declare_subscriber("deixis/fields/ack",
+        subs = [probe.session.declare_subscriber("deixis/attention/ack",
                                                  lambda s: acks.append(msgpack.unpackb(s.payload.to_bytes()))),
-                probe.session.declare_subscriber("deixis/robot_sim/camera/left",
+                probe.session.declare_subscriber("deixis/camera/left",
                                                  lambda s: camera.append(s.payload.to_bytes()) if not camera else 0)]
         try:
-            assert poll(lambda: len(acks) >= 10 and camera and "deixis/perception/objects" in probe.samples,
+            assert poll(lambda: len(acks) >= 10 and camera and "deixis/objects" in probe.samples,
                         DEADLINE_S), "the pipeline did not answer"
             frame = msgpack.unpackb(camera[0])
-            objects = msgpack.unpackb(probe.samples["deixis/perception/objects"])
+            objects = msgpack.unpackb(probe.samples["deixis/objects"])
             frame["stamp"].update(trial=2**62, seq=0, run=0)
             objects["stamp"].update(trial=2**62, seq=0, run=0)
-            probe.put("robot_sim/camera/left", msgpack.packb(frame))
-            probe.put("perception/objects", msgpack.packb(objects))
+            probe.put("camera/left", msgpack.packb(frame))
+            probe.put("objects", msgpack.packb(objects))
             forged_run = 123456789
             for k in range(30):
                 frame["stamp"].update(trial=0, seq=k, run=forged_run)
-                probe.put("robot_sim/camera/left", msgpack.packb(frame))
+                probe.put("camera/left", msgpack.packb(frame))
                 threading.Event().wait(0.02)
             n = len(acks)
             assert poll(lambda: len(acks) >= n + 30, DEADLINE_S), f"the fields' acks stopped at {len(acks)}"
             assert not [a for a in acks if a["stamp"].get("trial") == 2**62 or a["stamp"].get("run") == forged_run]
             infos = probe.infos()
-            cam = "deixis/robot_sim/camera/left"
+            cam = "deixis/camera/left"
             assert infos["perception"]["counters"][cam]["foreign"] >= 31
             assert infos["features"]["counters"][cam]["foreign"] >= 31
-            assert infos["fields"]["counters"]["deixis/perception/objects"]["foreign"] == 1
+            assert infos["fields"]["counters"]["deixis/objects"]["foreign"] == 1
             assert infos["fields"]["source_runs"] == 0
         finally:
             for s in subs:

@@ -27,8 +27,8 @@ pytestmark = pytest.mark.security
 
 PROBE = str(Path(__file__).with_name("probe.py"))
 DEIXIS = [sys.executable, "-m", "deixis_runtime.cli"]
-SACCADE_KEY = "deixis/fields/saccade"
-CAMERA_KEY = "deixis/robot_sim/camera/left"
+SACCADE_KEY = "deixis/attention/saccade"
+CAMERA_KEY = "deixis/camera/left"
 ON_B = ("perception", "features", "gesture_nets")
 
 

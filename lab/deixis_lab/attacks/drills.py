@@ -21,7 +21,7 @@ import msgpack
 
 from deixis_lab.faults.probe import PREFIX, Probe, System, poll, rss_kb
 
-CAMERA = "robot_sim/camera/left"
+CAMERA = "camera/left"
 ANSWER = "fields/activation"  # what fields publishes for each frame it integrates
 
 
@@ -85,12 +85,12 @@ def crash_payloads(system: System, probe: Probe) -> dict[str, Any]:
     for key, msg in templates.items():
         put("seq_max", key, {**msg, "stamp": {**msg["stamp"], "seq": 2**64 - 1}})
     stamp = frame["stamp"]
-    put("saccade_1e308", "fields/saccade", {"v": version, "stamp": stamp, "angle_rad": 1e308, "onset_step": 1})
+    put("saccade_1e308", "attention/saccade", {"v": version, "stamp": stamp, "angle_rad": 1e308, "onset_step": 1})
     small = {**frame, "width": 8, "height": 6, "data": bytes(8 * 6 * 3), "ahead_px": [300.0, 200.0]}
     for _ in range(50):
         put("frame_8x6_far_ahead", CAMERA, small)
     one = {"angle_rad": -2.0, "px": [100.0, 100.0], "area_px": 50.0, "distance_px": 80.0}
-    put("objects_100k", "perception/objects", {"v": version, "stamp": stamp, "objects": [one] * 100_000})
+    put("objects_100k", "objects", {"v": version, "stamp": stamp, "objects": [one] * 100_000})
     threading.Event().wait(3.0)
     after = system.children()
     new_lines = system.lines[mark:]

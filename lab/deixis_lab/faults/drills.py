@@ -23,20 +23,20 @@ from deixis_lab.faults.probe import OUTPUTS, PREFIX, Probe, System, poll, tree_r
 # Every key a service subscribes to, and who is expected to count a bad payload on it: the drills judge from
 # outside, so they name these apart; tests/runtime/test_dataflow.py checks each against the declared dataflow.
 SUBSCRIBED = {
-    "robot_sim/camera/left": ("perception", "features", "viewer"),
-    "perception/objects": ("fields", "viewer"),
+    "camera/left": ("perception", "features", "viewer"),
+    "objects": ("fields", "viewer"),
     "features/edges": ("gesture_nets", "viewer"),
     "features/flow": ("gesture_nets", "viewer"),
-    "gesture_nets/pointing": ("fields", "viewer"),
-    "fields/saccade": ("robot_sim", "viewer"),
-    "fields/ack": ("robot_sim",),
-    "robot_sim/gaze": ("viewer", "fields"),
-    "robot_sim/truth": ("viewer",),
+    "pointing": ("fields", "viewer"),
+    "attention/saccade": ("robot_sim", "viewer"),
+    "attention/ack": ("robot_sim",),
+    "eyes/state": ("viewer", "fields"),
+    "scene/truth": ("viewer",),
     "fields/activation": ("viewer",),
 }
 # Which output shows that a restarted service answers again.
-ANSWERS = {"robot_sim": "robot_sim/camera/left", "perception": "perception/objects",
-           "features": "features/edges", "gesture_nets": "gesture_nets/pointing", "fields": "fields/activation"}
+ANSWERS = {"robot_sim": "camera/left", "perception": "objects",
+           "features": "features/edges", "gesture_nets": "pointing", "fields": "fields/activation"}
 
 
 def _recovered(probe: Probe, name: str, old_pid: int) -> bool:

@@ -24,7 +24,7 @@ import msgpack
 import zenoh
 
 PREFIX = "deixis"
-OUTPUTS = ("robot_sim/camera/left", "perception/objects", "features/edges", "gesture_nets/pointing")
+OUTPUTS = ("camera/left", "objects", "features/edges", "pointing")
 WATCHED = (*OUTPUTS, "fields/activation")  # whose arrival times the probe keeps (fields answers on activation)
 
 

@@ -2,13 +2,15 @@
 
 Why MCAP: it is an open, documented, indexed format with a well-kept Python package (`mcap`), and tools outside
 this project open it. Layout of `DIR/bus.mcap`:
-- one channel per key (`topic` = the full Zenoh key, e.g. `deixis/robot_sim/camera/left`), message encoding
+- one channel per key (`topic` = the full Zenoh key, e.g. `deixis/camera/left`), message encoding
   `msgpack`, channel metadata `zenoh_encoding` (e.g. `application/msgpack;deixis.CameraFrame/v3`);
 - the channel's schema: the message type's JSON Schema from proto/schema.json (encoding `jsonschema`), or none
   for keys outside the contract;
 - each message: the exact payload bytes as they were on the bus, `log_time` = when the recorder received it
   (ns since the epoch), `publish_time` = the Zenoh timestamp when the router stamped it, else the log time;
 - the header's profile is `deixis`, library `deixis record`.
+A recording made while keys were named after their producer reads under the new names (proto's `current_key`),
+so it replays into today's stages.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from typing import BinaryIO
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
+from deixis_proto import current_key
 from deixis_proto.schema import schema
 
 from .decoding import message_type
@@ -89,10 +92,13 @@ def bag_path(where: Path) -> Path:
 
 
 def read(where: Path, keys: list[str] | None = None) -> Iterator[Recorded]:
-    """The recorded messages in log-time order (optionally only keys matching one of `keys` by suffix)."""
+    """The recorded messages in log-time order (optionally only keys matching one of `keys` by suffix), each
+    deprecated key under its new name."""
+    wanted = [current_key(k) for k in keys or ()]
     with bag_path(where).open("rb") as f:
         for _schema, channel, message in make_reader(f).iter_messages(log_time_order=True):
-            if keys and not any(channel.topic == k or channel.topic.endswith("/" + k) for k in keys):
+            topic = current_key(channel.topic)
+            if wanted and not any(topic == k or topic.endswith("/" + k) for k in wanted):
                 continue
-            yield Recorded(channel.topic, channel.metadata.get("zenoh_encoding", ""), bytes(message.data),
+            yield Recorded(topic, channel.metadata.get("zenoh_encoding", ""), bytes(message.data),
                            message.log_time)

@@ -19,7 +19,7 @@ def register_topics(subparsers: Any) -> None:
 
 def register_echo(subparsers: Any) -> None:
     p = subparsers.add_parser("echo", help="decoded messages of a key (a frame as one summary line)")
-    p.add_argument("key", help="e.g. fields/saccade, deixis/robot_sim/gaze, or a pattern like features/**")
+    p.add_argument("key", help="e.g. attention/saccade, deixis/eyes/state, or a pattern like features/**")
     add_bus_args(p)
     p.add_argument("--count", type=int, default=0, help="stop after N messages (0: until Ctrl-C)")
     p.add_argument("--json", action="store_true", help="one JSON object per line")
@@ -29,7 +29,7 @@ def register_echo(subparsers: Any) -> None:
 
 def register_hz(subparsers: Any) -> None:
     p = subparsers.add_parser("hz", help="rate and jitter of a key")
-    p.add_argument("key", help="e.g. robot_sim/camera or deixis/fields/activation (one key, not a pattern)")
+    p.add_argument("key", help="e.g. camera/left or deixis/fields/activation (one key, not a pattern)")
     add_bus_args(p)
     p.add_argument("--window", type=int, default=100, help="messages the figures are computed over")
     p.add_argument("--every-s", type=float, default=1.0, help="print every this many seconds")
@@ -53,7 +53,7 @@ def register_replay(subparsers: Any) -> None:
     p = subparsers.add_parser("replay", help="publish a recording back: original timing, or --fast (lock-step)")
     p.add_argument("folder", help="a `deixis record` folder or .mcap file")
     add_bus_args(p)
-    p.add_argument("--keys", default="", help="only these keys (suffixes), e.g. robot_sim/camera/left,robot_sim/gaze")
+    p.add_argument("--keys", default="", help="only these keys (suffixes), e.g. camera/left,eyes/state")
     p.add_argument("--fast", action="store_true", help="as fast as the fields service acknowledges each frame")
     p.add_argument("--speed", type=float, default=1.0, help="timed replay: this many times the recorded pace")
     p.add_argument("--ack-timeout-s", type=float, default=5.0, help="--fast: go on after this long without an ack")

@@ -11,7 +11,7 @@ from typing import Any
 
 import msgspec
 
-from deixis_proto import TOPICS, CameraFrame, DecodeError, Message, decode
+from deixis_proto import TOPICS, CameraFrame, DecodeError, Message, current_key, decode
 from deixis_proto.codec import ENCODING_PREFIX
 
 _BY_NAME = {t.type.__name__: t.type for t in TOPICS.values()}
@@ -21,7 +21,7 @@ def type_name(encoding: str, key: str = "", prefix: str = "deixis") -> str:
     """`application/msgpack;deixis.CameraFrame/v3` -> `CameraFrame/v3`; else the contract's type for the key."""
     if encoding.startswith(ENCODING_PREFIX):
         return encoding[len(ENCODING_PREFIX):]
-    topic = TOPICS.get(key[len(prefix) + 1:]) if key.startswith(prefix + "/") else None
+    topic = TOPICS.get(current_key(key[len(prefix) + 1:])) if key.startswith(prefix + "/") else None
     return f"{topic.type.__name__}?" if topic else encoding or "?"
 
 

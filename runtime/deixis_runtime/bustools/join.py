@@ -16,6 +16,8 @@ from typing import Any
 
 import zenoh
 
+from deixis_proto import current_key
+
 from ..bus import Bus
 from ..certs import OPERATOR, REPLAY, CertsError
 from ..config import BusConfig, ConfigError
@@ -75,6 +77,11 @@ def raw_subscriber(bus: Bus, key_expr: str, on_sample: Callable[[zenoh.Sample], 
 
 
 def key_expr(prefix: str, key: str) -> str:
-    """A user's key: `robot_sim/camera/left`, `deixis/robot_sim/camera/left` and `fields/**` all work."""
+    """A user's key: `camera/left`, `deixis/camera/left` and `features/**` all work; a deprecated key
+    (`camera/left`, proto's `Topic.alias`) means its new one, said in one line on stderr."""
     key = key.strip("/")
-    return key if key == prefix or key.startswith(prefix + "/") else f"{prefix}/{key}"
+    full = key if key == prefix or key.startswith(prefix + "/") else f"{prefix}/{key}"
+    new = current_key(full)
+    if new != full:
+        sys.stderr.write(f"deixis: {full} is deprecated, now {new}\n")
+    return new

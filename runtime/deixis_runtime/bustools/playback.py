@@ -97,7 +97,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
                                                  congestion_control=zenoh.CongestionControl.BLOCK)
                 for k, e in {m.key: m.encoding for m in messages}.items()}
         try:
-            with raw_subscriber(bus, ACK.key(bus.prefix), acks.on_sample):
+            with raw_subscriber(bus, ACK.key(bus.prefix), acks.on_sample), \
+                    raw_subscriber(bus, ACK.alias_key(bus.prefix), acks.on_sample):
                 _await_subscribers(pubs, args.wait_s)
                 sent, missed = _play(args, messages, pubs, camera_key, acks)
         except KeyboardInterrupt:

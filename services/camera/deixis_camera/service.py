@@ -1,6 +1,6 @@
 """The camera service: a real video file, webcam or stream on the camera key, in place of robot_sim's eye.
 
-Why it can stand in: every consumer knows only the key `robot_sim/camera/left` and the CameraFrame message, so
+Why it can stand in: every consumer knows only the key `camera/left` and the CameraFrame message, so
 this service publishes exactly that, resized to the configured size and stamped: `seq` counts published frames
 from 0 (it keeps counting through loops, so consumers see no gap), `sim_time_s` is seq / rate when the rate is
 known (a file's fps, or `rate_hz`), else the seconds since the first frame of a live source.

@@ -31,7 +31,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from deixis_proto import CameraFrame, EyeState, SaccadeCommand, SceneTruth, Stamp, StepAck
+from deixis_proto import ACK, CameraFrame, EyeState, SaccadeCommand, SceneTruth, Stamp, StepAck
 
 from .motor import SaccadeResult
 from .sightings import Sightings
@@ -46,7 +46,7 @@ class Pace:
     fps: float = 30.0
     clock: str = "realtime"
     lockstep_timeout_s: float = 2.0
-    ack_service: str = "fields"
+    ack_service: str = ACK.publisher
     max_frames: int = 0
     trials: int = 0
     end_after_saccade_s: float | None = None

@@ -96,7 +96,8 @@ class RobotSimConfig(ServiceConfig):
         "help": "camera frames per second of sim time (and of wall time in real time)"})
     clock: str = field(default="realtime", metadata={"help": "realtime or lockstep"})
     lockstep_timeout_s: float = field(default=2.0, metadata={"help": "resend a frame after this long unacked"})
-    ack_service: str = field(default="fields", metadata={"help": "whose StepAck counts ('' for any)"})
+    ack_service: str = field(default=ACK.publisher, metadata={
+        "help": "whose StepAck counts ('' for any; default: the ack topic's publisher in proto)"})
     max_frames: int = field(default=0, metadata={"help": "frames per trial (0: from the duration)"})
     trials: int = field(default=0, metadata={"help": "trials to run, then stop (0: loop forever)"})
     end_after_saccade_s: float | None = field(
