@@ -28,6 +28,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from deixis_lab.cells import ci_cell
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the sibling generator: its machine line
 
@@ -53,15 +55,6 @@ def _git(state: Path | None) -> str:
     return f"commit {head.stdout.strip()} (at writing; the runs' own state was not given)"
 
 
-def _ci(m: Any, ci: Any, scale: float = 1.0) -> str:
-    if m is None or (isinstance(m, float) and not math.isfinite(m)):
-        return "–"
-    text = f"{m * scale:.0f}"
-    if ci and ci[0] is not None and ci[1] is not None:
-        text += f" [{ci[0] * scale:.0f}, {ci[1] * scale:.0f}]"
-    return text
-
-
 def cueing_table(run: dict[str, Any]) -> list[str]:
     """One design's table: per cue kind and SOA, latency and share congruent / incongruent, the paired effect."""
     by = {(c["kind"], c["soa"], c["congruent"]): c for c in run["cells"]}
@@ -73,11 +66,11 @@ def cueing_table(run: dict[str, Any]) -> list[str]:
         inc = by.get((kind, soa, False))
         e = eff.get((kind, soa))
         antic = con["anticipations"] + (inc["anticipations"] if inc else 0)
-        out.append(f"| {kind} | {soa} | {_ci(con['latency_median'], con['latency_ci95'])} | "
-                   f"{_ci(con['share_to_target'], con['share_ci95'], 100)} | "
-                   f"{_ci(inc['latency_median'], inc['latency_ci95']) if inc else ''} | "
-                   f"{_ci(inc['share_to_target'], inc['share_ci95'], 100) if inc else ''} | "
-                   f"{_ci(e['median'], e['ci95']) if e else ''} | {e['pairs'] if e else ''} | {antic} |")
+        out.append(f"| {kind} | {soa} | {ci_cell(con['latency_median'], con['latency_ci95'])} | "
+                   f"{ci_cell(con['share_to_target'], con['share_ci95'], scale=100)} | "
+                   f"{ci_cell(inc['latency_median'], inc['latency_ci95']) if inc else ''} | "
+                   f"{ci_cell(inc['share_to_target'], inc['share_ci95'], scale=100) if inc else ''} | "
+                   f"{ci_cell(e['median'], e['ci95']) if e else ''} | {e['pairs'] if e else ''} | {antic} |")
     checks = "; ".join(f"SOA {s}: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in c.items())
                        for s, c in run["pattern"].items())
     out += ["", f"Rohlfing et al.'s pattern (`cueing.pattern`: dynamic cues, static and against do not): {checks}."]
@@ -126,7 +119,7 @@ def pipeline_section(runs: list[dict[str, Any]], git: str) -> list[str]:
             keys = [(kind, soa, None)] if kind == "none" else [(kind, soa, True), (kind, soa, False)]
 
             def lat(by: dict[Any, Any], keys: list[Any] = keys) -> str:
-                return " / ".join(_ci(by[k]["latency_median"], None) for k in keys if k in by)
+                return " / ".join(ci_cell(by[k]["latency_median"], None) for k in keys if k in by)
 
             def share(by: dict[Any, Any], keys: list[Any] = keys) -> str:
                 hits = sum(round(by[k]["share_to_target"] * by[k]["trials"]) for k in keys
@@ -135,7 +128,7 @@ def pipeline_section(runs: list[dict[str, Any]], git: str) -> list[str]:
 
             def effect(eff: dict[Any, Any], key: tuple[str, int] = (kind, soa)) -> str:
                 e = eff.get(key)
-                return f"{_ci(e['median'], e['ci95'])} ({e['pairs']})" if e else "–"
+                return f"{ci_cell(e['median'], e['ci95'])} ({e['pairs']})" if e else "–"
 
             g = cue.get((kind, soa), {})
             n = max(g.get("frames", 0), 1)
@@ -200,7 +193,7 @@ def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[
             "|---|---|---|---|---|"]
     for s in scenarios:
         o = s["onset"]
-        out.append(f"| {s['protocol']} | {PAPER.get(s['protocol'], '–')} | {_ci(o['median'], o['median_ci95'])} | "
+        out.append(f"| {s['protocol']} | {PAPER.get(s['protocol'], '–')} | {ci_cell(o['median'], o['median_ci95'])} | "
                    f"{s['trials']} ({s['saccades']}) | {s['share_near_target'] * 100:.0f} % |")
     if scenarios:
         out += ["", f"(`deixis fields simulate --model cueing --protocol-file .../paper.protocol.toml`, seed "
@@ -239,7 +232,7 @@ def render(fit: dict[str, Any], fit_rows: list[dict[str, Any]], runs: list[dict[
             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['infants_months']} mo | {r['model_months']} mo | {r['soa']} | {r['kind']} | "
-                   f"{'yes' if r['published_cues'] else 'no'} | {_ci(r['effect'], r['ci95'])} ({r['pairs']}) | "
+                   f"{'yes' if r['published_cues'] else 'no'} | {ci_cell(r['effect'], r['ci95'])} ({r['pairs']}) | "
                    f"{'yes' if r['model_cues'] else 'no'} | {'yes' if r['agrees'] else '**no**'} |")
     n_dyn = [r for r in rows if r["kind"] == "dynamic"]
     published = ", ".join(f"{a} mo SOA {s}: " + ("cues" if v else "no cue") for (a, s), v in BERTENTHAL_2014.items())

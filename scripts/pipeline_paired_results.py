@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from deixis_lab import provenance
+from deixis_lab.cells import summary_cell
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "results" / "pipeline-paired.md"
@@ -30,16 +31,8 @@ PARTS = (("perception_angle", "P − O: perception's object angle"),
 
 
 def _mc(d: dict[str, Any] | None) -> str:
-    """'median [lo, hi]' with '+' where it lies on censored trials; '–' where there is none."""
-    if not d or d.get("median") is None:
-        return "–"
-    text = f"{d['median']:+.0f}" if "positive" in d else f"{d['median']:.0f}"
-    text += "+" if d.get("median_censored") else ""
-    ci = d.get("median_ci95") or d.get("ci95")
-    if ci and ci[0] is not None:
-        lo, hi = (f"{c:+.0f}" if "positive" in d else f"{c:.0f}" for c in ci)
-        text += f" [{lo}, {hi}{'+' if d.get('ci_upper_censored') else ''}]"
-    return text
+    """'median [lo, hi]' (deixis_lab.cells), signed where the summary is a difference (it says `positive`)."""
+    return summary_cell(d, "{:+.0f}" if d and "positive" in d else "{:.0f}")
 
 
 def _iqr(o: dict[str, Any] | None) -> str:

@@ -24,22 +24,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from deixis_lab.cells import summary_cell
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import pipeline_paired_results as paired_results  # type: ignore[import-not-found]
 
 
 def _ci(d: dict[str, Any] | None, fmt: str = "{:.0f}", key: str = "ci95") -> str:
-    """'median [lo, hi]' of a summary (either CI key), '–' where there is none; '+' on a censored median."""
-    if not d or not d.get("n") or d.get("median") is None:
-        return "–"
-    med = d["median"]
-    if isinstance(med, float) and math.isnan(med):
-        return "–"
-    text = fmt.format(med) + ("+" if d.get("median_censored") else "")
-    ci = d.get(key) or d.get("median_ci95")
-    if ci and ci[0] is not None and not (isinstance(ci[0], float) and math.isnan(ci[0])):
-        text += " [" + ", ".join(fmt.format(c) for c in ci) + ("+]" if d.get("ci_upper_censored") else "]")
-    return text
+    """'median [lo, hi]' of a summary (`key`, else `median_ci95`), '–' where no trial counted (deixis_lab.cells)."""
+    return summary_cell(d if d and d.get("n") else None, fmt, (key, "median_ci95"))
 
 
 def _pctl(paper: int | None, per_trial: list[dict[str, Any]], window: int) -> str:
