@@ -54,7 +54,7 @@ def test_no_stages_no_wait_and_the_settings_are_checked():
     given = load_config(RobotSimConfig, ["--stages", "perception,fields", "--wait-for-stages-s", "0"], "robot_sim",
                         env={})
     assert given.stages == ("perception", "fields") and given.wait_for_stages_s == 0
-    for bad in (["--wait-for-stages-s", "-1"], ["--stages", "objects"]):
+    for bad in (["--wait-for-stages-s", "-1"], ["--stages", "camera/left"]):  # a key, not a service
         with pytest.raises(ConfigError):
             load_config(RobotSimConfig, bad, "robot_sim", env={})
 
