@@ -1,8 +1,8 @@
 """robot_sim: a MuJoCo robot head with moving eyes, a table, a ball and a person who points.
 
-simulation.Simulation is the pure core (no bus); scenario.py holds scenarios as data; randomize.py samples
-actors and gestures for training data; service.py is the thin shell on the Zenoh bus; bench.py is
-`deixis bench sim`. See ../README.md.
+simulation.Simulation is the pure core (no bus); scenario.py reads scenarios as data (scene.py: the type,
+knobs.py: the flat settings); randomize.py samples actors and gestures for training data; service.py is the thin
+shell on the Zenoh bus; bench.py is `deixis bench sim`. See ../README.md.
 """
 
 import os

@@ -1,8 +1,8 @@
 """The parts a scene is made of: the person (Actor), the light, the background, objects and targets.
 
-Why apart from scenario.py: these are plain checked values, the same whichever way a scene is written (a file,
-the gesture generator, an override); scenario.py composes them with the timeline and maps the flat settings
-onto them.
+Why apart from scene.py: these are plain checked values, the same whichever way a scene is written (a file,
+the gesture generator, an override); scene.py's Scenario composes them with the timeline, and knobs.py maps the
+flat settings onto them.
 """
 
 from __future__ import annotations
