@@ -1,7 +1,8 @@
 """The shared runtime every deixis service uses: config, bus, service base, router, registry."""
 
-from .bus import Bus, Counters, Mailbox, Publisher
+from .bus import Bus, Counters
 from .config import BusConfig, ConfigError, ServiceConfig, load_config
+from .endpoints import Mailbox, Publisher
 from .router import Router
 from .service import Service
 from .session import BusUnreachable, open_session
