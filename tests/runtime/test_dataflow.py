@@ -165,3 +165,11 @@ def test_the_fault_drills_fuzz_only_declared_subscribers():
     for suffix, names in SUBSCRIBED.items():
         for name in names:
             assert TOPICS[suffix] in dataflow.inputs(registry.load_service(name)), (suffix, name)
+
+
+def test_contributing_lists_the_four_edits_a_new_service_takes():
+    """The list the trivial service above is held to: four numbered edits, and nothing else names the service."""
+    text = (ROOT / "docs" / "CONTRIBUTING.md").read_text()
+    after = text.split("A new service is four edits, and nothing else names it:\n", 1)[1]
+    items = re.findall(r"^(\d+)\. ", after.split("\n\n", 1)[0], re.MULTILINE)
+    assert items == ["1", "2", "3", "4"], items
