@@ -50,6 +50,7 @@ def test_policy_is_deny_by_default_and_only_fields_may_command_the_eyes():
     assert acl["default_permission"] == "deny" and acl["enabled"]
     puts = {r["id"].split(":")[0]: r["key_exprs"] for r in acl["rules"] if r["messages"] == ["put"]}
     assert [n for n, keys in puts.items() if "deixis/attention/saccade" in keys] == ["fields"]
+    assert [n for n, keys in puts.items() if "deixis/fields/saccade" in keys] == ["fields"]  # its old key too
     assert sorted(n for n, keys in puts.items() if "deixis/camera/left" in keys) == \
         ["camera", "replay", "robot_sim"]
     assert sorted(puts["replay"]) == sorted(puts["robot_sim"])  # replay stands in for the robot, nothing more
@@ -57,7 +58,7 @@ def test_policy_is_deny_by_default_and_only_fields_may_command_the_eyes():
     queries = {r["id"].split(":")[0]: r["key_exprs"] for r in acl["rules"] if r["messages"] == ["query"]}
     assert queries.pop("operator") == ["deixis/**"]
     assert queries and all(keys == [info_key(n)] for n, keys in queries.items()), queries  # healthchecks
-    assert publishes("camera") == ("camera/left",)
+    assert publishes("camera") == ("camera/left", "robot_sim/camera/left")  # the old key, for one release
 
 
 def test_only_fields_moves_the_eyes_and_only_the_operator_queries(certs):
