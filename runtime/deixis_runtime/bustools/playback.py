@@ -17,7 +17,7 @@ from pathlib import Path
 
 import zenoh
 
-from deixis_proto import ACK, CAMERA, CameraFrame, StepAck, decode
+from deixis_proto import ACK, CAMERA, CameraFrame, StepAck, current_key, decode
 
 from ..bus import matching
 from . import bag
@@ -86,6 +86,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         sys.stderr.write(f"deixis replay: no recording at {path}\n")
         return 2
     keys = [k for k in args.keys.split(",") if k] or None
+    for k in keys or ():
+        if current_key(k) != k:  # bag.read maps it, as it maps an old recording's keys
+            sys.stderr.write(f"deixis: {k} is deprecated, now {current_key(k)}\n")
     messages = list(bag.read(path, keys))
     if not messages:
         sys.stderr.write(f"deixis replay: {path} holds no messages" + (f" on {args.keys}" if keys else "") + "\n")
