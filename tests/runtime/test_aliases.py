@@ -8,6 +8,7 @@ it; the bus tools map an old key to the new one; a recording made before the ren
 from __future__ import annotations
 
 import logging
+import re
 from pathlib import Path
 
 import pytest
@@ -50,6 +51,14 @@ def test_every_old_key_names_a_topic_and_maps_to_it():
         assert current_key(f"lab/a/{old}") == f"lab/a/{new}"  # under any prefix
     assert current_key("deixis/features/edges") == "deixis/features/edges"  # a key that kept its name
     assert current_key("deixis/fields/activation") == "deixis/fields/activation"
+
+
+@pytest.mark.unit
+def test_proto_readme_s_table_of_renamed_keys_is_the_aliases():
+    text = (Path(__file__).resolve().parents[2] / "proto" / "README.md").read_text()
+    table = text.split("### Renamed keys", 1)[1]
+    rows = dict(re.findall(r"^\| `deixis/([^`]+)` \| `deixis/([^`]+)` \|$", table, re.MULTILINE))
+    assert rows == ALIASES
 
 
 @pytest.mark.contract
