@@ -87,6 +87,7 @@ class Bus:
         self.opened: list[tuple[str, str]] = []
         self._closed = False
         self._warned: set[str] = set()  # the deprecated keys a sample arrived on (one warning line each)
+        self._warned_lock = threading.Lock()
 
     @classmethod
     def open(cls, cfg: BusConfig, name: str = "deixis") -> Bus:
@@ -116,7 +117,7 @@ class Bus:
 
     def deprecated(self, old_key: str, new_key: str) -> None:
         """One warning line per deprecated key a sample arrived on, naming the key to publish instead."""
-        with self._source_lock:
+        with self._warned_lock:
             if old_key in self._warned:
                 return
             self._warned.add(old_key)
