@@ -200,10 +200,14 @@ def _no_lookahead(eng: Simulator, prefetch: bool = True) -> Simulator:
 
 @pytest.mark.parametrize("method", ["spectral", "convolved"])
 @pytest.mark.parametrize("batch", [1, 3])
-def test_drawing_ahead_gives_the_same_trials_to_the_bit(method, batch):
+def test_drawing_ahead_gives_the_same_trials_to_the_bit(method, batch, monkeypatch):
     """The lookahead only moves when a step's noise is drawn: states and saccades are those of an engine that
     draws within each request, or inline, for requests of any length, a live change of q and spells of drawing
-    when needed (no free core) included."""
+    when needed (no free core) included. The spells are set by the test: the engine's own switch to them reads
+    the clock (a loaded machine), so it is off here, which makes the counts of steps drawn ahead exact."""
+    from deixis_fields.noise import block
+
+    monkeypatch.setattr(block, "SERIAL_WAIT_SHARE", math.inf)
     model, protocols = ModelSpec.load("paper"), ProtocolSpec.load("paper")
     seeds = [3, 4, 5][:batch]
 
