@@ -26,7 +26,7 @@ from deixis_lab import provenance
 
 
 def _batch_one(trials: int, rounds: int) -> dict:
-    from deixis_fields import noise
+    from deixis_fields.noise import block as noise  # the module whose LOOKAHEAD_STEPS a new engine reads
     from deixis_fields.spec import ModelSpec, ProtocolSpec
     from deixis_fields.trial import TrialSetup, run_condition
 
