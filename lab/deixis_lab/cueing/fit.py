@@ -31,7 +31,6 @@ a dozen trials a cell; its result is a candidate, its figures re-measured on fre
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import logging
 import math
@@ -43,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from deixis_fields.builder import build
-from deixis_fields.executor import Executor, RayUnreachable, StreamMismatch, Task
+from deixis_fields.executor import Executor, RayUnreachable, StreamMismatch, Task, digest
 from deixis_fields.simulator import Simulator
 from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 from deixis_lab.cueing.study import CueCell, CueEffect, run_cueing
@@ -234,7 +233,7 @@ def search(model: ModelSpec, objective: Objective, generations: int, popsize: in
                         model.set_param(k, v)
                     found.append(objective.scores(model))
             else:
-                tasks = [Task(f"{generation}|{i}|{_digest(p)}", (settings, model.variant, {**model.overrides, **p}))
+                tasks = [Task(f"{generation}|{i}|{digest(p)}", (settings, model.variant, {**model.overrides, **p}))
                          for i, p in enumerate(cands)]
                 found = executor.map(score_candidate, tasks, stream, header)
             wall = round((time.monotonic() - t0) / len(cands), 1)
@@ -263,10 +262,6 @@ def search(model: ModelSpec, objective: Objective, generations: int, popsize: in
     for k, v in best[1].items():
         model.set_param(k, v)
     return best[1]
-
-
-def _digest(params: dict[str, float]) -> str:
-    return hashlib.sha256(json.dumps(params, sort_keys=True).encode()).hexdigest()[:16]
 
 
 def summary(objective: Objective, start: dict[str, float]) -> dict[str, Any]:

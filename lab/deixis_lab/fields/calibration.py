@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import hashlib
 import json
 import logging
 import math
@@ -33,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from deixis_fields.executor import Executor, merge_trials, run_header, run_trials, trial_tasks
+from deixis_fields.executor import Executor, digest, merge_trials, run_header, run_trials, trial_tasks
 from deixis_fields.spec import ModelSpec, ProtocolSpec
 from deixis_fields.trial import BatchResult, TrialSetup, run_condition
 
@@ -68,8 +67,8 @@ def evaluate_many(models: Sequence[ModelSpec], protocols: ProtocolSpec, trials: 
     setups = [TrialSetup(m, protocols, seed, batch=size) for m in models]
     tasks = []
     for setup in setups:
-        digest = hashlib.sha256(json.dumps(setup.model.params(), sort_keys=True).encode()).hexdigest()[:16]
-        tasks.append([trial_tasks(setup, name, trials, size, key=f"{digest}|{name}") for name in TARGETS])
+        key = digest(setup.model.params())
+        tasks.append([trial_tasks(setup, name, trials, size, key=f"{key}|{name}") for name in TARGETS])
     header = run_header(setups[0], what="calibration", trials=trials, chunk=size)
     header.pop("params")  # the candidates differ: each key names its own
     flat = executor.map(run_trials, [t for per in tasks for ts in per for t in ts], stream, header)

@@ -306,12 +306,14 @@ def run_header(setup: TrialSetup, **what: Any) -> dict[str, Any]:
     """What makes two runs of trials the same run in a stream file: the model's parameters, the protocol file's
     conditions, the seed, the noise method, dtype and device, and what the caller adds (trials, a grid...)."""
     return json.loads(json.dumps({
-        "model": setup.model.name, "params": setup.model.params(), "protocols": _digest(setup.protocols.data),
+        "model": setup.model.name, "params": setup.model.params(), "protocols": digest(setup.protocols.data),
         "seed": setup.seed, "noise_method": setup.noise_method, "dtype": np.dtype(setup.dtype).name,
         "device": setup.device, "dt": setup.dt, "first_saccade": setup.first_saccade, **what}, default=str))
 
 
-def _digest(data: Any) -> str:
+def digest(data: Any) -> str:
+    """A short, stable name of a JSON value (its sorted dump's SHA-256, 16 hex digits): a stream key or header
+    entry for what a task ran on (a protocol file's conditions, a candidate's parameters)."""
     import hashlib
 
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
