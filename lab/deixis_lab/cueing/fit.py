@@ -41,8 +41,9 @@ from typing import Any
 
 import numpy as np
 
+from deixis_fields import cli as fcli
 from deixis_fields.builder import build
-from deixis_fields.executor import Executor, RayUnreachable, StreamMismatch, Task, digest
+from deixis_fields.executor import Executor, Task, digest
 from deixis_fields.simulator import Simulator
 from deixis_fields.spec import ModelSpec, ProtocolSpec, Stimulus
 from deixis_lab.cueing.study import CueCell, CueEffect, run_cueing
@@ -374,20 +375,16 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(_clean(sensitivity(model, objective, list(FREE))), indent=1))
     else:
         start = {k: model.params()[k] for k in FREE}
-        try:
-            executor = Executor(args.ray, num_cpus=args.ray_cpus) if args.ray or args.stream else None
-        except RayUnreachable as exc:
-            sys.stderr.write(f"cueing fit: --ray {exc}\n")
-            return 3
-        try:
-            search(model, objective, args.generations, args.popsize, Path(args.log), args.sigma0, args.rng_seed,
-                   executor=executor, stream=args.stream)
-        except StreamMismatch as exc:
-            sys.stderr.write(f"cueing fit: --stream {exc}\n")
-            return 2
-        finally:
-            if executor is not None:
-                executor.close()
+        def fit(executor: Executor | None) -> dict[str, float]:
+            return search(model, objective, args.generations, args.popsize, Path(args.log), args.sigma0,
+                          args.rng_seed, executor=executor, stream=args.stream)
+
+        if args.ray or args.stream:
+            done = fcli.on_executor("", args, fit, prog="cueing fit")
+            if isinstance(done, int):
+                return done
+        else:
+            fit(None)
         print(json.dumps(summary(objective, start), indent=1))
     return 0
 

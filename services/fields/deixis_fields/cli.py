@@ -152,20 +152,24 @@ def _executor(args: argparse.Namespace) -> Any:
     return Executor(args.ray, num_cpus=args.ray_cpus)
 
 
-def on_executor(command: str, args: argparse.Namespace, work: Callable[[Any], T]) -> tuple[T, dict] | int:
+def on_executor(command: str, args: argparse.Namespace, work: Callable[[Any], T],
+                prog: str | None = None) -> tuple[T, dict] | int:
     """work(executor) on the executor --ray names: (its result, where it ran), or, for the executor's two
     errors, one line on stderr and the exit code (2: --stream holds another run's results; 3: no Ray cluster
-    answered). `deixis fields simulate` and the lab's `deixis fields sweep` both run their trials through it."""
+    answered). `deixis fields simulate`, the lab's `sweep` and `cueing`, and the cueing fit (`prog`: the name its
+    lines start with, default `deixis fields COMMAND`) run their trials through it."""
     from .executor import RayUnreachable, StreamMismatch
+
+    prog = prog or f"deixis fields {command}"
 
     try:
         with _executor(args) as ex:
             return work(ex), ex.describe()
     except StreamMismatch as exc:
-        sys.stderr.write(f"deixis fields {command}: --stream {exc}\n")
+        sys.stderr.write(f"{prog}: --stream {exc}\n")
         return 2
     except RayUnreachable as exc:
-        sys.stderr.write(f"deixis fields {command}: --ray {exc}\n")
+        sys.stderr.write(f"{prog}: --ray {exc}\n")
         return 3
 
 
